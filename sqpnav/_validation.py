@@ -32,7 +32,7 @@ def as_array(name: str, value: ArrayLike, shape: Sequence[int | None] | None = N
             dims = ["*" if s is None else str(s) for s in shape]
             want_s = "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
             raise InputError(f"{name} must have shape {want_s}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise InputError(f"{name} must be finite, got {arr[tuple(bad)]} at index {tuple(bad)}")
     return arr
@@ -78,18 +78,22 @@ def check_psd_2x2(name: str, covs: FloatArray, tol: float = 1e-9) -> None:
 def check_psd(name: str, mats: FloatArray, tol: float = 1e-9) -> None:
     """Check that square matrices ``mats`` (..., n, n) are symmetric PSD."""
     sym = np.swapaxes(mats, -1, -2)
-    scale = np.maximum(1.0, np.abs(mats).max(axis=(-1, -2)))
-    bad = np.abs(mats - sym).max(axis=(-1, -2)) > tol * scale
-    if np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InputError(f"{name}{list(idx)} must be symmetric")
-    eig = np.linalg.eigvalsh(0.5 * (mats + sym))
-    bad = eig.min(axis=-1) < -tol * scale
-    if np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    lead, n = mats.shape[:-2], mats.shape[-1]
+    flat = mats.reshape(-1, n * n)  # one reduction axis: cheaper than axis=(-1, -2)
+    scale = np.maximum(1.0, np.abs(flat).max(axis=1, initial=0.0))
+    asym = np.abs(flat - sym.reshape(-1, n * n)).max(axis=1, initial=0.0)
+    bad = asym > tol * scale
+    if bad.any():
+        idx = np.unravel_index(int(np.argmax(bad)), lead)
+        raise InputError(f"{name}{[int(i) for i in idx]} must be symmetric")
+    low = np.linalg.eigvalsh(0.5 * (mats + sym)).reshape(-1, n)[:, 0]  # ascending order
+    bad = low < -tol * scale
+    if bad.any():
+        k = int(np.argmax(bad))
+        idx = np.unravel_index(k, lead)
         raise InputError(
-            f"{name}{list(idx)} must be positive semidefinite, "
-            f"smallest eigenvalue {eig[idx].min():.3g}"
+            f"{name}{[int(i) for i in idx]} must be positive semidefinite, "
+            f"smallest eigenvalue {low[k]:.3g}"
         )
 
 

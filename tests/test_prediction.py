@@ -22,6 +22,8 @@ def test_closed_form_equals_one_step_recursion(seed):
     covs = np.stack([_random_psd(rng, 4) for _ in range(M)])
     Q = _random_psd(rng, 4) * 0.1  # full, correlated process noise
     pred = GaussianPrediction.constant_velocity(states, covs, np.ones(M), N, dt, process_noise=Q)
+    # exactly symmetric blocks (the planner reads the (0, 1) entry only)
+    assert np.array_equal(pred.covariances, np.swapaxes(pred.covariances, -1, -2))
     F = cv_transition(dt)
     for j in range(M):
         mu, P = states[j].copy(), covs[j].copy()

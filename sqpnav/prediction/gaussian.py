@@ -137,14 +137,28 @@ class GaussianPrediction:
             Q = as_array("process_noise", process_noise, (4, 4))
             check_psd("process_noise", Q[None])
         r = radii_array("radii", radii, m)
-        F_pow = _cv_powers(n, dt)  # (N+1, 4, 4)
-        Fp = F_pow[:, :2, :]  # position rows of F^ℓ, (N+1, 2, 4)
-        means = np.matmul(Fp[None], x0[:, None, :, None])[..., 0]  # (M, N+1, 2)
-        FQF = F_pow @ Q @ np.swapaxes(F_pow, -1, -2)  # (N+1, 4, 4)
-        q_sum = np.concatenate([np.zeros((1, 4, 4)), np.cumsum(FQF[:-1], axis=0)])  # Σ_{i<ℓ}
-        covs = Fp[None] @ p0[:, None] @ np.swapaxes(Fp, -1, -2)[None] + q_sum[None, :, :2, :2]
+        # F^ℓ = [[I, t I], [0, I]] with t = ℓ·dt, so the position block of a
+        # congruence F^ℓ S F^ℓᵀ is S_pp + t (S_pv + S_vp) + t² S_vv, and
+        # Σ_{i<ℓ} F^i Q F^iᵀ needs only Σ_{i<ℓ} 1, i·dt, (i·dt)² (closed forms):
+        # both are a (N+1, 3) basis times three 2×2 blocks
+        p0 = 0.5 * (p0 + np.swapaxes(p0, -1, -2))
+        Q = 0.5 * (Q + Q.T)
+        ell = np.arange(n + 1, dtype=np.float64)
+        t = ell * dt
+        means = x0[:, None, :2] + t[None, :, None] * x0[:, None, 2:]  # (M, N+1, 2)
+        basis_p = np.column_stack([np.ones(n + 1), t, t * t])  # (N+1, 3)
+        basis_q = np.column_stack(
+            [ell, 0.5 * ell * (ell - 1.0) * dt, (ell - 1.0) * ell * (2.0 * ell - 1.0) / 6.0 * dt**2]
+        )
+        blocks_p = np.stack(
+            [p0[:, :2, :2], p0[:, :2, 2:] + p0[:, 2:, :2], p0[:, 2:, 2:]], axis=1
+        ).reshape(m, 3, 4)
+        blocks_q = np.stack([Q[:2, :2], Q[:2, 2:] + Q[2:, :2], Q[2:, 2:]]).reshape(3, 4)
+        covs = (basis_p @ blocks_p + basis_q @ blocks_q).reshape(m, n + 1, 2, 2)
+        # exactly symmetric: p0 and Q are symmetrized first and every (a, b)
+        # entry is computed like its (b, a) twin
         # PSD by construction (congruences and sums of PSD matrices): no re-validation
-        return cls._trusted(means, 0.5 * (covs + np.swapaxes(covs, -1, -2)), r)
+        return cls._trusted(means, covs, r)
 
     @classmethod
     def _trusted(
@@ -203,15 +217,6 @@ class GaussianPrediction:
         chol = _psd_sqrt(self.covariances)  # (M, N+1, 2, 2)
         z = rng.standard_normal((n, *self.means.shape))
         return self.means[None] + np.einsum("mkab,smkb->smka", chol, z)
-
-
-def _cv_powers(n: int, dt: float) -> FloatArray:
-    """``F^ℓ`` for ``ℓ = 0..n`` (n+1, 4, 4): identity with ``ℓ·dt`` on the velocity coupling."""
-    out = np.broadcast_to(np.eye(4), (n + 1, 4, 4)).copy()
-    steps = np.arange(n + 1) * dt
-    out[:, 0, 2] = steps
-    out[:, 1, 3] = steps
-    return out
 
 
 def _psd_sqrt(covs: FloatArray) -> FloatArray:
