@@ -90,6 +90,13 @@ class SQPSettings:
     converged or the violation exceeds ``multistart_margin`` [m]; smaller
     violations are left to the next steps' iterations.
 
+    ``restart_speed`` [m/s]: a warm-started plan whose speeds all stay below
+    this (or whose QP failed) is compared with the goal rollout, and SQP
+    restarts from the rollout when that alone has a lower merit. Linearized at
+    ``v = 0`` a turn has no first-order effect on the position, so a plan at
+    rest can stall facing away from its goal; a plan under way cannot, and
+    skips the check (one rollout and one merit evaluation per step).
+
     ``constraint_backoff`` [m] tightens every QP chance row, so that solver
     tolerances (~1e-5) and the last linearization error do not leave the
     returned margins a hair below zero; the reported margins are exact.
@@ -104,6 +111,7 @@ class SQPSettings:
     multistart_margin: float = 0.05  # [m] see below
     margin_tolerance: float = 1e-6  # [m] margins above −this count as satisfied
     constraint_backoff: float = 1e-3  # [m] QP chance rows tightened by this
+    restart_speed: float = 0.1  # [m/s] see below
 
     def __post_init__(self) -> None:
         positive("sqp.tolerance", self.tolerance)
@@ -116,6 +124,7 @@ class SQPSettings:
         nonnegative("sqp.margin_tolerance", self.margin_tolerance)
         nonnegative("sqp.constraint_backoff", self.constraint_backoff)
         nonnegative("sqp.multistart_margin", self.multistart_margin)
+        nonnegative("sqp.restart_speed", self.restart_speed)
         if self.line_search not in (None, True, False):
             raise ConfigError(
                 f"sqp.line_search must be None, True or False, got {self.line_search!r}"

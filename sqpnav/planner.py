@@ -293,8 +293,9 @@ class Planner:
         timings = dict(outcome.timings)
         best, best_start = outcome, start
         alternatives: list[tuple[str, np.ndarray]] = []
-        if start == "warm":
-            # a warm start can stall (e.g. at v = 0 turning has no first-order
+        at_rest = float(np.abs(outcome.controls[:, 0]).max(initial=0.0)) < cfg.sqp.restart_speed
+        if start == "warm" and (at_rest or not outcome.qp_ok):
+            # a warm start at rest can stall (at v = 0 turning has no first-order
             # effect); restart from the goal rollout when that alone is better
             rollout = self._goal_rollout(x0, g, u_prev)
             phi_r = float(

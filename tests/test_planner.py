@@ -286,3 +286,59 @@ def test_unreachable_obstacles_have_nonnegative_margins_on_every_feasible_path(s
     X = Unicycle().rollout(np.array([0.0, 0.0, rng.uniform(-3, 3)]), U, dt)
     marg = nonlinear_margins(X[:, 1:, :2], cons, np.zeros(2))  # (500, N, M)
     assert np.all(marg[:, :, far] >= 0.0)
+
+
+def _counting(planner: Planner) -> list[int]:
+    """Count the planner's QP solves (wraps its backend's ``solve``)."""
+    calls = [0]
+    solve = planner.backend.solve
+
+    def counted(qp, warm=None):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return solve(qp, warm)
+
+    planner.backend.solve = counted  # type: ignore[method-assign]
+    return calls
+
+
+def test_a_stalled_warm_start_at_rest_restarts_from_the_goal_rollout():
+    """Kept plan 'stand still' facing away from the goal: linearized at v = 0 a turn
+    has no first-order effect on the position, so the warm start stays put; the
+    planner must notice and restart from the goal rollout, which turns."""
+    from sqpnav.config import SQPSettings
+    from sqpnav.planner import PlannerMemory
+
+    cfg = PlannerConfig(max_iterations=1, sqp=SQPSettings(multistart=False))
+    planner = Planner(cfg)
+    planner.restore(PlannerMemory(np.zeros((cfg.horizon, 2)), np.zeros(2), None))
+    x0 = np.array([0.0, 0.0, np.pi])  # facing away from the goal
+    res = planner.plan(x0, [4.0, 0.0])
+    assert res.start == "rollout"
+    # it turns round and drives toward the goal (the stalled plan only turns on the spot)
+    assert res.states[-1, 0] > 0.5
+    stalled = Planner(
+        PlannerConfig(max_iterations=1, sqp=SQPSettings(multistart=False, restart_speed=0.0))
+    )
+    stalled.restore(PlannerMemory(np.zeros((cfg.horizon, 2)), np.zeros(2), None))
+    kept = stalled.plan(x0, [4.0, 0.0])
+    assert kept.start == "warm" and np.abs(kept.states[:, :2]).max() < 1e-6
+
+
+def test_a_moving_warm_start_costs_one_qp_per_rti_step():
+    """In free space, a robot under way with a warm start solves exactly one QP per
+    RTI step (no restart, no multistart)."""
+    cfg = PlannerConfig(max_iterations=1)
+    planner = Planner(cfg)
+    calls = _counting(planner)
+    x = np.zeros(3)
+    from sqpnav.models import Unicycle
+
+    for _ in range(10):
+        res = planner.plan(x, [8.0, 0.5])
+        x = Unicycle().step(x, res.control, cfg.dt)
+    calls[0] = 0
+    for _ in range(5):
+        res = planner.plan(x, [8.0, 0.5])
+        assert res.start == "warm"
+        x = Unicycle().step(x, res.control, cfg.dt)
+    assert calls[0] == 5
