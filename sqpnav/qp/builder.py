@@ -131,7 +131,10 @@ class QPBuilder:
 
         # --- cost: P constant for fixed weights ----------------------------------
         self.P_pattern, p_vals = self._cost_hessian()
+        # P and the bounds are the same in every QP: shared, read-only
         self._P = self.P_pattern.csc(p_vals)
+        for arr in (self._P.data, self._P.indices, self._P.indptr):
+            arr.setflags(write=False)
 
         # --- bounds ---------------------------------------------------------------
         lb = np.full(L.n_variables, -np.inf)
@@ -139,6 +142,8 @@ class QPBuilder:
         lb[L.control_slice] = np.tile(u_lower, N)
         ub[L.control_slice] = np.tile(u_upper, N)
         lb[L.slack_slice] = 0.0
+        lb.setflags(write=False)
+        ub.setflags(write=False)
         self._lb, self._ub = lb, ub
         self._rate = np.asarray(rate_limit, dtype=np.float64)
 
@@ -236,15 +241,15 @@ class QPBuilder:
             + w.heading * N * data.heading_reference**2
         )
         return QuadraticProgram(
-            P=self._P.copy(),
+            P=self._P,
             q=q,
             A=A_mat,
             b=c.ravel(),
             C=C_mat,
             c_lower=lower,
             c_upper=upper,
-            lb=self._lb.copy(),
-            ub=self._ub.copy(),
+            lb=self._lb,
+            ub=self._ub,
             layout=L,
             constant=constant,
         )

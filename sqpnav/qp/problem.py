@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import qpsolvers
@@ -10,7 +11,7 @@ import scipy.sparse as sp
 
 from sqpnav.qp.layout import QPLayout
 
-__all__ = ["QuadraticProgram"]
+__all__ = ["QuadraticProgram", "read_only", "writeable"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -24,6 +25,9 @@ class QuadraticProgram:
     All matrices are ``scipy.sparse.csc_matrix`` with a sparsity pattern that
     depends only on the :class:`QPLayout` (explicit zeros kept), so solver
     sessions can update values in place. ``P`` is stored in full (symmetric).
+    The builder shares its constant ``P``, ``lb`` and ``ub`` between QPs as
+    read-only arrays (see :func:`read_only`); pass :func:`writeable` copies to
+    bindings that refuse read-only memory.
     ``constant`` makes ``objective(z)`` equal the planner cost of
     :class:`~sqpnav.config.CostWeights`.
     """
@@ -75,5 +79,30 @@ class QuadraticProgram:
         G = sp.vstack([self.C[up], -self.C[lo]], format="csc")
         h = np.concatenate([self.c_upper[up], -self.c_lower[lo]])
         return qpsolvers.Problem(
-            P=self.P, q=self.q, G=G, h=h, A=self.A, b=self.b, lb=self.lb, ub=self.ub
+            P=writeable(self.P),
+            q=self.q,
+            G=G,
+            h=h,
+            A=self.A,
+            b=self.b,
+            lb=writeable(self.lb),
+            ub=writeable(self.ub),
         )
+
+
+def read_only(value: Any) -> bool:
+    """Whether an array (or a sparse matrix's ``data``) is read-only.
+
+    A session may skip re-sending such an array when it is the very object of
+    the previous QP: its values cannot have changed.
+    """
+    data = value.data if sp.issparse(value) else value
+    return not data.flags.writeable
+
+
+def writeable(value: Any) -> Any:
+    """``value`` itself when writeable, else a copy (arrays and sparse matrices).
+
+    Some bindings (PIQP, ProxSuite) refuse read-only arrays.
+    """
+    return value.copy() if read_only(value) else value

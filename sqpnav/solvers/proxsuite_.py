@@ -32,7 +32,7 @@ import proxsuite
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, map_status_text
+from sqpnav.solvers.base import WarmStart, map_status_text, writeable
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import PRESETS, solver_options
@@ -100,7 +100,7 @@ class ProxsuiteBackend:
         solver.settings.verbose = False
         if warm is not None and warm.z is not None:
             solver.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
-        solver.init(qp.P, qp.q, qp.A, qp.b, C, lo, hi)
+        solver.init(writeable(qp.P), qp.q, qp.A, qp.b, C, lo, hi)
         t1 = time.perf_counter()
         try:
             if warm is not None and warm.z is not None:
@@ -231,13 +231,13 @@ class ProxsuiteSession:
                     setattr(solver.settings, key, val)
                 solver.settings.verbose = False
                 mu = self._mu(solver, use_warm)
-                solver.init(qp.P, qp.q, qp.A, qp.b, K, lo, hi, mu_eq=mu[0], mu_in=mu[1])
+                solver.init(writeable(qp.P), qp.q, qp.A, qp.b, K, lo, hi, mu_eq=mu[0], mu_in=mu[1])
                 self._solver, self._pattern = solver, pat
             else:
                 K, lo, hi = pat.stacked(qp)
                 mu = self._mu(self._solver, use_warm)
                 self._solver.update(
-                    qp.P,
+                    writeable(qp.P),
                     qp.q,
                     qp.A,
                     qp.b,
