@@ -8,13 +8,17 @@ unicycle model, the half-spaces and the cost weights, not from the matrices.
 
 from __future__ import annotations
 
+import dataclasses
+
 import cvxpy as cp
 import numpy as np
 import pytest
+import qpsolvers
 from conftest import SOLVERS, random_covariances
 
 from sqpnav import GaussianPrediction
 from sqpnav.config import CostWeights, PlannerConfig
+from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
 from sqpnav.qp import QPBuilder, QPLayout, StepData
@@ -29,6 +33,7 @@ from sqpnav.solvers import (
     WarmStart,
     make_backend,
 )
+from sqpnav.solvers.piqp_ import PiqpSession
 from sqpnav.solvers.registry import SESSION_BACKENDS
 
 U_LO = np.array([0.0, -1.5])
@@ -300,3 +305,50 @@ def test_obstacle_count_changes_do_not_rebuild():
     )
     assert planner.capacity == 8  # doubled
     assert backend.setups == 2
+
+
+def test_builder_shares_its_constant_arrays_read_only():
+    """P, lb, ub are the same in every QP of a builder: shared, and nobody can write them."""
+    b = _builder(10, 3)
+    q1 = b.build(_step_data(0, 10, 3, 3)[0])
+    q2 = b.build(_step_data(1, 10, 3, 3)[0])
+    assert q1.P is q2.P and q1.lb is q2.lb and q1.ub is q2.ub
+    for arr in (q1.P.data, q1.lb, q1.ub):
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+    assert not np.shares_memory(q1.q, q2.q) and not np.shares_memory(q1.C.data, q2.C.data)
+
+
+# HiGHS stops with status "unknown" on some of these QPs (documented in docs/bench_qp.md)
+@pytest.mark.parametrize("solver", [s for s in qpsolvers.sparse_solvers if s != "highs"])
+def test_oneshot_solvers_accept_the_builders_read_only_arrays(solver):
+    qp, _, _ = _qp(CASES[1])
+    r = make_backend(solver, "oneshot", "default").solve(qp)
+    exact = ClarabelSession("high").solve(qp)
+    assert r.status.ok, (solver, r.raw_status)
+    obj = qp.objective(exact.z)
+    assert abs(qp.objective(r.z) - obj) <= 1e-3 * (1 + abs(obj))
+
+
+def test_piqp_preconditioner_refresh_and_changed_costs_are_never_stale():
+    """The PIQP session keeps its scaling between updates, refreshes it every
+    ``refresh_every`` updates, and leaves P out of an update only when it is the
+    previous QP's read-only P: every answer equals the exact optimum."""
+    N, cap = 12, 4
+    b = _builder(N, cap)
+    qps = [b.build(_step_data(100 + i, N, 3, cap)[0]) for i in range(4)]
+    P3 = qps[0].P.copy()  # same pattern, other values, a writeable new object
+    P3.data = P3.data * 3.0
+    qps.append(dataclasses.replace(qps[1], P=P3))
+    session = PiqpSession("default", refresh_every=2)
+    ref = ClarabelSession("high")
+    for i in [0, 1, 4, 2, 4, 3, 0, 4, 1]:
+        r = session.solve(qps[i])
+        exact = ref.solve(qps[i])
+        obj = qps[i].objective(exact.z)
+        assert r.status.ok
+        assert abs(qps[i].objective(r.z) - obj) <= 1e-6 * (1 + abs(obj)), i
+        np.testing.assert_allclose(r.z, exact.z, atol=2e-3)
+    assert session.setups == 1
+    with pytest.raises(ConfigError, match="refresh_every must be >= 1, got 0"):
+        PiqpSession(refresh_every=0)

@@ -21,8 +21,9 @@ from typing import Any
 import numpy as np
 import piqp
 
+from sqpnav.errors import ConfigError
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.base import WarmStart, read_only, writeable
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options
@@ -40,6 +41,17 @@ _STATUS = {
 }
 
 
+#: settings the session sets unless ``options`` override them. Measured on the
+#: N=25, M=10 closed-loop sequence of benchmarks/bench_planner.py against PIQP
+#: at 1e-9: update + solve 0.785 → 0.69 ms median, same iterations (14) and
+#: accuracy (controls within 5e-4, objective 7e-9 relative). Tolerances below
+#: 1e-5 change nothing there: PIQP stops on its duality-gap test.
+_SESSION_DEFAULTS: dict[str, Any] = {
+    "preconditioner_reuse_on_update": True,
+    "kkt_solver": piqp.KKTSolver.sparse_ldlt_eq_cond,
+}
+
+
 def piqp_status(raw: str) -> SolveStatus:
     """Map PIQP's status name (e.g. ``"PIQP_SOLVED"``) to :class:`SolveStatus`."""
     return _STATUS.get(raw.split(".")[-1], SolveStatus.UNKNOWN)
@@ -53,7 +65,13 @@ class PiqpSession:
     preset : str
         Tolerance preset (see :mod:`sqpnav.solvers.tolerances`).
     options : dict, optional
-        ``piqp.Settings`` attributes overriding the preset.
+        ``piqp.Settings`` attributes overriding the preset and the session
+        defaults (see ``_SESSION_DEFAULTS``).
+    refresh_every : int
+        An ``update`` keeps the Ruiz scaling computed at setup
+        (``preconditioner_reuse_on_update``; ~35 µs instead of ~100 µs per
+        update at N=25, M=10); every ``refresh_every``-th update recomputes it,
+        so the scaling follows the QP values as the robot moves.
 
     Attributes
     ----------
@@ -66,11 +84,21 @@ class PiqpSession:
     #: interior point: primal/dual guesses are not used (the planner skips building them)
     uses_warm_start = False
 
-    def __init__(self, preset: str = "default", options: dict[str, Any] | None = None) -> None:
-        self.options = {**solver_options("piqp", preset), **(options or {})}
+    def __init__(
+        self,
+        preset: str = "default",
+        options: dict[str, Any] | None = None,
+        refresh_every: int = 25,
+    ) -> None:
+        self.options = {**_SESSION_DEFAULTS, **solver_options("piqp", preset), **(options or {})}
+        if int(refresh_every) < 1:
+            raise ConfigError(f"refresh_every must be >= 1, got {refresh_every!r}")
+        self.refresh_every = int(refresh_every)
         self.setups = 0
+        self._updates = 0
         self._solver: Any = None
         self._structure: QPStructure | None = None
+        self._constant: tuple[Any, ...] = ()
 
     def reset(self) -> None:
         """Drop the workspace; the next solve builds it again."""
@@ -81,27 +109,43 @@ class PiqpSession:
         """Solve ``qp``; solver failures become a status, never an exception."""
         t0 = time.perf_counter()
         try:
-            args = (qp.P, qp.q, qp.A, qp.b, qp.C, qp.c_lower, qp.c_upper, qp.lb, qp.ub)
             if self._solver is None or self._structure is None or not self._structure.matches(qp):
                 solver = piqp.SparseSolver()
                 for key, val in self.options.items():
                     setattr(solver.settings, key, val)
                 solver.settings.verbose = False
-                solver.setup(*args)
+                # PIQP's bindings need writeable arrays; the builder's shared P and
+                # bounds are read-only
+                solver.setup(*(writeable(v) for v in _data(qp)))
                 self._solver, self._structure = solver, QPStructure(qp)
+                self._constant = (qp.P, qp.lb, qp.ub)
                 self.setups += 1
             else:
-                self._solver.update(
-                    P=qp.P,
-                    c=qp.q,
-                    A=qp.A,
-                    b=qp.b,
-                    G=qp.C,
-                    h_l=qp.c_lower,
-                    h_u=qp.c_upper,
-                    x_l=qp.lb,
-                    x_u=qp.ub,
+                self._updates += 1
+                reuse = bool(self.options.get("preconditioner_reuse_on_update", False))
+                refresh = reuse and self._updates % self.refresh_every == 0
+                if refresh:
+                    self._solver.settings.preconditioner_reuse_on_update = False
+                # read-only P / bounds that are the very arrays of the last QP hold
+                # the same values: leave them out of the update
+                P, lb, ub = (
+                    None if new is old and read_only(new) else writeable(new)
+                    for new, old in zip((qp.P, qp.lb, qp.ub), self._constant, strict=True)
                 )
+                self._solver.update(
+                    P=P,
+                    c=writeable(qp.q),
+                    A=writeable(qp.A),
+                    b=writeable(qp.b),
+                    G=writeable(qp.C),
+                    h_l=writeable(qp.c_lower),
+                    h_u=writeable(qp.c_upper),
+                    x_l=lb,
+                    x_u=ub,
+                )
+                self._constant = (qp.P, qp.lb, qp.ub)
+                if refresh:
+                    self._solver.settings.preconditioner_reuse_on_update = reuse
             t1 = time.perf_counter()
             status_raw = self._solver.solve()
             t2 = time.perf_counter()
@@ -132,3 +176,8 @@ class PiqpSession:
             else None,
             raw_status=raw,
         )
+
+
+def _data(qp: QuadraticProgram) -> tuple[Any, ...]:
+    """The arguments of ``piqp.SparseSolver.setup`` for ``qp``."""
+    return (qp.P, qp.q, qp.A, qp.b, qp.C, qp.c_lower, qp.c_upper, qp.lb, qp.ub)
