@@ -68,6 +68,22 @@ class ConstraintData:
         """Number of obstacles ``M``."""
         return int(self.means.shape[0])
 
+    def stage_major(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Means (N, M, 2) and the covariance entries ``Σ_00, Σ_01, Σ_11`` (N, M), contiguous.
+
+        Computed on first use and kept (the margins run several times per step).
+        """
+        cached = self.__dict__.get("_stage_major")
+        if cached is None:
+            c = np.ascontiguousarray
+            cov = np.swapaxes(self.covariances, 0, 1)
+            cached = (
+                c(np.swapaxes(self.means, 0, 1)),
+                (c(cov[..., 0, 0]), c(cov[..., 0, 1]), c(cov[..., 1, 1])),
+            )
+            object.__setattr__(self, "_stage_major", cached)
+        return cached
+
     def subset(self, keep: np.ndarray) -> ConstraintData:
         """The obstacles selected by the boolean mask ``keep`` (M,)."""
         return ConstraintData(
@@ -135,13 +151,12 @@ def nonlinear_margins(
     M = cons.num_obstacles
     if M == 0:
         return np.zeros((*lead, n, 0))
-    mu = np.swapaxes(cons.means, 0, 1)  # (N, M, 2)
-    cov = np.swapaxes(cons.covariances, 0, 1)  # (N, M, 2, 2)
-    d = positions[..., :, None, :] - mu  # (..., N, M, 2)
-    dx, dy = d[..., 0], d[..., 1]
+    mu, (ca, cb, cc) = cons.stage_major()  # (N, M, 2), three (N, M)
+    dx = positions[..., :, None, 0] - mu[..., 0]  # (..., N, M)
+    dy = positions[..., :, None, 1] - mu[..., 1]
     dist = np.hypot(dx, dy)
     degenerate = dist < DEGENERATE_DISTANCE
-    if np.any(degenerate):
+    if degenerate.any():
         alt = x0_pos - mu  # direction from the obstacle to the robot's position
         alt_d = np.hypot(alt[..., 0], alt[..., 1])
         ok = alt_d >= DEGENERATE_DISTANCE
@@ -153,7 +168,7 @@ def nonlinear_margins(
         proj = nx * dx + ny * dy
     else:
         nx, ny, proj = dx / dist, dy / dist, dist
-    s2 = nx * nx * cov[..., 0, 0] + 2.0 * nx * ny * cov[..., 0, 1] + ny * ny * cov[..., 1, 1]
+    s2 = nx * nx * ca + 2.0 * nx * ny * cb + ny * ny * cc
     return np.asarray(proj - cons.safety_radii - cons.z * np.sqrt(np.maximum(s2, 0.0)))
 
 
@@ -181,13 +196,24 @@ def plan_cost(
     p = states[..., 1:, :2]
     flat0 = states.reshape(-1, *states.shape[-2:])[0, 0]
     th_ref = heading_reference(flat0, goal)
-    J = weights.position * np.sum((p - reference) ** 2, axis=(-1, -2))
-    J = J + weights.terminal * np.sum((p[..., -1, :] - goal) ** 2, axis=-1)
-    J = J + np.sum(np.asarray(weights.control) * controls**2, axis=(-1, -2))
-    prev = np.broadcast_to(previous_control, (*controls.shape[:-2], 1, 2))
-    du = np.diff(np.concatenate([prev, controls], axis=-2), axis=-2)
-    J = J + weights.heading * np.sum((states[..., 1:, 2] - th_ref) ** 2, axis=-1)
-    return np.asarray(J + np.sum(np.asarray(weights.rate) * du**2, axis=(-1, -2)))
+    wc, wr = weights.control, weights.rate
+    e = p - reference
+    eN = p[..., -1, :] - goal
+    dv = np.diff(controls[..., 0], axis=-1)
+    dw = np.diff(controls[..., 1], axis=-1)
+    v0 = controls[..., 0, 0] - previous_control[0]
+    w0 = controls[..., 0, 1] - previous_control[1]
+    eh = states[..., 1:, 2] - th_ref
+    J = (
+        weights.position * (e * e).sum(axis=(-1, -2))
+        + weights.terminal * (eN * eN).sum(axis=-1)
+        + wc[0] * (controls[..., 0] ** 2).sum(axis=-1)
+        + wc[1] * (controls[..., 1] ** 2).sum(axis=-1)
+        + wr[0] * ((dv * dv).sum(axis=-1) + v0 * v0)
+        + wr[1] * ((dw * dw).sum(axis=-1) + w0 * w0)
+        + weights.heading * (eh * eh).sum(axis=-1)
+    )
+    return np.asarray(J)
 
 
 def merit(

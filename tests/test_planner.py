@@ -342,3 +342,45 @@ def test_a_moving_warm_start_costs_one_qp_per_rti_step():
         assert res.start == "warm"
         x = Unicycle().step(x, res.control, cfg.dt)
     assert calls[0] == 5
+
+
+def test_plan_cost_equals_the_qp_objective_at_the_nominal_rollout(rng):
+    """The QP linearized at (X̄, Ū) is exact there: with zero slack its objective is
+    the planner cost of the rollout, batched or not."""
+    from sqpnav.sqp import heading_reference, plan_cost
+
+    cfg = PlannerConfig(horizon=12)
+    planner = Planner(cfg)
+    planner.plan(np.zeros(3), [5.0, 1.0])  # builds the QP builder
+    b = planner._builder
+    from sqpnav.models import Unicycle
+    from sqpnav.qp import StepData
+
+    costs = []
+    U_all = np.column_stack([rng.uniform(0, 1.2, (3, 12)).T, rng.uniform(-1, 1, (3, 12)).T])
+    U_all = U_all.reshape(12, 2, 3).transpose(2, 0, 1)
+    for U in U_all:
+        x0 = np.array([0.3, -0.2, rng.uniform(-3, 3)])
+        goal, u_prev = rng.uniform(-5, 5, 2), rng.uniform(-0.5, 0.5, 2)
+        ref = rng.uniform(-3, 3, (12, 2))
+        X = Unicycle().rollout(x0, U, cfg.dt)
+        data = StepData(
+            x0,
+            X,
+            U,
+            np.zeros((12, 0, 2)),
+            np.zeros((12, 0)),
+            ref,
+            goal,
+            u_prev,
+            heading_reference(x0, goal),
+        )
+        qp = b.build(data)
+        z = qp.layout.join(X[1:], U, np.zeros((12, qp.layout.capacity)))
+        J = float(plan_cost(X, U, ref, goal, u_prev, cfg.weights))
+        assert abs(qp.objective(z) - J) <= 1e-9 * (1 + abs(J))
+        costs.append(J)
+        # batched: a stack of the same rollout gives the same cost per entry
+        Jb = plan_cost(np.stack([X, X]), np.stack([U, U]), ref, goal, u_prev, cfg.weights)
+        np.testing.assert_allclose(Jb, [J, J], rtol=1e-12)
+    assert len(set(np.round(costs, 6))) == 3
