@@ -2,7 +2,8 @@
 
 Run::
 
-    /work/venv/bin/python benchmarks/bench_planner.py [--preset default] [--json out.json]
+    python benchmarks/bench_planner.py [--solver piqp|osqp|clarabel|proxqp] [--preset default]
+        [--steps 60] [--scaling-steps 5] [--repeats 3] [--json out.json]
 
 All figures are medians over closed-loop steps of a seeded crossing crowd
 (``M`` people, the robot driving to a goal 7 m ahead). "solver" is the time
@@ -63,9 +64,10 @@ def closed_loop(
     ped = crowd(M)
     x = np.zeros(3)
     model = Unicycle()
-    total, solver_ms, n_qp = [], [], []
+    total, solver_ms, n_qp, n_it = [], [], [], []
     for _ in range(steps):
         step_solver.clear()
+        first = len(iters)
         t0 = time.perf_counter()
         pred = GaussianPrediction.constant_velocity(
             ped, [P0] * M, [0.3] * M, N, DT, q_pos=0.05, q_vel=0.05
@@ -74,6 +76,7 @@ def closed_loop(
         total.append((time.perf_counter() - t0) * 1e3)
         solver_ms.append(sum(step_solver))
         n_qp.append(len(step_solver))
+        n_it.append(sum(c[2] for c in iters[first:]))
         x = model.step(x, r.control, DT)
         ped[:, :2] += DT * ped[:, 2:]
     tot, sol = np.array(total), np.array(solver_ms)
@@ -85,8 +88,21 @@ def closed_loop(
         "overhead_ratio": float(np.median(tot / np.maximum(sol, 1e-9))),
         "qps_per_step": float(np.median(n_qp)),
         "solver_ms_per_qp": float(np.median(sol / np.maximum(np.array(n_qp), 1))),
+        "iterations_per_qp": float(np.median(np.array(n_it) / np.maximum(np.array(n_qp), 1))),
+        "solver_ms_per_iteration": float(np.median(sol / np.maximum(np.array(n_it), 1))),
         "calls": iters,
     }
+
+
+def median_run(
+    N: int, M: int, steps: int, max_iterations: int, preset: str, solver: str, repeats: int
+) -> dict:
+    """:func:`closed_loop` ``repeats`` times; the run with the median plan time (all kept)."""
+    runs = [closed_loop(N, M, steps, max_iterations, preset, solver) for _ in range(repeats)]
+    runs.sort(key=lambda r: r["plan_ms"])
+    out = runs[len(runs) // 2]
+    out["plan_ms_runs"] = [r["plan_ms"] for r in runs]
+    return out
 
 
 def warm_vs_cold(calls: list[tuple], preset: str) -> dict:
@@ -126,14 +142,23 @@ def sampling_time(N: int, M: int, steps: int) -> tuple[float, str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--preset", default="default", choices=("low", "default", "high"))
-    ap.add_argument("--solver", default="osqp")
+    ap.add_argument(
+        "--solver", default=PlannerConfig().solver, help="planner solver (default: the planner's)"
+    )
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--scaling-steps", type=int, default=8)
+    ap.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="closed-loop runs of the RTI and SQP measurements; the run with the median "
+        "plan time is reported (this VM has noisy neighbours)",
+    )
     ap.add_argument("--json", dest="json_path")
     args = ap.parse_args()
 
-    rti = closed_loop(25, 10, args.steps, 1, args.preset, args.solver)
-    sqp = closed_loop(25, 10, args.steps, 10, args.preset, args.solver)
+    rti = median_run(25, 10, args.steps, 1, args.preset, args.solver, args.repeats)
+    sqp = median_run(25, 10, args.steps, 10, args.preset, args.solver, args.repeats)
     wc = warm_vs_cold(sqp["calls"], args.preset)
     samp_ms, samp_impl = sampling_time(25, 10, min(args.steps, 20))
     rows = []
@@ -149,15 +174,20 @@ def main() -> int:
     exponent_solver = float(np.polyfit(x, ys, 1)[0])
     yq = np.log([r["solver_ms_per_qp"] for r in rows])
     exponent_per_qp = float(np.polyfit(x, yq, 1)[0])
+    yi = np.log([r["solver_ms_per_iteration"] for r in rows])
+    exponent_per_iteration = float(np.polyfit(x, yi, 1)[0])
 
     print(f"solver {args.solver}, preset {args.preset}, N=25 M=10, {args.steps} closed-loop steps")
     print(
-        f"RTI step (max_iterations=1): plan {rti['plan_ms']:.3f} ms median, solver "
+        f"RTI step (max_iterations=1): plan {rti['plan_ms']:.3f} ms median "
+        f"(runs: {', '.join(f'{v:.3f}' for v in rti['plan_ms_runs'])}), solver "
         f"{rti['solver_ms']:.3f} ms, plan/solver {rti['overhead_ratio']:.2f} "
         f"({rti['qps_per_step']:.0f} QP/step)"
     )
     print(
-        f"converged SQP plan: {sqp['plan_ms']:.3f} ms median, solver {sqp['solver_ms']:.3f} ms, "
+        f"converged SQP plan: {sqp['plan_ms']:.3f} ms median "
+        f"(runs: {', '.join(f'{v:.3f}' for v in sqp['plan_ms_runs'])}), solver "
+        f"{sqp['solver_ms']:.3f} ms, "
         f"plan/solver {sqp['overhead_ratio']:.2f} ({sqp['qps_per_step']:.0f} QP/step)"
     )
     print(
@@ -169,17 +199,22 @@ def main() -> int:
         f"ratio sampling / RTI = {samp_ms / rti['plan_ms']:.2f}, "
         f"sampling / SQP = {samp_ms / sqp['plan_ms']:.2f}"
     )
-    print("\n  N   M    N·M   RTI plan [ms]  solver [ms]  plan/solver  QPs/step  ms/QP")
+    print(
+        "\n  N   M    N·M   RTI plan [ms]  solver [ms]  plan/solver  QPs/step  ms/QP  "
+        "iter/QP  ms/iter"
+    )
     for r in rows:
         print(
             f"{r['N']:3d} {r['M']:3d} {r['N'] * r['M']:6d} {r['plan_ms']:14.3f} "
             f"{r['solver_ms']:12.3f} {r['overhead_ratio']:12.2f} {r['qps_per_step']:9.0f} "
-            f"{r['solver_ms_per_qp']:6.3f}"
+            f"{r['solver_ms_per_qp']:6.3f} {r['iterations_per_qp']:8.1f} "
+            f"{r['solver_ms_per_iteration']:8.4f}"
         )
     print(
         f"fitted exponent of RTI time vs N·M: {exponent:.2f} (solver alone: {exponent_solver:.2f}, "
-        f"solver per QP: {exponent_per_qp:.2f}; a step with a violated plan also solves the "
-        "multistart QPs)"
+        f"solver per QP: {exponent_per_qp:.2f}, solver per iteration: "
+        f"{exponent_per_iteration:.2f}; a step with a violated plan also solves the "
+        "multistart QPs, and longer horizons take more solver iterations)"
     )
     if args.json_path:
         rti.pop("calls")
@@ -196,6 +231,7 @@ def main() -> int:
             "exponent": exponent,
             "exponent_solver": exponent_solver,
             "exponent_per_qp": exponent_per_qp,
+            "exponent_per_iteration": exponent_per_iteration,
         }
         with open(args.json_path, "w") as fh:
             json.dump(doc, fh, indent=1)
