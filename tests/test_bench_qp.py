@@ -134,9 +134,10 @@ def test_json_schema_and_resume(tmp_path, monkeypatch):
     assert doc["summary"] and all(sneed <= set(s) for s in doc["summary"])
     assert {r["solver"] for r in doc["results"]} == {"osqp", "clarabel"}
     assert all(r["success"] for r in doc["results"])
-    assert (tmp_path / "p.png").stat().st_size > 0 and "| solver |" in (
-        tmp_path / "r.md"
-    ).read_text()
+    report = (tmp_path / "r.md").read_text()
+    assert (tmp_path / "p.png").stat().st_size > 0 and "| solver |" in report
+    # the report names the command that produced it
+    assert "Command: `sqpnav bench qp --quick --problems step-N10" in report
 
     # resume: nothing is solved again unless --rerun
     calls = []
@@ -198,3 +199,14 @@ def test_run_benchmark_reuses_previous_references():
 
 def test_load_missing_file(tmp_path):
     assert load_results(tmp_path / "nope.json") == {}
+
+
+def test_report_names_the_command_from_the_sqpnav_entry_point(tmp_path):
+    from sqpnav.cli import main
+
+    report = tmp_path / "r.md"
+    argv = ["bench", "qp", "--quick", "--problems", "step-N10-M5", "--solver", "piqp"]
+    assert main([*argv, "--report", str(report), "--no-cross-check"]) == 0
+    assert f"Command: `sqpnav {' '.join(argv)} --report {report} --no-cross-check`" in (
+        report.read_text()
+    )

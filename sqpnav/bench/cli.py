@@ -98,7 +98,7 @@ def run_qp(args: argparse.Namespace) -> int:
 
     console.print(rich_table(doc["summary"]))
     console.print(f"{len(doc['results'])} rows in {time.perf_counter() - t0:.1f} s")
-    command = "sqpnav bench " + " ".join(shlex.quote(a) for a in getattr(args, "argv", []))
+    command = "sqpnav " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["bench", "qp"]))
     if args.json_path:
         save_results(doc, args.json_path)
     if args.csv_path:
@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     register_qp(sub)
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
-    args.argv = argv
+    args.argv = ["bench", *argv]
     return int(args.func(args))
 
 
