@@ -31,7 +31,7 @@ from sqpnav.config import CostWeights, SQPSettings
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.qp.builder import QPBuilder, StepData
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.risk.chance import DEGENERATE_DISTANCE, linearize_chance_constraints
+from sqpnav.risk.chance import stage_directions
 from sqpnav.solvers.base import SolverBackend, WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
 
@@ -83,6 +83,20 @@ class ConstraintData:
             )
             object.__setattr__(self, "_stage_major", cached)
         return cached
+
+    def halfspaces(
+        self, positions: np.ndarray, x0_pos: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Normals (N, M, 2) and offsets (N, M) of the chance rows linearized at positions (N, 2).
+
+        The same half-spaces as :func:`~sqpnav.risk.chance.linearize_chance_constraints`
+        with ``fallback_positions = x0_pos`` at every stage, from the cached
+        stage-major arrays.
+        """
+        mu, cov = self.stage_major()
+        nx, ny, spread, _, _ = stage_directions(positions, mu, cov, x0_pos)
+        offsets = nx * mu[..., 0] + ny * mu[..., 1] + self.safety_radii + self.z * spread
+        return np.stack([nx, ny], axis=-1), offsets
 
     def subset(self, keep: np.ndarray) -> ConstraintData:
         """The obstacles selected by the boolean mask ``keep`` (M,)."""
@@ -151,25 +165,9 @@ def nonlinear_margins(
     M = cons.num_obstacles
     if M == 0:
         return np.zeros((*lead, n, 0))
-    mu, (ca, cb, cc) = cons.stage_major()  # (N, M, 2), three (N, M)
-    dx = positions[..., :, None, 0] - mu[..., 0]  # (..., N, M)
-    dy = positions[..., :, None, 1] - mu[..., 1]
-    dist = np.hypot(dx, dy)
-    degenerate = dist < DEGENERATE_DISTANCE
-    if degenerate.any():
-        alt = x0_pos - mu  # direction from the obstacle to the robot's position
-        alt_d = np.hypot(alt[..., 0], alt[..., 1])
-        ok = alt_d >= DEGENERATE_DISTANCE
-        ux = np.where(ok, alt[..., 0] / np.where(ok, alt_d, 1.0), 1.0)
-        uy = np.where(ok, alt[..., 1] / np.where(ok, alt_d, 1.0), 0.0)
-        safe = np.where(degenerate, 1.0, dist)
-        nx = np.where(degenerate, np.broadcast_to(ux, dist.shape), dx / safe)
-        ny = np.where(degenerate, np.broadcast_to(uy, dist.shape), dy / safe)
-        proj = nx * dx + ny * dy
-    else:
-        nx, ny, proj = dx / dist, dy / dist, dist
-    s2 = nx * nx * ca + 2.0 * nx * ny * cb + ny * ny * cc
-    return np.asarray(proj - cons.safety_radii - cons.z * np.sqrt(np.maximum(s2, 0.0)))
+    mu, cov = cons.stage_major()  # (N, M, 2), three (N, M)
+    _, _, spread, proj, _ = stage_directions(positions, mu, cov, x0_pos)
+    return np.asarray(proj - cons.safety_radii - cons.z * spread)
 
 
 def heading_reference(x0: np.ndarray, goal: np.ndarray) -> float:
@@ -277,22 +275,15 @@ def run_sqp(
     it = 0
     for it in range(1, max_iterations + 1):
         t0 = time.perf_counter()
-        hs = linearize_chance_constraints(
-            X[1:, :2],
-            cons.means,
-            cons.covariances,
-            cons.safety_radii,
-            cons.z,
-            fallback_positions=np.broadcast_to(x0[:2], (X.shape[0] - 1, 2)),
-        )
+        normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
         t1 = time.perf_counter()
         qp = builder.build(
             StepData(
                 x0,
                 X,
                 U,
-                hs.normals,
-                hs.offsets + settings.constraint_backoff,
+                normals,
+                offsets + settings.constraint_backoff,
                 reference,
                 goal,
                 previous_control,

@@ -227,6 +227,19 @@ def test_nonlinear_margins_equal_halfspace_through_the_point(rng):
         )
         want = np.einsum("kja,ka->kj", hs.normals, pos[b]) - hs.offsets
         np.testing.assert_allclose(got[b], want, atol=1e-12)
+        normals, offsets = cons.halfspaces(pos[b], x0)  # the planner's cached path
+        np.testing.assert_allclose(normals, hs.normals, atol=1e-15)
+        np.testing.assert_allclose(offsets, hs.offsets, atol=1e-12)
+    # closed forms, independent of the shared direction code
+    d = pos[1, 4] - means[2, 4]
+    n = d / np.linalg.norm(d)
+    hand = np.linalg.norm(d) - cons.safety_radii[2] - cons.z[4, 2] * np.sqrt(n @ covs[2, 4] @ n)
+    assert got[1, 4, 2] == pytest.approx(hand, abs=1e-12)
+    u = (x0 - means[1, 2]) / np.linalg.norm(x0 - means[1, 2])  # degenerate: toward x0
+    normals, _ = cons.halfspaces(pos[0], x0)
+    np.testing.assert_allclose(normals[2, 1], u, atol=1e-12)
+    s = np.sqrt(u @ covs[1, 2] @ u)
+    assert got[0, 2, 1] == pytest.approx(-cons.safety_radii[1] - cons.z[2, 1] * s, abs=1e-12)
 
 
 def test_rti_takes_the_full_qp_step():

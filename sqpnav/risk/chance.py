@@ -22,7 +22,7 @@ from scipy.special import ndtri
 from sqpnav._validation import FloatArray
 from sqpnav.errors import ConfigError
 
-__all__ = ["Halfspaces", "linearize_chance_constraints", "z_value"]
+__all__ = ["Halfspaces", "linearize_chance_constraints", "stage_directions", "z_value"]
 
 #: below this nominal distance [m] the direction p̄ − μ is treated as undefined
 DEGENERATE_DISTANCE = 1e-6
@@ -94,31 +94,69 @@ def linearize_chance_constraints(
         If that is degenerate too, ``n = (1, 0)``. Any unit ``n`` keeps the
         guarantee, so the rule only affects optimality, never safety.
     """
-    d = nominal_positions[None, :, :] - means  # (M, N, 2)
-    dist = np.linalg.norm(d, axis=-1)
-    degenerate = dist < DEGENERATE_DISTANCE
-    if np.any(degenerate):
-        alt = (
-            np.broadcast_to(fallback_positions[None], d.shape) - means
-            if fallback_positions is not None
-            else np.zeros_like(d)
-        )
-        alt_dist = np.linalg.norm(alt, axis=-1)
-        alt_ok = alt_dist >= DEGENERATE_DISTANCE
-        unit_x = np.zeros_like(d)
-        unit_x[..., 0] = 1.0
-        alt_unit = np.where(
-            alt_ok[..., None], alt / np.where(alt_ok, alt_dist, 1.0)[..., None], unit_x
-        )
-        d = np.where(degenerate[..., None], alt_unit, d)
-        dist = np.where(degenerate, 1.0, dist)
-    n = d / dist[..., None]  # (M, N, 2)
-    s2 = np.einsum("mka,mkab,mkb->mk", n, covariances, n)
-    s = np.sqrt(np.clip(s2, 0.0, None))
-    offsets = np.einsum("mka,mka->mk", n, means) + safety_radii[:, None] + z.T * s
-    return Halfspaces(
-        normals=np.ascontiguousarray(np.swapaxes(n, 0, 1)),
-        spreads=np.ascontiguousarray(s.T),
-        offsets=np.ascontiguousarray(offsets.T),
-        degenerate=np.ascontiguousarray(degenerate.T),
+    mu = np.swapaxes(means, 0, 1)  # (N, M, 2)
+    cov = np.swapaxes(covariances, 0, 1)
+    fb = None if fallback_positions is None else np.asarray(fallback_positions)[:, None, :]
+    nx, ny, s, _, degenerate = stage_directions(
+        nominal_positions, mu, (cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1]), fb
     )
+    return Halfspaces(
+        normals=np.stack([nx, ny], axis=-1),
+        spreads=s,
+        offsets=nx * mu[..., 0] + ny * mu[..., 1] + safety_radii + z * s,
+        degenerate=degenerate,
+    )
+
+
+def stage_directions(
+    positions: FloatArray,
+    mu: FloatArray,
+    cov_entries: tuple[FloatArray, FloatArray, FloatArray],
+    fallback: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, np.ndarray]:
+    """Directions, spreads and projections of positions on stage-major obstacles.
+
+    The one place the direction rule lives; the planner's margins and the
+    linearization both call it.
+
+    Parameters
+    ----------
+    positions : (..., N, 2)
+        Robot positions [m] (leading batch axes allowed).
+    mu : (N, M, 2)
+        Obstacle means [m], stage-major.
+    cov_entries : three (N, M)
+        ``Σ_00, Σ_01, Σ_11`` [m²].
+    fallback : broadcastable to (N, M, 2), optional
+        Where a position is within :data:`DEGENERATE_DISTANCE` of a mean, the
+        direction is taken from the mean toward this point; if that is
+        degenerate too (or ``None``), ``n = (1, 0)``.
+
+    Returns
+    -------
+    nx, ny, s, proj, degenerate : (..., N, M)
+        Unit direction ``n``, ``s = sqrt(nᵀΣn)`` [m], ``nᵀ(p − μ)`` [m] and
+        where the fallback rule was used.
+    """
+    dx = positions[..., :, None, 0] - mu[..., 0]  # (..., N, M)
+    dy = positions[..., :, None, 1] - mu[..., 1]
+    dist = np.hypot(dx, dy)
+    degenerate = dist < DEGENERATE_DISTANCE
+    if degenerate.any():
+        if fallback is None:
+            ux, uy = np.ones(mu.shape[:-1]), np.zeros(mu.shape[:-1])
+        else:
+            alt = fallback - mu  # from the obstacle toward the fallback point
+            alt_d = np.hypot(alt[..., 0], alt[..., 1])
+            ok = alt_d >= DEGENERATE_DISTANCE
+            ux = np.where(ok, alt[..., 0] / np.where(ok, alt_d, 1.0), 1.0)
+            uy = np.where(ok, alt[..., 1] / np.where(ok, alt_d, 1.0), 0.0)
+        safe = np.where(degenerate, 1.0, dist)
+        nx = np.where(degenerate, np.broadcast_to(ux, dist.shape), dx / safe)
+        ny = np.where(degenerate, np.broadcast_to(uy, dist.shape), dy / safe)
+        proj = nx * dx + ny * dy
+    else:
+        nx, ny, proj = dx / dist, dy / dist, dist
+    ca, cb, cc = cov_entries
+    s2 = nx * nx * ca + 2.0 * nx * ny * cb + ny * ny * cc
+    return nx, ny, np.sqrt(np.maximum(s2, 0.0)), proj, degenerate
