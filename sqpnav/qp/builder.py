@@ -83,7 +83,7 @@ class QPBuilder:
         self.layout = L = layout
         self.model = model
         self.dt = dt
-        self.weights = weights
+        self.weights = w = weights
         N, nx, nu, Mc = L.horizon, L.nx, L.nu, L.capacity
         self._a_pat = np.array(model.a_pattern(), dtype=np.int64).reshape(-1, 2)
         self._b_pat = np.array(model.b_pattern(), dtype=np.int64).reshape(-1, 2)
@@ -147,6 +147,22 @@ class QPBuilder:
         self._lb, self._ub = lb, ub
         self._rate = np.asarray(rate_limit, dtype=np.float64)
 
+        # --- per-build templates: constant values in CSC order, where the rest goes
+        pos = self.A_pattern.position
+        self._a_data = np.zeros(self.A_pattern.nnz)
+        self._a_data[pos[: self._n_id]] = 1.0
+        self._a_pos = pos[self._n_id : self._n_id + self._n_a]  # −A_k entries, k = 1..N−1
+        self._b_pos = pos[self._n_id + self._n_a :]  # −B_k entries, k = 0..N−1
+        self._c_data = self.C_pattern.data(c_vals)  # slack and rate coefficients; normals 0
+        self._c_pos = self.C_pattern.position[: 2 * self._n_ch].reshape(2, N, Mc)
+        n_r = nu * N if L.rate_rows else 0
+        self._lower = np.concatenate([np.zeros(N * Mc), -np.tile(self._rate, N)[:n_r]])
+        self._upper = np.concatenate([np.full(N * Mc, np.inf), np.tile(self._rate, N)[:n_r]])
+        q = np.zeros(L.n_variables)
+        q[L.slack_slice] = w.slack_linear
+        self._q = q
+        self._rate_w = np.asarray(w.rate, dtype=np.float64)
+
     def _cost_hessian(self) -> tuple[SparsePattern, np.ndarray]:
         L, w = self.layout, self.weights
         N, nu = L.horizon, L.nu
@@ -193,51 +209,47 @@ class QPBuilder:
         No Python loop over stages or obstacles: values are written with numpy.
         """
         L, w = self.layout, self.weights
-        N, nx, nu, Mc = L.horizon, L.nx, L.nu, L.capacity
+        N, nx, nu = L.horizon, L.nx, L.nu
         xb, ub_, x0 = data.nominal_states, data.nominal_controls, data.x0
         A, B = self.model.jacobians(xb[:-1], ub_, self.dt)  # (N, nx, nx), (N, nx, nu)
         f = self.model.step(xb[:-1], ub_, self.dt)  # (N, nx)
         c = f - np.einsum("kab,kb->ka", A, xb[:-1]) - np.einsum("kab,kb->ka", B, ub_)
         c[0] += A[0] @ x0
-        a_vals = np.concatenate(
-            [
-                np.ones(self._n_id),
-                -A[1:, self._a_pat[:, 0], self._a_pat[:, 1]].ravel(),
-                -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel(),
-            ]
+        a_data = self._a_data.copy()
+        a_data[self._a_pos] = -A[1:, self._a_pat[:, 0], self._a_pat[:, 1]].ravel()
+        a_data[self._b_pos] = -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel()
+        A_mat = sp.csc_matrix(
+            (a_data, self.A_pattern.indices, self.A_pattern.indptr), shape=self.A_pattern.shape
         )
-        A_mat = self.A_pattern.csc(a_vals)
 
         M = data.normals.shape[1]
-        normals = np.zeros((N, Mc, 2))
-        normals[:, :M] = data.normals
-        c_vals = self._c_vals.copy()
-        c_vals[: self._n_ch] = normals[..., 0].ravel()
-        c_vals[self._n_ch : 2 * self._n_ch] = normals[..., 1].ravel()
-        C_mat = self.C_pattern.csc(c_vals)
-        lower = np.zeros(N * Mc)
-        lower.reshape(N, Mc)[:, :M] = data.offsets
-        upper = np.full(N * Mc, np.inf)
-        if L.rate_rows:
-            r = np.tile(self._rate, N)
-            shift = np.zeros(N * nu)
-            shift[:nu] = data.previous_control
-            lower = np.concatenate([lower, shift - r])
-            upper = np.concatenate([upper, shift + r])
+        c_data = self._c_data.copy()  # padded slots keep zero normals
+        c_data[self._c_pos[0, :, :M]] = data.normals[..., 0]
+        c_data[self._c_pos[1, :, :M]] = data.normals[..., 1]
+        C_mat = sp.csc_matrix(
+            (c_data, self.C_pattern.indices, self.C_pattern.indptr), shape=self.C_pattern.shape
+        )
+        lower = self._lower.copy()
+        lower[: self._n_ch].reshape(N, L.capacity)[:, :M] = data.offsets
+        upper = self._upper.copy()
+        if L.rate_rows:  # |u_0 − u_{−1}| ≤ rate
+            lower[self._n_ch : self._n_ch + nu] += data.previous_control
+            upper[self._n_ch : self._n_ch + nu] += data.previous_control
 
-        q = np.zeros(L.n_variables)
+        q = self._q.copy()
         ref = data.reference
         qx = q[L.state_slice].reshape(N, nx)
-        qx[:, :2] = -2.0 * w.position * ref
-        qx[-1, :2] += -2.0 * w.terminal * data.goal
+        qx[:, :2] = (-2.0 * w.position) * ref
+        qx[-1, :2] -= (2.0 * w.terminal) * data.goal
         qx[:, 2] = -2.0 * w.heading * data.heading_reference
-        rate = np.asarray(w.rate)
-        q[L.control_slice][:nu] = -2.0 * rate * data.previous_control
-        q[L.slack_slice] = w.slack_linear
-        constant = float(
-            w.position * np.sum(ref**2)
-            + w.terminal * np.sum(data.goal**2)
-            + np.sum(rate * data.previous_control**2)
+        u_prev = data.previous_control
+        cs = L.control_slice.start
+        q[cs : cs + nu] = -2.0 * self._rate_w * u_prev  # rate term of u_0 − u_{−1}
+        g = data.goal
+        constant = (
+            w.position * float((ref * ref).sum())
+            + w.terminal * float(g @ g)
+            + float(self._rate_w @ (u_prev * u_prev))
             + w.heading * N * data.heading_reference**2
         )
         return QuadraticProgram(
