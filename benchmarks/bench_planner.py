@@ -29,12 +29,21 @@ DT = 0.1
 P0 = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
 
 
-def crowd(M: int, seed: int = 0) -> np.ndarray:
-    """Initial CV states (M, 4) of a crowd crossing the robot's way [m, m/s]."""
+#: people per m² of the default crowd box (10 people in 4.5 m × 5 m)
+BOX_DENSITY = 10 / 22.5
+
+
+def crowd(M: int, seed: int = 0, density: float | None = None) -> np.ndarray:
+    """Initial CV states (M, 4) of a crowd crossing the robot's way [m, m/s].
+
+    ``density=None``: the fixed box x ∈ [1.5, 6], y ∈ [−2.5, 2.5] (denser with
+    ``M``); else the box grows along x to hold ``M`` people at ``density`` [1/m²].
+    """
     rng = np.random.default_rng(seed)
+    x_hi = 6.0 if density is None else 1.5 + M / density / 5.0
     return np.column_stack(
         [
-            rng.uniform(1.5, 6.0, M),
+            rng.uniform(1.5, x_hi, M),
             rng.uniform(-2.5, 2.5, M),
             rng.normal(0.0, 0.3, M),
             rng.choice([-1.0, 1.0], M) * rng.uniform(0.3, 0.8, M),
@@ -43,11 +52,23 @@ def crowd(M: int, seed: int = 0) -> np.ndarray:
 
 
 def closed_loop(
-    N: int, M: int, steps: int, max_iterations: int, preset: str, solver: str = "osqp"
+    N: int,
+    M: int,
+    steps: int,
+    max_iterations: int,
+    preset: str,
+    solver: str = "piqp",
+    density: float | None = None,
+    prune: bool = True,
 ) -> dict:
     """Per-step wall time of ``Planner.plan`` (prediction included) and its solver time."""
     cfg = PlannerConfig(
-        solver=solver, horizon=N, max_iterations=max_iterations, tolerance=preset, max_obstacles=M
+        solver=solver,
+        horizon=N,
+        max_iterations=max_iterations,
+        tolerance=preset,
+        max_obstacles=M,
+        prune_unreachable=prune,
     )
     planner = Planner(cfg)
     solve = planner.backend.solve
@@ -61,7 +82,7 @@ def closed_loop(
         return r
 
     planner.backend.solve = timed  # type: ignore[method-assign]
-    ped = crowd(M)
+    ped = crowd(M, density=density)
     x = np.zeros(3)
     model = Unicycle()
     total, solver_ms, n_qp, n_it = [], [], [], []
@@ -103,6 +124,50 @@ def median_run(
     out = runs[len(runs) // 2]
     out["plan_ms_runs"] = [r["plan_ms"] for r in runs]
     return out
+
+
+def scaling_table(steps: int, preset: str, solver: str, density: float | None, prune: bool) -> dict:
+    """RTI closed loops for (N, M) ∈ {25, 50, 100} × {5, 10, 20, 40} and fitted exponents."""
+    rows = []
+    for N in (25, 50, 100):
+        for M in (5, 10, 20, 40):
+            r = closed_loop(N, M, steps, 1, preset, solver, density, prune)
+            r.pop("calls")
+            rows.append(r)
+    x = np.log([r["N"] * r["M"] for r in rows])
+
+    def fit(key: str) -> float:
+        return float(np.polyfit(x, np.log([r[key] for r in rows]), 1)[0])
+
+    return {
+        "rows": rows,
+        "exponent": fit("plan_ms"),
+        "exponent_solver": fit("solver_ms"),
+        "exponent_per_qp": fit("solver_ms_per_qp"),
+        "exponent_per_iteration": fit("solver_ms_per_iteration"),
+    }
+
+
+def print_table(table: dict, title: str) -> None:
+    """The scaling rows and exponents of :func:`scaling_table`."""
+    print(f"\nscaling, {title}")
+    print(
+        "  N   M    N·M   RTI plan [ms]  solver [ms]  plan/solver  QPs/step  ms/QP  "
+        "iter/QP  ms/iter"
+    )
+    for r in table["rows"]:
+        print(
+            f"{r['N']:3d} {r['M']:3d} {r['N'] * r['M']:6d} {r['plan_ms']:14.3f} "
+            f"{r['solver_ms']:12.3f} {r['overhead_ratio']:12.2f} {r['qps_per_step']:9.0f} "
+            f"{r['solver_ms_per_qp']:6.3f} {r['iterations_per_qp']:8.1f} "
+            f"{r['solver_ms_per_iteration']:8.4f}"
+        )
+    print(
+        f"fitted exponent of RTI time vs N·M: {table['exponent']:.2f} (solver alone: "
+        f"{table['exponent_solver']:.2f}, solver per QP: {table['exponent_per_qp']:.2f}, "
+        f"solver per iteration: {table['exponent_per_iteration']:.2f}; a step with a "
+        "violated plan also solves the multistart QPs)"
+    )
 
 
 def warm_vs_cold(calls: list[tuple], preset: str) -> dict:
@@ -161,21 +226,12 @@ def main() -> int:
     sqp = median_run(25, 10, args.steps, 10, args.preset, args.solver, args.repeats)
     wc = warm_vs_cold(sqp["calls"], args.preset)
     samp_ms, samp_impl = sampling_time(25, 10, min(args.steps, 20))
-    rows = []
-    for N in (25, 50, 100):
-        for M in (5, 10, 20, 40):
-            r = closed_loop(N, M, args.scaling_steps, 1, args.preset, args.solver)
-            r.pop("calls")
-            rows.append(r)
-    x = np.log([r["N"] * r["M"] for r in rows])
-    y = np.log([r["plan_ms"] for r in rows])
-    ys = np.log([r["solver_ms"] for r in rows])
-    exponent = float(np.polyfit(x, y, 1)[0])
-    exponent_solver = float(np.polyfit(x, ys, 1)[0])
-    yq = np.log([r["solver_ms_per_qp"] for r in rows])
-    exponent_per_qp = float(np.polyfit(x, yq, 1)[0])
-    yi = np.log([r["solver_ms_per_iteration"] for r in rows])
-    exponent_per_iteration = float(np.polyfit(x, yi, 1)[0])
+    tables = {
+        "box": scaling_table(args.scaling_steps, args.preset, args.solver, None, True),
+        "constant_density": scaling_table(
+            args.scaling_steps, args.preset, args.solver, BOX_DENSITY, False
+        ),
+    }
 
     print(f"solver {args.solver}, preset {args.preset}, N=25 M=10, {args.steps} closed-loop steps")
     print(
@@ -199,22 +255,14 @@ def main() -> int:
         f"ratio sampling / RTI = {samp_ms / rti['plan_ms']:.2f}, "
         f"sampling / SQP = {samp_ms / sqp['plan_ms']:.2f}"
     )
-    print(
-        "\n  N   M    N·M   RTI plan [ms]  solver [ms]  plan/solver  QPs/step  ms/QP  "
-        "iter/QP  ms/iter"
+    print_table(
+        tables["box"],
+        "fixed 4.5 m x 5 m crowd box (denser with M), pruning on: the planner as used",
     )
-    for r in rows:
-        print(
-            f"{r['N']:3d} {r['M']:3d} {r['N'] * r['M']:6d} {r['plan_ms']:14.3f} "
-            f"{r['solver_ms']:12.3f} {r['overhead_ratio']:12.2f} {r['qps_per_step']:9.0f} "
-            f"{r['solver_ms_per_qp']:6.3f} {r['iterations_per_qp']:8.1f} "
-            f"{r['solver_ms_per_iteration']:8.4f}"
-        )
-    print(
-        f"fitted exponent of RTI time vs N·M: {exponent:.2f} (solver alone: {exponent_solver:.2f}, "
-        f"solver per QP: {exponent_per_qp:.2f}, solver per iteration: "
-        f"{exponent_per_iteration:.2f}; a step with a violated plan also solves the "
-        "multistart QPs, and longer horizons take more solver iterations)"
+    print_table(
+        tables["constant_density"],
+        f"constant density {BOX_DENSITY:.3f} /m² (box grows with M), pruning off: every "
+        "obstacle in the QP, difficulty held fixed",
     )
     if args.json_path:
         rti.pop("calls")
@@ -227,11 +275,7 @@ def main() -> int:
             "warm_vs_cold_iterations": wc,
             "sampling_ms": samp_ms,
             "sampling_impl": samp_impl,
-            "scaling": rows,
-            "exponent": exponent,
-            "exponent_solver": exponent_solver,
-            "exponent_per_qp": exponent_per_qp,
-            "exponent_per_iteration": exponent_per_iteration,
+            "scaling": tables,
         }
         with open(args.json_path, "w") as fh:
             json.dump(doc, fh, indent=1)
