@@ -352,3 +352,19 @@ def test_piqp_preconditioner_refresh_and_changed_costs_are_never_stale():
     assert session.setups == 1
     with pytest.raises(ConfigError, match="refresh_every must be >= 1, got 0"):
         PiqpSession(refresh_every=0)
+
+
+def test_osqp_cold_solve_does_not_depend_on_what_the_session_solved_before():
+    """A cold start restarts ρ too (adaptive ρ moves it): the same iterates as a
+    fresh workspace, whatever was solved before."""
+    N, cap = 12, 4
+    b = _builder(N, cap)
+    qps = [b.build(_step_data(200 + i, N, 3, cap)[0]) for i in range(3)]
+    session = OsqpSession("default")
+    for qp in qps[:2]:
+        session.solve(qp)
+    again = session.solve(qps[2])
+    fresh = OsqpSession("default").solve(qps[2])
+    assert session.setups == 1
+    assert again.iterations == fresh.iterations
+    np.testing.assert_allclose(again.z, fresh.z, atol=1e-9)

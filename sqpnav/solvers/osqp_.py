@@ -10,8 +10,9 @@ bound (the states are free and get no row). The first call for a pattern
 runs ``setup``; every later call with the same pattern only writes values:
 ``update(Px=, Ax=, q=, l=, u=)`` in the fixed CSC order, then
 ``warm_start(x=, y=)`` from the given :class:`~sqpnav.solvers.base.WarmStart`
-(or a cold start from zero when none is given, so a result never depends on
-what the session solved before). A different layout, shape, sparsity
+(or a cold start from zero and the initial ρ when none is given, so the start
+never depends on what the session solved before; the Ruiz scaling is the one
+computed at setup). A different layout, shape, sparsity
 pattern or set of bounded variables rebuilds the workspace.
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -177,6 +179,22 @@ class _Pattern:
         return self.structure.matches(qp)
 
 
+def _snapshot(res: Any) -> SimpleNamespace:
+    """A copy of the parts of an OSQP result the session reads (the workspace moves on)."""
+    i = res.info
+    info = SimpleNamespace(
+        status=i.status,
+        status_val=i.status_val,
+        status_polish=i.status_polish,
+        iter=i.iter,
+        obj_val=i.obj_val,
+        prim_res=i.prim_res,
+        dual_res=i.dual_res,
+        duality_gap=i.duality_gap,
+    )
+    return SimpleNamespace(x=np.array(res.x, dtype=np.float64), y=np.array(res.y), info=info)
+
+
 def _sub_indptr(mat: sp.csc_matrix, keep: np.ndarray) -> np.ndarray:
     """``indptr`` of the CSC matrix that keeps the data entries ``keep`` (sorted) of ``mat``."""
     cols = np.repeat(np.arange(mat.shape[1]), np.diff(mat.indptr))[keep]
@@ -262,7 +280,7 @@ class OsqpSession:
             res = self._solver.solve(raise_error=False)
             iters = int(res.info.iter)
             if self.refine and res.info.status_val == 1 and res.info.status_polish != 1:
-                res, iters = self._refine(iters)
+                res, iters = self._refine(res, iters)
         except Exception as exc:
             self.reset()
             return QPResult.crashed(
@@ -310,19 +328,33 @@ class OsqpSession:
             },
         )
 
-    def _refine(self, iters: int) -> tuple[Any, int]:
-        """Continue from the current iterate with tolerances ×0.1, then restore them."""
+    def _refine(self, first: Any, iters: int) -> tuple[Any, int]:
+        """Continue from ``first``'s iterate with tolerances ×0.1, then restore them.
+
+        The refined result replaces ``first`` only when its polish succeeded or
+        neither residual got worse: continued ADMM can also drift (seen: 20000
+        more iterations ending at a dual residual 25× the first one's).
+        """
+        kept = _snapshot(first)
         eps_abs, eps_rel = self.options.get("eps_abs", 1e-3), self.options.get("eps_rel", 1e-3)
         self._solver.update_settings(eps_abs=0.1 * eps_abs, eps_rel=0.1 * eps_rel)
         try:
             res = self._solver.solve(raise_error=False)
         finally:
             self._solver.update_settings(eps_abs=eps_abs, eps_rel=eps_rel)
-        return res, iters + int(res.info.iter)
+        total = iters + int(res.info.iter)
+        info = res.info
+        better = info.status_val == 1 and (
+            info.status_polish == 1
+            or (info.prim_res <= kept.info.prim_res and info.dual_res <= kept.info.dual_res)
+        )
+        return (res if better else kept), total
 
     def _warm_start(self, warm: WarmStart | None, pat: _Pattern, n: int) -> None:
         """Write the primal/dual guess (a cold start from zero when none is given)."""
         if warm is None or warm.z is None or warm.z.size != n:
+            # a cold start also restarts ρ: adaptive ρ left the previous solve's value
+            self._solver.update_settings(rho=float(self.options.get("rho", 0.1)))
             self._solver.warm_start(x=np.zeros(n), y=np.zeros(pat.m))
             return
         self._solver.warm_start(x=warm.z, y=pat.to_osqp_y(warm.y_eq, warm.y_ineq, warm.y_box))
