@@ -11,8 +11,8 @@ human comes within 1 m of its straight path in the next 2 s; it fills
 
 from __future__ import annotations
 
+import argparse
 import math
-import sys
 
 import numpy as np
 
@@ -47,7 +47,9 @@ class CautiousStraight:
 
 
 def main() -> None:
-    out = sys.argv[1] if len(sys.argv) > 1 else "crowd_custom_policy.gif"
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("out", nargs="?", default="crowd_custom_policy.gif", help=".gif or .mp4")
+    out = ap.parse_args().out
     scenario = get_scenario("circle_crossing")
     log = run_episode(scenario, 0, CautiousStraight(), record_decisions=True)
     m = episode_metrics(log)
