@@ -210,3 +210,50 @@ def test_report_names_the_command_from_the_sqpnav_entry_point(tmp_path):
     assert f"Command: `sqpnav {' '.join(argv)} --report {report} --no-cross-check`" in (
         report.read_text()
     )
+
+
+def test_warm_vs_cold_pairs_the_same_closed_loop_qps():
+    """The warm/cold table is the medians over paired cl-*/cold and cl-*/warm rows."""
+    from sqpnav.bench.report import markdown_report
+    from sqpnav.bench.runner import warm_vs_cold
+
+    def row(problem, start, it, ms, ok=True):
+        return dict(
+            problem=problem,
+            start=start,
+            solver="osqp",
+            preset="default",
+            iterations=it,
+            runtime_ms=ms,
+            success=ok,
+        )
+
+    rows = [
+        row("cl-a-q001/cold", "cold", 300, 3.0),
+        row("cl-a-q001/warm", "warm", 100, 1.0),
+        row("cl-a-q002/cold", "cold", 500, 5.0),
+        row("cl-a-q002/warm", "warm", 50, 0.5),
+        row("cl-a-q003/cold", "cold", 900, 9.0),
+        row("cl-a-q003/warm", "warm", 10, 0.1, False),
+        row("cl-a-q004/cold", "cold", 700, 7.0),  # no warm twin: not a pair
+        row("step-N10", None, 20, 0.2),  # single steps are not paired
+    ]
+    (w,) = warm_vs_cold(rows)
+    assert w["pairs"] == 3
+    assert w["success_rate_cold"] == 1.0 and w["success_rate_warm"] == pytest.approx(2 / 3)
+    # medians over the two pairs where both succeeded
+    assert w["median_iterations_cold"] == 400 and w["median_iterations_warm"] == 75
+    assert w["median_ms_cold"] == 4.0 and w["median_ms_warm"] == 0.75
+    report = markdown_report({"results": [], "summary": [], "warm_vs_cold": [w]})
+    assert "| osqp | default | 3 | 100.0% / 66.7% | 400 / 75 | 4 / 0.75 |" in report
+
+
+def test_warm_start_lowers_session_iterations_in_the_quick_benchmark(tmp_path):
+    out = tmp_path / "wc.json"
+    argv = ["qp", "--quick", "--problems", "cl-", "--solver", "osqp", "--solver", "proxqp"]
+    assert cli.main([*argv, "--json", str(out), "--no-cross-check"]) == 0
+    doc = json.loads(out.read_text())
+    wc = {w["solver"]: w for w in doc["warm_vs_cold"]}
+    for solver in ("osqp", "proxqp"):
+        assert wc[solver]["pairs"] > 0
+        assert wc[solver]["median_iterations_warm"] < wc[solver]["median_iterations_cold"]

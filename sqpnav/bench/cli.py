@@ -94,9 +94,17 @@ def run_qp(args: argparse.Namespace) -> int:
             cross_check=not args.no_cross_check,
             progress=lambda msg: prog.update(task, advance=1, description=msg[:60]),
         )
-    from sqpnav.bench.report import markdown_report, profile_png, rich_table, write_csv
+    from sqpnav.bench.report import (
+        markdown_report,
+        profile_png,
+        rich_table,
+        warm_cold_rich_table,
+        write_csv,
+    )
 
     console.print(rich_table(doc["summary"]))
+    if doc.get("warm_vs_cold"):
+        console.print(warm_cold_rich_table(doc["warm_vs_cold"]))
     console.print(f"{len(doc['results'])} rows in {time.perf_counter() - t0:.1f} s")
     command = "sqpnav " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["bench", "qp"]))
     if args.json_path:

@@ -51,6 +51,26 @@ def rich_table(summary: list[dict[str, Any]]) -> Any:
     return t
 
 
+def warm_cold_rich_table(rows: list[dict[str, Any]]) -> Any:
+    """A :class:`rich.table.Table` of :func:`~sqpnav.bench.runner.warm_vs_cold` rows."""
+    from rich.table import Table
+
+    t = Table(title="warm vs cold starts (same closed-loop QPs)")
+    for head in ("solver", "preset", "pairs", "it cold", "it warm", "ms cold", "ms warm"):
+        t.add_column(head, justify="left" if head in ("solver", "preset") else "right")
+    for w in rows:
+        t.add_row(
+            w["solver"],
+            w["preset"],
+            str(w["pairs"]),
+            _num(w["median_iterations_cold"]),
+            _num(w["median_iterations_warm"]),
+            _num(w["median_ms_cold"]),
+            _num(w["median_ms_warm"]),
+        )
+    return t
+
+
 def markdown_table(summary: list[dict[str, Any]]) -> str:
     """The summary as a Markdown table."""
     lines = [
@@ -80,6 +100,26 @@ def markdown_report(doc: dict[str, Any], command: str = "") -> str:
         markdown_table(doc["summary"]),
         "",
     ]
+    wc = doc.get("warm_vs_cold") or []
+    if wc:
+        out += [
+            "## Warm vs cold starts",
+            "",
+            "The same closed-loop QPs from zero and from the shifted previous solution; "
+            "medians over the pairs where both succeeded.",
+            "",
+            "| solver | preset | pairs | success cold / warm | median it cold / warm "
+            "| median ms cold / warm |",
+            "|---|---|---|---|---|---|",
+        ]
+        for w in wc:
+            out.append(
+                f"| {w['solver']} | {w['preset']} | {w['pairs']} | "
+                f"{100 * w['success_rate_cold']:.1f}% / {100 * w['success_rate_warm']:.1f}% | "
+                f"{_num(w['median_iterations_cold'])} / {_num(w['median_iterations_warm'])} | "
+                f"{_num(w['median_ms_cold'])} / {_num(w['median_ms_warm'])} |"
+            )
+        out.append("")
     refs = doc.get("references", {})
     disagree = [k for k, v in refs.items() if v.get("agree") is False]
     out.append(f"Reference cross-check: {len(refs) - len(disagree)}/{len(refs)} agree with cvxpy.")
@@ -93,6 +133,13 @@ def markdown_report(doc: dict[str, Any], command: str = "") -> str:
                 f"{r['primal_residual']:.1e} | {r['dual_residual']:.1e} | {r['duality_gap']:.1e} |"
             )
     return "\n".join(out) + "\n"
+
+
+def _num(x: Any) -> str:
+    """A median for the tables (– when there is none)."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.3g}"
 
 
 def write_csv(rows: list[dict[str, Any]], path: str | Path) -> None:

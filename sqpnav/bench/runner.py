@@ -208,6 +208,7 @@ def run_benchmark(
     return {
         "results": results,
         "summary": summarize(results, time_limit),
+        "warm_vs_cold": warm_vs_cold(results),
         "references": refs,
         "meta": {
             "shift_ms": SHIFT_MS,
@@ -246,6 +247,49 @@ def summarize(rows: list[dict[str, Any]], time_limit: float | None = None) -> li
                 "p95_ms": percentile(times, 95),
                 "shifted_geomean_ms": shifted_geometric_mean(penal, SHIFT_MS),
                 "median_iterations": percentile(its, 50),
+            }
+        )
+    return out
+
+
+def warm_vs_cold(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (solver, preset): cold vs warm starts on the same closed-loop QPs.
+
+    Pairs the rows of ``<problem>/cold`` and ``<problem>/warm`` (the warm start
+    is the shifted previous solution the planner would pass) and reports, over
+    the pairs where both succeeded, the median iterations and runtimes of each,
+    plus the success rates over all pairs. Solvers that ignore warm starts
+    (interior point) show equal medians.
+    """
+    by_key: dict[tuple[str, str], dict[str, dict[str, dict[str, Any]]]] = {}
+    for r in rows:
+        start = r.get("start")
+        if start not in ("cold", "warm"):
+            continue
+        base = r["problem"].rsplit("/", 1)[0]
+        by_key.setdefault((r["solver"], r["preset"]), {}).setdefault(base, {})[start] = r
+    out = []
+    for (solver, preset), pairs in sorted(by_key.items()):
+        both = [p for p in pairs.values() if "cold" in p and "warm" in p]
+        if not both:
+            continue
+        ok = [p for p in both if p["cold"]["success"] and p["warm"]["success"]]
+
+        def med(start: str, key: str, ok: list = ok) -> float:
+            vals = [p[start][key] for p in ok if p[start][key] is not None]
+            return percentile(vals, 50)
+
+        out.append(
+            {
+                "solver": solver,
+                "preset": preset,
+                "pairs": len(both),
+                "success_rate_cold": sum(p["cold"]["success"] for p in both) / len(both),
+                "success_rate_warm": sum(p["warm"]["success"] for p in both) / len(both),
+                "median_iterations_cold": med("cold", "iterations"),
+                "median_iterations_warm": med("warm", "iterations"),
+                "median_ms_cold": med("cold", "runtime_ms"),
+                "median_ms_warm": med("warm", "runtime_ms"),
             }
         )
     return out
