@@ -163,6 +163,8 @@ class Planner:
         )
         self._capacity = 0
         self._builder: QPBuilder | None = None
+        #: configured risk levels and their z values per obstacle count (read-only)
+        self._risk_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._ensure_capacity(cfg.max_obstacles or 0)
         self.reset()
 
@@ -411,15 +413,24 @@ class Planner:
             check_psd_2x2("robot_covariance", rc)
             covs = covs + rc[None]
         M = pred.num_obstacles
-        deltas = allocate_risk(cfg.risk, N, M)
         override = getattr(pred, "deltas", None) if deltas_override is None else deltas_override
         if override is not None:  # per-constraint budgets (argument or carried by the prediction)
             deltas = as_array("deltas", override, (N, M))
+            z = z_value(deltas) if M else np.zeros((N, 0))
+        else:
+            cached = self._risk_cache.get(M)
+            if cached is None:
+                d = allocate_risk(cfg.risk, N, M)
+                zd = z_value(d) if M else np.zeros((N, 0))
+                d.setflags(write=False)
+                zd.setflags(write=False)
+                cached = self._risk_cache[M] = (d, zd)
+            deltas, z = cached[0].copy(), cached[1]
         cons = ConstraintData(
             means=pred.means[:, 1 : N + 1],
             covariances=covs,
             safety_radii=pred.radii + cfg.robot_radius,
-            z=z_value(deltas) if M else np.zeros((N, 0)),
+            z=z,
         )
         return cons, deltas
 
