@@ -43,12 +43,16 @@ _STATUS = {
 
 #: settings the session sets unless ``options`` override them. Measured on the
 #: N=25, M=10 closed-loop sequence of benchmarks/bench_planner.py against PIQP
-#: at 1e-9: update + solve 0.785 → 0.69 ms median, same iterations (14) and
-#: accuracy (controls within 5e-4, objective 7e-9 relative). Tolerances below
-#: 1e-5 change nothing there: PIQP stops on its duality-gap test.
+#: at 1e-9: reuse + eq_cond take update + solve 0.785 → 0.69 ms median, same
+#: iterations (14) and accuracy (controls within 5e-4, objective 7e-9
+#: relative). Cost scaling keeps the iterations at 13–23 from N=25 to N=100
+#: (without it: 14 → 51, max 137 at N=100, M=10), at the same accuracy against
+#: Clarabel at 1e-10 (objective within 1e-9). Tolerances below 1e-5 change
+#: nothing there: PIQP stops on its duality-gap test.
 _SESSION_DEFAULTS: dict[str, Any] = {
     "preconditioner_reuse_on_update": True,
     "kkt_solver": piqp.KKTSolver.sparse_ldlt_eq_cond,
+    "preconditioner_scale_cost": True,
 }
 
 
