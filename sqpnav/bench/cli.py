@@ -31,7 +31,13 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
         choices=("run", "list", "export"),
         help="run the benchmark (default), list the problems, or export them as .npz",
     )
-    p.add_argument("--solver", action="append", help="solver id (repeatable); default: all")
+    p.add_argument(
+        "--solver",
+        action="append",
+        help="solver id (repeatable): a session backend (piqp, clarabel, osqp, proxqp) or "
+        "a qpsolvers one-shot path (osqp-oneshot, scs, highs, ...); default: every installed "
+        "one; an unknown id prints the list",
+    )
     p.add_argument(
         "--preset",
         action="append",
