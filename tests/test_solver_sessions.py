@@ -14,6 +14,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 import qpsolvers
+import scipy.sparse as sp
 from conftest import SOLVERS, random_covariances
 
 from sqpnav import GaussianPrediction
@@ -368,3 +369,28 @@ def test_osqp_cold_solve_does_not_depend_on_what_the_session_solved_before():
     assert session.setups == 1
     assert again.iterations == fresh.iterations
     np.testing.assert_allclose(again.z, fresh.z, atol=1e-9)
+
+
+def test_marked_stacking_and_upper_triangle_reproduce_scipy(rng):
+    """The value maps every session builds once per pattern: a gather from the source
+    vector gives vstack of the (row-selected, signed) blocks and triu(P), explicit zeros
+    included."""
+    from sqpnav.solvers.structure import marked, stack_marked, upper_triangle
+
+    qp, _, _ = _qp(CASES[1])
+    C, A = qp.C.copy(), qp.A.copy()
+    C.data = rng.normal(size=C.nnz)
+    C.data[::7] = 0.0  # explicit zeros stay in the pattern
+    A.data = rng.normal(size=A.nnz)
+    rows = np.flatnonzero(rng.random(C.shape[0]) < 0.5)
+    perm, indices, indptr, shape = stack_marked(
+        [marked(A), marked(C, A.nnz)[rows], marked(C, A.nnz + C.nnz)]
+    )
+    source = np.concatenate([A.data, C.data, -C.data])
+    got = sp.csc_matrix((source[perm], indices, indptr), shape=shape)
+    want = sp.vstack([A, C.tocsr()[rows], -C], format="csc")
+    assert got.nnz == A.nnz + C[rows].nnz + C.nnz
+    np.testing.assert_array_equal(got.toarray(), want.toarray())
+    keep, up_indices, up_indptr = upper_triangle(qp.P)
+    up = sp.csc_matrix((qp.P.data[keep], up_indices, up_indptr), shape=qp.P.shape)
+    np.testing.assert_array_equal(up.toarray(), sp.triu(qp.P).toarray())

@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
-from sqpnav.solvers.structure import QPStructure
+from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
 
 __all__ = ["ClarabelSession", "clarabel_status"]
@@ -64,10 +64,6 @@ def clarabel_status(raw: str) -> SolveStatus:
     return _STATUS.get(raw.split(".")[-1], SolveStatus.UNKNOWN)
 
 
-def _signed_rows(mat: sp.csc_matrix, rows: np.ndarray) -> sp.csc_matrix:
-    return mat.tocsr()[rows].tocsc()
-
-
 class _Pattern:
     """Structure of the conic form and the maps from planner QP values into it."""
 
@@ -78,35 +74,20 @@ class _Pattern:
         self.lo = np.flatnonzero(np.isfinite(qp.c_lower))
         self.ub = np.flatnonzero(np.isfinite(qp.ub))
         self.lb = np.flatnonzero(np.isfinite(qp.lb))
-        cols = np.repeat(np.arange(n), np.diff(qp.P.indptr))
-        self.P_triu = np.flatnonzero(qp.P.indices <= cols)
-        P_up = sp.triu(qp.P, format="csc")
-        P_up.sort_indices()
-        self.P_up_indptr, self.P_up_indices = P_up.indptr, P_up.indices
-        # source vector: [A.data, C.data, −C.data, 1 (n), −1 (n)]; mark entries by
-        # 1-based position in it, stack, read back the permutation
+        self.P_triu, self.P_up_indices, self.P_up_indptr = upper_triangle(qp.P)
+        # source vector: [A.data, C.data, −C.data, 1 (n), −1 (n)]
         nA, nC = qp.A.nnz, qp.C.nnz
-        mA = sp.csc_matrix((np.arange(1.0, nA + 1), qp.A.indices, qp.A.indptr), shape=qp.A.shape)
-        mC = sp.csc_matrix(
-            (np.arange(nA + 1.0, nA + nC + 1), qp.C.indices, qp.C.indptr), shape=qp.C.shape
-        )
-        mCn = sp.csc_matrix(
-            (np.arange(nA + nC + 1.0, nA + 2 * nC + 1), qp.C.indices, qp.C.indptr),
-            shape=qp.C.shape,
-        )
-        eye = sp.identity(n, format="csr")
+        eye = sp.identity(n, format="csc")
         e0 = nA + 2 * nC
-        mE = sp.csr_matrix((np.arange(e0 + 1.0, e0 + n + 1), eye.indices, eye.indptr), (n, n))
-        mEn = sp.csr_matrix(
-            (np.arange(e0 + n + 1.0, e0 + 2 * n + 1), eye.indices, eye.indptr), (n, n)
+        self.perm, self.K_indices, self.K_indptr, self.K_shape = stack_marked(
+            [
+                marked(qp.A),
+                marked(qp.C, nA)[self.up],
+                marked(qp.C, nA + nC)[self.lo],
+                marked(eye, e0)[self.ub],
+                marked(eye, e0 + n)[self.lb],
+            ]
         )
-        K = sp.vstack(
-            [mA, _signed_rows(mC, self.up), _signed_rows(mCn, self.lo), mE[self.ub], mEn[self.lb]],
-            format="csc",
-        )
-        K.sort_indices()
-        self.perm = np.asarray(K.data, dtype=np.int64) - 1
-        self.K_indices, self.K_indptr, self.K_shape = K.indices, K.indptr, K.shape
         self.n_eq = qp.A.shape[0]
         self.n_in = qp.C.shape[0]
         self.sizes = (self.up.size, self.lo.size, self.ub.size, self.lb.size)

@@ -30,10 +30,10 @@ import scipy.sparse as sp
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
-from sqpnav.solvers.structure import QPStructure
+from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
 
-__all__ = ["OsqpSession", "stacked_structure"]
+__all__ = ["OsqpSession"]
 
 #: OSQP's own status text → SolveStatus
 _STATUS = {
@@ -60,36 +60,6 @@ _RENAMED = {"polish": "polishing", "warm_start": "warm_starting"}
 _SESSION_DEFAULTS: dict[str, Any] = {"verbose": False, "warm_starting": True}
 
 
-def stacked_structure(
-    blocks: list[sp.csc_matrix],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]:
-    """CSC structure of ``vstack(blocks)`` and where each data entry comes from.
-
-    Returns ``(perm, indices, indptr, shape)`` such that the CSC matrix
-    ``(concatenate([b.data for b in blocks])[perm], indices, indptr)`` equals
-    ``vstack(blocks)`` for any values in the blocks' patterns (explicit zeros
-    are kept). Computed once per pattern; the blocks must have sorted indices.
-    """
-    marked = []
-    offset = 0
-    for b in blocks:
-        m = sp.csc_matrix(
-            (np.arange(offset + 1, offset + b.nnz + 1, dtype=np.float64), b.indices, b.indptr),
-            shape=b.shape,
-        )
-        marked.append(m)
-        offset += b.nnz
-    stacked = sp.vstack(marked, format="csc")
-    stacked.sort_indices()
-    perm = np.asarray(stacked.data, dtype=np.int64) - 1
-    return (
-        perm,
-        stacked.indices.astype(np.int32),
-        stacked.indptr.astype(np.int32),
-        (int(stacked.shape[0]), int(stacked.shape[1])),
-    )
-
-
 class _Pattern:
     """The structure a workspace was built for, and the index maps derived from it.
 
@@ -105,32 +75,18 @@ class _Pattern:
         self.structure = QPStructure(qp)
         n = qp.n
         self.n = n
-        self.A_shape, self.C_shape = qp.A.shape, qp.C.shape
         self.up = np.flatnonzero(np.isfinite(qp.c_upper))
         self.lo = np.flatnonzero(np.isfinite(qp.c_lower))
-        # upper triangle of P in CSC order
-        cols = np.repeat(np.arange(n), np.diff(qp.P.indptr))
-        self.P_triu = np.flatnonzero(qp.P.indices <= cols)
-        P_up = sp.csc_matrix(
-            (np.ones(self.P_triu.size), qp.P.indices[self.P_triu], _sub_indptr(qp.P, self.P_triu)),
-            shape=qp.P.shape,
-        )
-        self.P_up_indptr, self.P_up_indices = P_up.indptr, P_up.indices
-        C_csr = qp.C.tocsr()
-        C_csr.sort_indices()
-        # data positions of the selected rows within C's CSC data: mark and select
-        marks = sp.csc_matrix(
-            (np.arange(1.0, qp.C.nnz + 1), qp.C.indices, qp.C.indptr), shape=qp.C.shape
-        ).tocsr()
-        C_up = marks[self.up].tocsc()
-        C_lo = marks[self.lo].tocsc()
-        C_up.sort_indices()
-        C_lo.sort_indices()
-        self.src_up = np.asarray(C_up.data, dtype=np.int64) - 1
-        self.src_lo = np.asarray(C_lo.data, dtype=np.int64) - 1
-        eye = sp.identity(n, format="csc")
-        self.perm, self.K_indices, self.K_indptr, self.K_shape = stacked_structure(
-            [C_up, C_lo, qp.A, eye]
+        self.P_triu, self.P_up_indices, self.P_up_indptr = upper_triangle(qp.P)
+        # source vector: [C.data, −C.data, A.data, 1 (n)]
+        nC, nA = qp.C.nnz, qp.A.nnz
+        self.perm, self.K_indices, self.K_indptr, self.K_shape = stack_marked(
+            [
+                marked(qp.C)[self.up],
+                marked(qp.C, nC)[self.lo],
+                marked(qp.A, 2 * nC),
+                marked(sp.identity(n, format="csc"), 2 * nC + nA),
+            ]
         )
         self.n_up, self.n_lo = self.up.size, self.lo.size
         self.n_eq, self.n_in = qp.A.shape[0], qp.C.shape[0]
@@ -144,7 +100,7 @@ class _Pattern:
         """``P`` upper-triangle data, ``K`` data, ``q``, ``l``, ``u`` in this pattern."""
         Cd = qp.C.data
         Px = qp.P.data[self.P_triu]
-        Ax = np.concatenate([Cd[self.src_up], -Cd[self.src_lo], qp.A.data, self._ones])[self.perm]
+        Ax = np.concatenate([Cd, -Cd, qp.A.data, self._ones])[self.perm]
         lo = np.concatenate([self._neg_inf, qp.b, qp.lb])
         hi = np.concatenate([qp.c_upper[self.up], -qp.c_lower[self.lo], qp.b, qp.ub])
         return Px, Ax, qp.q, lo, hi
@@ -193,13 +149,6 @@ def _snapshot(res: Any) -> SimpleNamespace:
         duality_gap=i.duality_gap,
     )
     return SimpleNamespace(x=np.array(res.x, dtype=np.float64), y=np.array(res.y), info=info)
-
-
-def _sub_indptr(mat: sp.csc_matrix, keep: np.ndarray) -> np.ndarray:
-    """``indptr`` of the CSC matrix that keeps the data entries ``keep`` (sorted) of ``mat``."""
-    cols = np.repeat(np.arange(mat.shape[1]), np.diff(mat.indptr))[keep]
-    counts = np.bincount(cols, minlength=mat.shape[1])
-    return np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
 
 
 class OsqpSession:

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart, map_status_text, writeable
 from sqpnav.solvers.status import QPResult, SolveStatus
-from sqpnav.solvers.structure import QPStructure
+from sqpnav.solvers.structure import QPStructure, marked, stack_marked
 from sqpnav.solvers.tolerances import PRESETS, solver_options
 
 __all__ = ["ProxsuiteBackend", "ProxsuiteSession", "proxsuite_form"]
@@ -121,17 +121,11 @@ class _Pattern:
     def __init__(self, qp: QuadraticProgram) -> None:
         self.structure = QPStructure(qp)
         self.box = np.flatnonzero(np.isfinite(qp.lb) | np.isfinite(qp.ub))
-        nC = qp.C.nnz
-        mC = sp.csc_matrix((np.arange(1.0, nC + 1), qp.C.indices, qp.C.indptr), shape=qp.C.shape)
-        eye = sp.identity(qp.n, format="csr")[self.box]
-        mE = sp.csr_matrix(
-            (np.arange(nC + 1.0, nC + eye.nnz + 1), eye.indices, eye.indptr), shape=eye.shape
+        # source vector: [C.data, 1 (n)]
+        self.perm, self.K_indices, self.K_indptr, self.K_shape = stack_marked(
+            [marked(qp.C), marked(sp.identity(qp.n, format="csc"), qp.C.nnz)[self.box]]
         )
-        K = sp.vstack([mC, mE], format="csc")
-        K.sort_indices()
-        self.perm = np.asarray(K.data, dtype=np.int64) - 1
-        self.K_indices, self.K_indptr, self.K_shape = K.indices, K.indptr, K.shape
-        self.ones = np.ones(eye.nnz)
+        self.ones = np.ones(qp.n)
         self.n_eq, self.n_in = qp.A.shape[0], qp.C.shape[0]
 
     def matches(self, qp: QuadraticProgram) -> bool:

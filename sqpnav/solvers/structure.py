@@ -3,10 +3,61 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
 
-__all__ = ["QPStructure"]
+__all__ = ["QPStructure", "marked", "stack_marked", "upper_triangle"]
+
+
+def marked(mat: sp.spmatrix, start: int = 0) -> sp.csr_matrix:
+    """``mat``'s pattern (explicit zeros kept) with data ``start + 1 … start + nnz``.
+
+    The marks are 1-based positions of ``mat``'s CSC data in a source vector
+    whose entries ``start … start + nnz − 1`` hold that data. Returned as CSR,
+    so that rows can be selected (``marked(C)[rows]``) before stacking.
+    """
+    m = sp.csc_matrix(mat)
+    out = sp.csc_matrix(
+        (np.arange(start + 1.0, start + m.nnz + 1.0), m.indices, m.indptr), shape=m.shape
+    )
+    return out.tocsr()
+
+
+def stack_marked(
+    blocks: list[sp.spmatrix],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]:
+    """CSC structure of ``vstack(blocks)`` of :func:`marked` blocks, and its value map.
+
+    Returns ``(perm, indices, indptr, shape)``: the stacked matrix for given
+    values is ``csc_matrix((source[perm], indices, indptr), shape)``, where
+    ``source`` is the vector the marks point into. Computed once per pattern;
+    a session then writes new values with one gather.
+    """
+    stacked = sp.vstack(blocks, format="csc")
+    stacked.sort_indices()
+    perm = np.asarray(stacked.data, dtype=np.int64) - 1
+    return (
+        perm,
+        stacked.indices.astype(np.int32),
+        stacked.indptr.astype(np.int32),
+        (int(stacked.shape[0]), int(stacked.shape[1])),
+    )
+
+
+def upper_triangle(P: sp.csc_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The upper triangle of a CSC matrix with sorted indices, as a value map.
+
+    Returns ``(keep, indices, indptr)``: ``csc_matrix((P.data[keep], indices,
+    indptr))`` is ``triu(P)`` for any values in ``P``'s pattern (the form OSQP
+    and Clarabel take).
+    """
+    n = P.shape[1]
+    cols = np.repeat(np.arange(n), np.diff(P.indptr))
+    keep = np.flatnonzero(P.indices <= cols)
+    counts = np.bincount(cols[keep], minlength=n)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    return keep, P.indices[keep].astype(np.int32), indptr
 
 
 class QPStructure:
