@@ -6,10 +6,10 @@ from typing import Protocol
 
 import numpy as np
 
-from sqpnav.qp.problem import QuadraticProgram, read_only, writeable
+from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.status import QPResult, SolveStatus
 
-__all__ = ["SolverBackend", "WarmStart", "map_status_text", "read_only", "writeable"]
+__all__ = ["SolverBackend", "WarmStart", "map_status_text"]
 
 
 class WarmStart:

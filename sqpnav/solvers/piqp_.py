@@ -22,8 +22,8 @@ import numpy as np
 import piqp
 
 from sqpnav.errors import ConfigError
-from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, read_only, writeable
+from sqpnav.qp.problem import QuadraticProgram, read_only, writeable
+from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options

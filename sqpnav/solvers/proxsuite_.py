@@ -31,8 +31,8 @@ import numpy as np
 import proxsuite
 import scipy.sparse as sp
 
-from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, map_status_text, writeable
+from sqpnav.qp.problem import QuadraticProgram, writeable
+from sqpnav.solvers.base import WarmStart, map_status_text
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked
 from sqpnav.solvers.tolerances import PRESETS, solver_options
