@@ -31,7 +31,7 @@ from sqpnav.config import CostWeights, SQPSettings
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.qp.builder import QPBuilder, StepData
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.risk.chance import stage_directions
+from sqpnav.risk.chance import stage_directions, stage_halfspaces
 from sqpnav.solvers.base import SolverBackend, WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
 
@@ -94,9 +94,8 @@ class ConstraintData:
         stage-major arrays.
         """
         mu, cov = self.stage_major()
-        nx, ny, spread, _, _ = stage_directions(positions, mu, cov, x0_pos)
-        offsets = nx * mu[..., 0] + ny * mu[..., 1] + self.safety_radii + self.z * spread
-        return np.stack([nx, ny], axis=-1), offsets
+        hs = stage_halfspaces(positions, mu, cov, self.safety_radii, self.z, x0_pos)
+        return hs.normals, hs.offsets
 
     def subset(self, keep: np.ndarray) -> ConstraintData:
         """The obstacles selected by the boolean mask ``keep`` (M,)."""

@@ -22,7 +22,13 @@ from scipy.special import ndtri
 from sqpnav._validation import FloatArray
 from sqpnav.errors import ConfigError
 
-__all__ = ["Halfspaces", "linearize_chance_constraints", "stage_directions", "z_value"]
+__all__ = [
+    "Halfspaces",
+    "linearize_chance_constraints",
+    "stage_directions",
+    "stage_halfspaces",
+    "z_value",
+]
 
 #: below this nominal distance [m] the direction p̄ − μ is treated as undefined
 DEGENERATE_DISTANCE = 1e-6
@@ -97,9 +103,24 @@ def linearize_chance_constraints(
     mu = np.swapaxes(means, 0, 1)  # (N, M, 2)
     cov = np.swapaxes(covariances, 0, 1)
     fb = None if fallback_positions is None else np.asarray(fallback_positions)[:, None, :]
-    nx, ny, s, _, degenerate = stage_directions(
-        nominal_positions, mu, (cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1]), fb
-    )
+    cov_entries = (cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1])
+    return stage_halfspaces(nominal_positions, mu, cov_entries, safety_radii, z, fb)
+
+
+def stage_halfspaces(
+    positions: FloatArray,
+    mu: FloatArray,
+    cov_entries: tuple[FloatArray, FloatArray, FloatArray],
+    safety_radii: FloatArray,
+    z: FloatArray,
+    fallback: FloatArray | None,
+) -> Halfspaces:
+    """:func:`linearize_chance_constraints` on stage-major obstacles (see :func:`stage_directions`).
+
+    ``positions`` (N, 2), ``mu`` (N, M, 2), ``cov_entries`` three (N, M),
+    ``safety_radii`` (M,), ``z`` (N, M).
+    """
+    nx, ny, s, _, degenerate = stage_directions(positions, mu, cov_entries, fallback)
     return Halfspaces(
         normals=np.stack([nx, ny], axis=-1),
         spreads=s,
