@@ -127,7 +127,6 @@ class QPBuilder:
             n_r = nu * N
             c_vals[3 * self._n_ch : 3 * self._n_ch + n_r] = 1.0
             c_vals[3 * self._n_ch + n_r :] = -1.0
-        self._c_vals = c_vals
 
         # --- cost: P constant for fixed weights ----------------------------------
         self.P_pattern, p_vals = self._cost_hessian()
@@ -145,7 +144,6 @@ class QPBuilder:
         lb.setflags(write=False)
         ub.setflags(write=False)
         self._lb, self._ub = lb, ub
-        self._rate = np.asarray(rate_limit, dtype=np.float64)
 
         # --- per-build templates: constant values in CSC order, where the rest goes
         pos = self.A_pattern.position
@@ -155,9 +153,9 @@ class QPBuilder:
         self._b_pos = pos[self._n_id + self._n_a :]  # −B_k entries, k = 0..N−1
         self._c_data = self.C_pattern.data(c_vals)  # slack and rate coefficients; normals 0
         self._c_pos = self.C_pattern.position[: 2 * self._n_ch].reshape(2, N, Mc)
-        n_r = nu * N if L.rate_rows else 0
-        self._lower = np.concatenate([np.zeros(N * Mc), -np.tile(self._rate, N)[:n_r]])
-        self._upper = np.concatenate([np.full(N * Mc, np.inf), np.tile(self._rate, N)[:n_r]])
+        rate = np.tile(np.asarray(rate_limit, dtype=np.float64), N) if L.rate_rows else np.zeros(0)
+        self._lower = np.concatenate([np.zeros(N * Mc), -rate])
+        self._upper = np.concatenate([np.full(N * Mc, np.inf), rate])
         q = np.zeros(L.n_variables)
         q[L.slack_slice] = w.slack_linear
         self._q = q
