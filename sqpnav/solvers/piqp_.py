@@ -122,7 +122,6 @@ class PiqpSession:
                 # bounds are read-only
                 solver.setup(*(writeable(v) for v in _data(qp)))
                 self._solver, self._structure = solver, QPStructure(qp)
-                self._constant = (qp.P, qp.lb, qp.ub)
                 self.setups += 1
             else:
                 self._updates += 1
@@ -147,9 +146,9 @@ class PiqpSession:
                     x_l=lb,
                     x_u=ub,
                 )
-                self._constant = (qp.P, qp.lb, qp.ub)
                 if refresh:
                     self._solver.settings.preconditioner_reuse_on_update = reuse
+            self._constant = (qp.P, qp.lb, qp.ub)
             t1 = time.perf_counter()
             status_raw = self._solver.solve()
             t2 = time.perf_counter()
