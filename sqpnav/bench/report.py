@@ -27,8 +27,11 @@ _COLUMNS = (
 
 
 def _fmt(key: str, val: Any) -> str:
+    """A table cell: rates as percentages, other numbers to 3 digits, – for none."""
+    if val is None:
+        return "–"
     if isinstance(val, float):
-        if math.isnan(val):
+        if not math.isfinite(val):
             return "–"
         if key.endswith("rate"):
             return f"{100 * val:.1f}%"
@@ -63,10 +66,15 @@ def warm_cold_rich_table(rows: list[dict[str, Any]]) -> Any:
             w["solver"],
             w["preset"],
             str(w["pairs"]),
-            _num(w["median_iterations_cold"]),
-            _num(w["median_iterations_warm"]),
-            _num(w["median_ms_cold"]),
-            _num(w["median_ms_warm"]),
+            *(
+                _fmt(k, w[k])
+                for k in (
+                    "median_iterations_cold",
+                    "median_iterations_warm",
+                    "median_ms_cold",
+                    "median_ms_warm",
+                )
+            ),
         )
     return t
 
@@ -115,9 +123,11 @@ def markdown_report(doc: dict[str, Any], command: str = "") -> str:
         for w in wc:
             out.append(
                 f"| {w['solver']} | {w['preset']} | {w['pairs']} | "
-                f"{100 * w['success_rate_cold']:.1f}% / {100 * w['success_rate_warm']:.1f}% | "
-                f"{_num(w['median_iterations_cold'])} / {_num(w['median_iterations_warm'])} | "
-                f"{_num(w['median_ms_cold'])} / {_num(w['median_ms_warm'])} |"
+                f"{_fmt('success_rate', w['success_rate_cold'])} / "
+                f"{_fmt('success_rate', w['success_rate_warm'])} | "
+                f"{_fmt('it', w['median_iterations_cold'])} / "
+                f"{_fmt('it', w['median_iterations_warm'])} | "
+                f"{_fmt('ms', w['median_ms_cold'])} / {_fmt('ms', w['median_ms_warm'])} |"
             )
         out.append("")
     refs = doc.get("references", {})
@@ -133,13 +143,6 @@ def markdown_report(doc: dict[str, Any], command: str = "") -> str:
                 f"{r['primal_residual']:.1e} | {r['dual_residual']:.1e} | {r['duality_gap']:.1e} |"
             )
     return "\n".join(out) + "\n"
-
-
-def _num(x: Any) -> str:
-    """A median for the tables (– when there is none)."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "–"
-    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.3g}"
 
 
 def write_csv(rows: list[dict[str, Any]], path: str | Path) -> None:
