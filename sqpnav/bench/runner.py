@@ -274,11 +274,13 @@ def warm_vs_cold(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if not both:
             continue
         ok = [p for p in both if p["cold"]["success"] and p["warm"]["success"]]
-
-        def med(start: str, key: str, ok: list = ok) -> float:
-            vals = [p[start][key] for p in ok if p[start][key] is not None]
-            return percentile(vals, 50)
-
+        medians = {
+            f"median_{name}_{start}": percentile(
+                [p[start][key] for p in ok if p[start][key] is not None], 50
+            )
+            for name, key in (("iterations", "iterations"), ("ms", "runtime_ms"))
+            for start in ("cold", "warm")
+        }
         out.append(
             {
                 "solver": solver,
@@ -286,10 +288,7 @@ def warm_vs_cold(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "pairs": len(both),
                 "success_rate_cold": sum(p["cold"]["success"] for p in both) / len(both),
                 "success_rate_warm": sum(p["warm"]["success"] for p in both) / len(both),
-                "median_iterations_cold": med("cold", "iterations"),
-                "median_iterations_warm": med("warm", "iterations"),
-                "median_ms_cold": med("cold", "runtime_ms"),
-                "median_ms_warm": med("warm", "runtime_ms"),
+                **medians,
             }
         )
     return out
