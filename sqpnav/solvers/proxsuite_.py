@@ -57,13 +57,13 @@ def _gap_options(preset: str) -> dict[str, Any]:
 def proxsuite_form(
     qp: QuadraticProgram,
 ) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray, np.ndarray]:
-    """``C`` stacked with the rows of bounded variables, and its ``l``, ``u``, box index."""
-    box = np.flatnonzero(np.isfinite(qp.lb) | np.isfinite(qp.ub))
-    eye = sp.identity(qp.n, format="csr")[box]
-    C = sp.vstack([qp.C, eye], format="csc")
-    lo = np.concatenate([qp.c_lower, qp.lb[box]])
-    hi = np.concatenate([qp.c_upper, qp.ub[box]])
-    return C, np.clip(lo, -BIG, BIG), np.clip(hi, -BIG, BIG), box
+    """``C`` stacked with the rows of bounded variables, and its ``l``, ``u``, box index.
+
+    The session's form (:meth:`_Pattern.stacked`), built for one QP.
+    """
+    pat = _Pattern(qp)
+    K, lo, hi = pat.stacked(qp)
+    return K, lo, hi, pat.box
 
 
 class ProxsuiteBackend:
