@@ -69,7 +69,7 @@ def make_backend(
     ``mode="session"`` requires a session backend; ``"oneshot"`` builds the
     solver on every call (ProxQP through its direct backend, the others through
     qpsolvers); ``"auto"`` picks a session when there is one. Sessions exist
-    for OSQP, Clarabel and ProxQP; they give the same solutions as the one-shot
+    for PIQP, OSQP, Clarabel and ProxQP; they give the same solutions as the one-shot
     path (tests/test_solver_sessions.py) and are faster on every planner QP
     sequence measured (see docs/solvers.md), so ``"auto"`` is the fastest
     path that passes the cvxpy checks.
