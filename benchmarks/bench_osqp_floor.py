@@ -27,15 +27,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planner import closed_loop
-
+from sqpnav.bench.plan import time_closed_loop
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.solvers import OsqpSession
@@ -116,7 +113,7 @@ def main() -> int:
     ap.add_argument("--json", dest="json_path", help="write the figures to this JSON file")
     args = ap.parse_args()
 
-    loop = closed_loop(25, 10, args.steps, 1, "default", "piqp")
+    loop = time_closed_loop(25, 10, args.steps, 1, "default", "piqp", record=True)
     qps = [qp for qp, _, _ in loop["calls"]]
     python_ms = loop["plan_ms"] - loop["solver_ms"]
     reference = make_backend("clarabel", preset="high")

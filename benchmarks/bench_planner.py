@@ -16,39 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 
-from sqpnav import GaussianPrediction
+from sqpnav.bench.plan import BOX_DENSITY, fit_exponent, time_closed_loop, time_sampling
 from sqpnav.config import PlannerConfig
-from sqpnav.models import Unicycle
-from sqpnav.planner import Planner
-
-DT = 0.1
-P0 = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
-
-
-#: people per m² of the default crowd box (10 people in 4.5 m × 5 m)
-BOX_DENSITY = 10 / 22.5
-
-
-def crowd(M: int, seed: int = 0, density: float | None = None) -> np.ndarray:
-    """Initial CV states (M, 4) of a crowd crossing the robot's way [m, m/s].
-
-    ``density=None``: the fixed box x ∈ [1.5, 6], y ∈ [−2.5, 2.5] (denser with
-    ``M``); else the box grows along x to hold ``M`` people at ``density`` [1/m²].
-    """
-    rng = np.random.default_rng(seed)
-    x_hi = 6.0 if density is None else 1.5 + M / density / 5.0
-    return np.column_stack(
-        [
-            rng.uniform(1.5, x_hi, M),
-            rng.uniform(-2.5, 2.5, M),
-            rng.normal(0.0, 0.3, M),
-            rng.choice([-1.0, 1.0], M) * rng.uniform(0.3, 0.8, M),
-        ]
-    )
 
 
 def closed_loop(
@@ -61,58 +33,10 @@ def closed_loop(
     density: float | None = None,
     prune: bool = True,
 ) -> dict:
-    """Per-step wall time of ``Planner.plan`` (prediction included) and its solver time."""
-    cfg = PlannerConfig(
-        solver=solver,
-        horizon=N,
-        max_iterations=max_iterations,
-        tolerance=preset,
-        max_obstacles=M,
-        prune_unreachable=prune,
+    """:func:`sqpnav.bench.plan.time_closed_loop`, recording the QPs (``calls``)."""
+    return time_closed_loop(
+        N, M, steps, max_iterations, preset, solver, density, prune, record=True
     )
-    planner = Planner(cfg)
-    solve = planner.backend.solve
-    step_solver: list[float] = []
-    iters: list[tuple] = []
-
-    def timed(qp, warm=None):  # type: ignore[no-untyped-def]
-        r = solve(qp, warm)
-        step_solver.append(r.setup_ms + r.solve_ms)
-        iters.append((qp, warm, r.iterations))
-        return r
-
-    planner.backend.solve = timed  # type: ignore[method-assign]
-    ped = crowd(M, density=density)
-    x = np.zeros(3)
-    model = Unicycle()
-    total, solver_ms, n_qp, n_it = [], [], [], []
-    for _ in range(steps):
-        step_solver.clear()
-        first = len(iters)
-        t0 = time.perf_counter()
-        pred = GaussianPrediction.constant_velocity(
-            ped, [P0] * M, [0.3] * M, N, DT, q_pos=0.05, q_vel=0.05
-        )
-        r = planner.plan(x, [7.0, 0.0], pred)
-        total.append((time.perf_counter() - t0) * 1e3)
-        solver_ms.append(sum(step_solver))
-        n_qp.append(len(step_solver))
-        n_it.append(sum(c[2] for c in iters[first:]))
-        x = model.step(x, r.control, DT)
-        ped[:, :2] += DT * ped[:, 2:]
-    tot, sol = np.array(total), np.array(solver_ms)
-    return {
-        "N": N,
-        "M": M,
-        "plan_ms": float(np.median(tot)),
-        "solver_ms": float(np.median(sol)),
-        "overhead_ratio": float(np.median(tot / np.maximum(sol, 1e-9))),
-        "qps_per_step": float(np.median(n_qp)),
-        "solver_ms_per_qp": float(np.median(sol / np.maximum(np.array(n_qp), 1))),
-        "iterations_per_qp": float(np.median(np.array(n_it) / np.maximum(np.array(n_qp), 1))),
-        "solver_ms_per_iteration": float(np.median(sol / np.maximum(np.array(n_it), 1))),
-        "calls": iters,
-    }
 
 
 def median_run(
@@ -134,17 +58,12 @@ def scaling_table(steps: int, preset: str, solver: str, density: float | None, p
             r = closed_loop(N, M, steps, 1, preset, solver, density, prune)
             r.pop("calls")
             rows.append(r)
-    x = np.log([r["N"] * r["M"] for r in rows])
-
-    def fit(key: str) -> float:
-        return float(np.polyfit(x, np.log([r[key] for r in rows]), 1)[0])
-
     return {
         "rows": rows,
-        "exponent": fit("plan_ms"),
-        "exponent_solver": fit("solver_ms"),
-        "exponent_per_qp": fit("solver_ms_per_qp"),
-        "exponent_per_iteration": fit("solver_ms_per_iteration"),
+        "exponent": fit_exponent(rows, "plan_ms"),
+        "exponent_solver": fit_exponent(rows, "solver_ms"),
+        "exponent_per_qp": fit_exponent(rows, "solver_ms_per_qp"),
+        "exponent_per_iteration": fit_exponent(rows, "solver_ms_per_iteration"),
     }
 
 
@@ -182,28 +101,6 @@ def warm_vs_cold(calls: list[tuple], preset: str) -> dict:
     return out
 
 
-def sampling_time(N: int, M: int, steps: int) -> tuple[float, str]:
-    """Median plan time of the seed's sampling planner on the same crowd [ms]."""
-    try:
-        from sqpnav.baselines.sampling import SamplingConfig, SeedSamplingPlanner
-    except ImportError:  # pragma: no cover - the vectorized baseline is there
-        return float("nan"), "missing"
-    planner = SeedSamplingPlanner(SamplingConfig(horizon=N, dt=DT))
-    ped = crowd(M)
-    x = np.zeros(3)
-    ts = []
-    for _ in range(steps):
-        pred = GaussianPrediction.constant_velocity(
-            ped, [P0] * M, [0.3] * M, N, DT, q_pos=0.05, q_vel=0.05
-        )
-        t0 = time.perf_counter()
-        r = planner.plan(x, [7.0, 0.0], pred)
-        ts.append((time.perf_counter() - t0) * 1e3)
-        x = Unicycle().step(x, r.control, DT)
-        ped[:, :2] += DT * ped[:, 2:]
-    return float(np.median(ts)), "sqpnav.baselines.sampling (vectorized)"
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--preset", default="default", choices=("low", "default", "high"))
@@ -225,7 +122,8 @@ def main() -> int:
     rti = median_run(25, 10, args.steps, 1, args.preset, args.solver, args.repeats)
     sqp = median_run(25, 10, args.steps, 10, args.preset, args.solver, args.repeats)
     wc = warm_vs_cold(sqp["calls"], args.preset)
-    samp_ms, samp_impl = sampling_time(25, 10, min(args.steps, 20))
+    samp_ms = time_sampling(25, 10, min(args.steps, 20))
+    samp_impl = "sqpnav.baselines.sampling (vectorized)"
     tables = {
         "box": scaling_table(args.scaling_steps, args.preset, args.solver, None, True),
         "constant_density": scaling_table(

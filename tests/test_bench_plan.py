@@ -1,0 +1,129 @@
+"""``sqpnav bench plan``: closed-loop planner timing (library functions and command line)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from sqpnav.bench.plan import (
+    crossing_crowd,
+    fit_exponent,
+    register_plan,
+    run_plan,
+    run_plan_bench,
+    time_closed_loop,
+)
+from sqpnav.errors import ConfigError
+
+
+def test_crossing_crowd_is_seeded_and_density_grows_the_box() -> None:
+    a, b = crossing_crowd(12, seed=3), crossing_crowd(12, seed=3)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, crossing_crowd(12, seed=4))
+    assert a.shape == (12, 4)
+    assert np.all((a[:, 0] >= 1.5) & (a[:, 0] <= 6.0))
+    sparse = crossing_crowd(40, seed=0, density=0.2)  # 40 / 0.2 / 5 = 40 m of box
+    assert sparse[:, 0].max() > 6.0
+    assert np.all(sparse[:, 0] <= 1.5 + 40.0)
+    speeds = np.abs(a[:, 3])
+    assert np.all((speeds >= 0.3) & (speeds <= 0.8))
+
+
+def test_fit_exponent_recovers_a_power_law() -> None:
+    rows = [{"N": n, "M": m, "t": 0.02 * (n * m) ** 1.5} for n in (10, 20) for m in (1, 4, 9)]
+    assert fit_exponent(rows, "t") == pytest.approx(1.5, abs=1e-12)
+    rows.append({"N": 25, "M": 0, "t": 5.0})  # M = 0 rows are left out
+    assert fit_exponent(rows, "t") == pytest.approx(1.5, abs=1e-12)
+    assert np.isnan(fit_exponent([{"N": 25, "M": 10, "t": 1.0}], "t"))
+
+
+def test_closed_loop_accounts_for_every_step_and_solve() -> None:
+    r = time_closed_loop(10, 4, steps=4, max_iterations=1, record=True)
+    assert sum(r["statuses"].values()) == 4
+    assert r["qps_per_step"] >= 1
+    # the solver's time is part of the planning step's wall time
+    assert 0.0 < r["solver_ms"] <= r["plan_ms"]
+    assert r["overhead_ratio"] >= 1.0
+    assert r["iterations_per_qp"] > 0
+    assert len(r["calls"]) >= 4
+    assert all(qp.layout.horizon == 10 for qp, _, _ in r["calls"])
+    # the first step has no previous solution to warm-start from
+    assert r["calls"][0][1] is None
+
+
+def test_closed_loop_without_people() -> None:
+    r = time_closed_loop(8, 0, steps=3, max_iterations=1)
+    assert r["statuses"] == {"solved": 3}
+
+
+def test_run_plan_bench_rows_exponents_and_sampling_ratio() -> None:
+    doc = run_plan_bench(
+        ["piqp"], horizons=(8, 12), obstacles=(2,), modes=("rti",), steps=3, sampling=True
+    )
+    assert [(r["N"], r["M"], r["mode"]) for r in doc["rows"]] == [(8, 2, "rti"), (12, 2, "rti")]
+    (e,) = doc["exponents"]
+    assert np.isfinite(e["plan"]) and np.isfinite(e["solver_time"])
+    assert [(s["N"], s["M"]) for s in doc["sampling"]] == [(8, 2), (12, 2)]
+    for r, s in zip(doc["rows"], doc["sampling"], strict=True):
+        assert r["sampling_ratio"] == pytest.approx(s["plan_ms"] / r["plan_ms"])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "value"),
+    [
+        ({"solvers": ["nosuch"]}, "solver", "'nosuch'"),
+        ({"horizons": (0,)}, "horizon", "0"),
+        ({"obstacles": (-1,)}, "obstacles", "-1"),
+        ({"modes": ("fast",)}, "mode", "'fast'"),
+        ({"steps": 0}, "steps", "0"),
+        ({"repeats": 0}, "repeats", "0"),
+        ({"preset": "tight"}, "preset", "'tight'"),
+        ({"density": -0.5}, "density", "-0.5"),
+    ],
+)
+def test_bad_arguments_name_the_field_and_value(kwargs: dict, field: str, value: str) -> None:
+    args = {"solvers": ["piqp"], **kwargs}
+    with pytest.raises(ConfigError) as err:
+        run_plan_bench(**args)
+    assert field in str(err.value) and value in str(err.value)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    register_plan(parser.add_subparsers())
+    args = parser.parse_args(["plan", *argv])
+    args.argv = ["bench", "plan", *argv]
+    return args
+
+
+def test_command_line_json_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "plan.json"
+    argv = ["--mode", "rti", "--horizon", "8", "--obstacles", "2,3", "--steps", "2"]
+    assert run_plan(_parse([*argv, "--json", str(path)])) == 0
+    doc = json.loads(path.read_text())
+    assert doc["command"].startswith("sqpnav bench plan --mode rti")
+    assert [(r["N"], r["M"]) for r in doc["rows"]] == [(8, 2), (8, 3)]
+    assert {"plan_ms", "solver_ms", "overhead_ratio", "statuses"} <= set(doc["rows"][0])
+    assert "plan ms" in capsys.readouterr().out  # the table still goes to the terminal
+
+
+def test_command_line_json_to_stdout_is_pure_json(capsys) -> None:  # type: ignore[no-untyped-def]
+    argv = ["--mode", "sqp", "--horizon", "6", "--obstacles", "1", "--steps", "2", "--json", "-"]
+    assert run_plan(_parse(argv)) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert doc["rows"][0]["mode"] == "sqp" and doc["rows"][0]["max_iterations"] == 10
+    assert "plan ms" in captured.err
+
+
+def test_command_line_rejects_bad_lists_and_paths(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(
+        ConfigError, match=r"--obstacles must be comma-separated integers, got '2,x'"
+    ):
+        run_plan(_parse(["--obstacles", "2,x"]))
+    missing = tmp_path / "nope" / "out.json"
+    with pytest.raises(ConfigError, match="--json: directory"):
+        run_plan(_parse(["--json", str(missing), "--steps", "1"]))
