@@ -216,17 +216,13 @@ class QPBuilder:
         a_data = self._a_data.copy()
         a_data[self._a_pos] = -A[1:, self._a_pat[:, 0], self._a_pat[:, 1]].ravel()
         a_data[self._b_pos] = -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel()
-        A_mat = sp.csc_matrix(
-            (a_data, self.A_pattern.indices, self.A_pattern.indptr), shape=self.A_pattern.shape
-        )
+        A_mat = self.A_pattern.with_data(a_data)
 
         M = data.normals.shape[1]
         c_data = self._c_data.copy()  # padded slots keep zero normals
         c_data[self._c_pos[0, :, :M]] = data.normals[..., 0]
         c_data[self._c_pos[1, :, :M]] = data.normals[..., 1]
-        C_mat = sp.csc_matrix(
-            (c_data, self.C_pattern.indices, self.C_pattern.indptr), shape=self.C_pattern.shape
-        )
+        C_mat = self.C_pattern.with_data(c_data)
         lower = self._lower.copy()
         lower[: self._n_ch].reshape(N, L.capacity)[:, :M] = data.offsets
         upper = self._upper.copy()

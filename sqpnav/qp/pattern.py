@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -39,11 +41,29 @@ class SparsePattern:
         self.position[order] = np.arange(self.nnz)
         self.rows = rows
         self.cols = cols
+        self._template: sp.csc_matrix | None = None
 
     def data(self, values: np.ndarray) -> np.ndarray:
         """CSC data array for triplet-ordered ``values`` (nnz,)."""
         out = np.empty(self.nnz)
         out[self.position] = values
+        return out
+
+    def with_data(self, data: np.ndarray) -> sp.csc_matrix:
+        """A CSC matrix of this pattern holding ``data`` (nnz,), in CSC order, not copied.
+
+        Every such matrix shares the pattern's ``indices`` and ``indptr`` arrays.
+        scipy's constructor (≈10 µs of index checks) runs once; later matrices
+        are shallow copies of that first one with their own ``data``.
+        """
+        if data.shape != (self.nnz,):
+            raise ValueError(f"data must have shape ({self.nnz},), got {data.shape}")
+        if self._template is None:
+            self._template = sp.csc_matrix(
+                (np.zeros(self.nnz), self.indices, self.indptr), shape=self.shape
+            )
+        out = copy.copy(self._template)
+        out.data = data
         return out
 
     def csc(self, values: np.ndarray) -> sp.csc_matrix:
