@@ -1,15 +1,17 @@
 """Run a small crowd benchmark from Python and print the summary.
 
-    python examples/crowd_benchmark_api.py
+    python examples/crowd_benchmark_api.py [--episodes 20] [--workers 2]
 
 Runs CrowdNav's circle crossing (5 ORCA humans, invisible robot) with the
-ORCA robot, the seed's sampling MPC and straight-to-goal on 20 test cases
-(seeds 1000..1019) in a 2-process pool, then a Dask run of the same sweep
-when ``distributed`` is installed, and checks that both give the same rows.
+ORCA robot, the seed's sampling MPC and straight-to-goal on the first
+``--episodes`` test cases (seeds 1000, 1001, ...) in a process pool, then a
+Dask run of the same sweep when ``distributed`` is installed, and prints
+whether both give the same rows (timings aside). About 3 s with the defaults.
 """
 
 from __future__ import annotations
 
+import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 from sqpnav.sim import get_scenario, make_tasks, run_sweep, summarize
@@ -17,9 +19,13 @@ from sqpnav.sim.runner import TIMING_FIELDS
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    ap.add_argument("--episodes", type=int, default=20, help="test cases per planner")
+    ap.add_argument("--workers", type=int, default=2, help="process-pool size")
+    args = ap.parse_args()
     scenario = get_scenario("circle_crossing")
-    tasks = make_tasks([scenario], ["orca", "sampling", "straight"], episodes=20)
-    with ProcessPoolExecutor(max_workers=2) as pool:
+    tasks = make_tasks([scenario], ["orca", "sampling", "straight"], episodes=args.episodes)
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = run_sweep(tasks, executor=pool)
     for s in summarize(rows):
         lo, hi = s["success_ci"]

@@ -4,9 +4,14 @@
 
 A policy is any object with ``name``, ``kinematics`` ("unicycle" or
 "holonomic"), ``reset()`` and ``act(observation) -> Decision``. This one
-drives at the goal and brakes when the constant-velocity prediction of any
-human comes within 1 m of its straight path in the next 2 s; it fills
-``Decision.prediction`` so the renderer draws the predicted 2σ ellipses.
+turns toward the goal and drives at it, and stops when, over the next 2 s
+(8 steps of 0.25 s), the mean of any human's prediction
+(``observation.predict``) comes within 1 m (surface to surface) of where the
+robot would be at the same stage on its straight path. It fills
+``Decision.prediction`` and ``planned_states`` so the renderer draws the
+predicted 2σ ellipses and the path. Runs episode 0 of ``circle_crossing``,
+prints the outcome and writes the animation (default
+``crowd_custom_policy.gif``; about 6 s).
 """
 
 from __future__ import annotations

@@ -25,11 +25,7 @@ import numpy as np
 
 from sqpnav import MixturePrediction, Planner, PlannerConfig
 from sqpnav.prediction import maneuver_modes
-
-try:
-    from sqpnav.tracking import ProcessNoise, Tracker
-except ImportError:  # pragma: no cover - the tracker is part of sqpnav; kept for old installs
-    Tracker = None  # type: ignore[assignment, misc]
+from sqpnav.tracking import ProcessNoise, Tracker
 
 DT = 0.1  # [s] frame period = planning step
 HORIZON = 25
@@ -72,18 +68,8 @@ def detect(rng: np.random.Generator, t: float) -> np.ndarray:
     return np.array(dets).reshape(-1, 2)
 
 
-class TruthTracker:
-    """Stand-in used only when :mod:`sqpnav.tracking` is unavailable: the true state."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def tracks(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        return pedestrian(t)[None], np.diag([0.05**2, 0.05**2, 0.1**2, 0.1**2])[None]
-
-
 def mixture_from_tracks(
-    states: np.ndarray, covs: np.ndarray, process_noise: np.ndarray | None
+    states: np.ndarray, covs: np.ndarray, process_noise: np.ndarray
 ) -> MixturePrediction:
     """The four-intention mixture (M, K=4) of every track, with the tracker's per-step ``Q``."""
     return maneuver_modes(
@@ -128,33 +114,26 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     # ---------------------------------------------------------------- track
     t, frames = 0.0, []
-    Q = None
-    if Tracker is not None:
-        # walking people accelerate little *within* an intention (q = 0.05 m²/s³);
-        # turning and stopping are the mixture's modes
-        tracker = Tracker(
-            dt=DT, measurement_std=0.05, confirm_hits=3, process_noise=ProcessNoise(q=0.05)
+    # walking people accelerate little *within* an intention (q = 0.05 m²/s³);
+    # turning and stopping are the mixture's modes
+    tracker = Tracker(
+        dt=DT, measurement_std=0.05, confirm_hits=3, process_noise=ProcessNoise(q=0.05)
+    )
+    Q = tracker.filter.transition(DT)[1]  # the filter's per-step Q (4, 4) for the prediction
+    tracks: list = []
+    while not tracks or t < 1.0:  # confirm, and let the velocity estimate settle
+        z = detect(rng, t)
+        frames.append(z)
+        tracks = tracker.update(z)
+        t += DT
+    t -= DT
+
+    def estimate() -> tuple[np.ndarray, np.ndarray]:
+        """Means (M, 4) and covariances (M, 4, 4) of the confirmed tracks."""
+        return (
+            np.stack([tr.mean for tr in tracker.tracks]),
+            np.stack([tr.covariance for tr in tracker.tracks]),
         )
-        Q = tracker.filter.transition(DT)[1]
-        tracks: list = []
-        while not tracks or t < 1.0:  # confirm, and let the velocity estimate settle
-            z = detect(rng, t)
-            frames.append(z)
-            tracks = tracker.update(z)
-            t += DT
-        t -= DT
-
-        def estimate() -> tuple[np.ndarray, np.ndarray]:
-            return (
-                np.stack([tr.mean for tr in tracker.tracks]),
-                np.stack([tr.covariance for tr in tracker.tracks]),
-            )
-    else:  # pragma: no cover
-        print("sqpnav.tracking.Tracker not found: using the true pedestrian state instead")
-        truth = TruthTracker()
-
-        def estimate() -> tuple[np.ndarray, np.ndarray]:
-            return truth.tracks(t)
 
     # ------------------------------------------- first instant: all strategies
     x_robot = np.array([0.0, 0.0, 0.0])
@@ -191,8 +170,7 @@ def main(argv: list[str] | None = None) -> None:
         t += DT
         z = detect(rng, t)
         frames.append(z)
-        if Tracker is not None:
-            tracker.update(z)
+        tracker.update(z)
         ped_path.append(pedestrian(t)[:2])
     assert last is not None
     print(
