@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -12,16 +13,25 @@ from sqpnav.errors import ConfigError, InputError
 FloatArray = NDArray[np.float64]
 
 
+#: array kinds :func:`as_array` converts (signed/unsigned integers, floats, objects such
+#: as Python numbers); booleans, complex numbers, strings and dates are rejected
+_NUMERIC_KINDS = frozenset("iufO")
+
+
 def as_array(name: str, value: ArrayLike, shape: Sequence[int | None] | None = None) -> FloatArray:
     """Return ``value`` as a new finite float64 array, checking its shape.
 
     ``shape`` entries that are ``None`` match any size. Raises :class:`InputError`
-    naming ``name`` when the value is not numeric, has the wrong shape, or is
-    not finite. The result is always a copy, so callers' arrays are never
-    aliased or mutated.
+    naming ``name`` when the value is not numeric (booleans, complex numbers and
+    strings are not), has the wrong shape, or is not finite. The result is
+    always a writable copy, so callers' arrays (read-only ones included) are
+    never aliased or mutated.
     """
     try:
-        arr = np.array(value, dtype=np.float64, copy=True)
+        raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+        if raw.dtype.kind not in _NUMERIC_KINDS:
+            raise TypeError(f"dtype {raw.dtype}")
+        arr = np.array(raw, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name} must be numeric, got {value!r}") from exc
     if shape is not None:
@@ -33,8 +43,8 @@ def as_array(name: str, value: ArrayLike, shape: Sequence[int | None] | None = N
             want_s = "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
             raise InputError(f"{name} must have shape {want_s}, got {arr.shape}")
     if not np.isfinite(arr).all():
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InputError(f"{name} must be finite, got {arr[tuple(bad)]} at index {tuple(bad)}")
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise InputError(f"{name} must be finite, got {arr[bad]} at index {bad}")
     return arr
 
 
@@ -113,33 +123,77 @@ def nonnegative(name: str, value: float) -> float:
     return v
 
 
+def finite(name: str, value: float) -> float:
+    """Return ``value`` as a Python float, raising :class:`ConfigError` unless it is finite.
+
+    Accepts real numbers (``int``, ``float``, numpy integer and floating scalars,
+    0-d real arrays); rejects booleans, strings, complex numbers and NaN/inf.
+    """
+    return _finite(name, value)
+
+
 def _finite(name: str, value: float) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
         raise ConfigError(f"{name} must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a number, got {value!r}") from exc
+    v = float(value)
     if not np.isfinite(v):
         raise ConfigError(f"{name} must be finite, got {value!r}")
     return v
 
 
-def bounds_pair(name: str, value: Sequence[float]) -> tuple[float, float]:
-    """Validate a ``(low, high)`` pair with ``low <= high``, both finite."""
+def in_range(
+    name: str, value: float, low: float, high: float, *, low_open: bool, high_open: bool
+) -> float:
+    """Return ``value`` as float, raising :class:`ConfigError` unless it lies in the interval.
+
+    The message spells the interval, e.g. ``delta must be in (0, 0.5], got 0.7``.
+    """
     try:
-        lo, hi = (float(v) for v in value)
+        v = _finite(name, value)
+    except ConfigError:
+        v = float("nan")
+    ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
+    if not ok:
+        lo_b, hi_b = "(" if low_open else "[", ")" if high_open else "]"
+        raise ConfigError(f"{name} must be in {lo_b}{low:g}, {high:g}{hi_b}, got {value!r}")
+    return v
+
+
+def flag(name: str, value: bool) -> bool:
+    """Return ``value`` as a Python bool, raising :class:`ConfigError` unless it is a bool."""
+    if not isinstance(value, bool | np.bool_):
+        raise ConfigError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def bounds_pair(name: str, value: Sequence[float]) -> tuple[float, float]:
+    """Validate a ``(low, high)`` pair with ``low <= high``, both finite; returns floats."""
+    try:
+        lo_v, hi_v = value
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{name} must be a (low, high) pair, got {value!r}") from exc
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        raise ConfigError(f"{name} must be finite, got {value!r}")
+    try:
+        lo, hi = _finite(name, lo_v), _finite(name, hi_v)
+    except ConfigError as exc:
+        if "finite" in str(exc):
+            raise ConfigError(f"{name} must be finite, got {value!r}") from None
+        raise ConfigError(f"{name} must be a (low, high) pair of numbers, got {value!r}") from None
     if lo > hi:
         raise ConfigError(f"{name} must have low <= high, got {value!r}")
     return lo, hi
 
 
 def positive_int(name: str, value: int) -> int:
-    """Validate a positive integer."""
+    """Validate a positive integer (booleans are not integers here); returns an ``int``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def nonnegative_int(name: str, value: int) -> int:
+    """Validate an integer >= 0 (booleans are not integers here); returns an ``int``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
     return int(value)

@@ -6,10 +6,12 @@ Every field is checked on construction; a bad value raises
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
-from sqpnav._validation import bounds_pair, nonnegative, positive, positive_int
+import numpy as np
+
+from sqpnav._validation import bounds_pair, flag, nonnegative, positive, positive_int
 from sqpnav.errors import ConfigError
 from sqpnav.risk.allocation import RiskConfig
 
@@ -29,22 +31,38 @@ MIXTURE_STRATEGIES: tuple[str, ...] = ("envelope", "modes", "budget")
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Weights of the QP cost (all ≥ 0).
+    """Weights of the QP cost (all finite; ``slack_*`` > 0, the others ≥ 0).
 
-        The cost of a plan ``(x_1..x_N, u_0..u_{N−1}, σ)`` is::
+    The cost of a plan ``(x_1..x_N, u_0..u_{N−1}, σ)`` is::
 
-            Σ_{k=1..N} position·‖p_k − r_k‖² + terminal·‖p_N − g‖²
-            + Σ_k (control[0]·v_k² + control[1]·ω_k²)
-            + Σ_k (rate[0]·(v_k − v_{k−1})² + rate[1]·(ω_k − ω_{k−1})²)
-            + Σ_kj (slack_linear·σ_kj + slack_quadratic·σ_kj²)
-            + Σ_{k=1..N} heading·(θ_k − θ_ref)²
+        Σ_{k=1..N} position·‖p_k − r_k‖² + terminal·‖p_N − g‖²
+        + Σ_k (control[0]·v_k² + control[1]·ω_k²)
+        + Σ_k (rate[0]·(v_k − v_{k−1})² + rate[1]·(ω_k − ω_{k−1})²)
+        + Σ_kj (slack_linear·σ_kj + slack_quadratic·σ_kj²)
+        + Σ_{k=1..N} heading·(θ_k − θ_ref)²
 
-    with ``θ_ref`` the direction from the current position to the goal (unwrapped
-    next to the current heading): it keeps a waiting robot facing its goal.
-        with ``r_k`` the reference (the goal when none is given) and ``u_{−1}`` the
-        previously applied control. ``slack_linear`` is the exact-penalty weight:
-        it must exceed the constraint multipliers for the slack to vanish
-        whenever the chance constraints can be met.
+    with ``p_k`` the planned position [m], ``r_k`` the reference (the goal
+    ``g`` when none is given), ``u_{−1}`` the previously applied control, ``σ_kj``
+    the chance-constraint slacks [m] and ``θ_ref`` the direction from the
+    current position to the goal (unwrapped next to the current heading): it
+    keeps a waiting robot facing its goal. ``slack_linear`` is the
+    exact-penalty weight: it must exceed the constraint multipliers for the
+    slack to vanish whenever the chance constraints can be met.
+
+    Attributes
+    ----------
+    position, terminal : float
+        [1/m²]
+    control : (float, float)
+        Weights of ``v²`` and ``ω²`` [s²/m², s²/rad²].
+    rate : (float, float)
+        Weights of the control increments ``Δv²``, ``Δω²`` [s²/m², s²/rad²].
+    slack_linear : float
+        [1/m]
+    slack_quadratic : float
+        [1/m²]
+    heading : float
+        [1/rad²]
     """
 
     position: float = 1.0  # [1/m²]
@@ -56,18 +74,18 @@ class CostWeights:
     heading: float = 0.05  # [1/rad²]
 
     def __post_init__(self) -> None:
-        nonnegative("weights.position", self.position)
-        nonnegative("weights.terminal", self.terminal)
-        nonnegative("weights.heading", self.heading)
+        set_ = object.__setattr__
+        for name in ("position", "terminal", "heading"):
+            set_(self, name, nonnegative(f"weights.{name}", getattr(self, name)))
         for name in ("control", "rate"):
             pair = getattr(self, name)
-            if len(pair) != 2:
-                raise ConfigError(f"weights.{name} must be a pair, got {pair!r}")
-            for v in pair:
-                nonnegative(f"weights.{name}", v)
-            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))
-        positive("weights.slack_linear", self.slack_linear)
-        positive("weights.slack_quadratic", self.slack_quadratic)
+            try:
+                a, b = pair
+            except (TypeError, ValueError):
+                raise ConfigError(f"weights.{name} must be a pair, got {pair!r}") from None
+            set_(self, name, (nonnegative(f"weights.{name}", a), nonnegative(f"weights.{name}", b)))
+        for name in ("slack_linear", "slack_quadratic"):
+            set_(self, name, positive(f"weights.{name}", getattr(self, name)))
 
 
 @dataclass(frozen=True)
@@ -114,21 +132,36 @@ class SQPSettings:
     restart_speed: float = 0.1  # [m/s] see below
 
     def __post_init__(self) -> None:
-        positive("sqp.tolerance", self.tolerance)
-        positive("sqp.step_tolerance", self.step_tolerance)
-        positive("sqp.armijo", self.armijo)
-        steps = tuple(float(a) for a in self.backtracking)
-        if not steps or any(not 0.0 < a <= 1.0 for a in steps):
-            raise ConfigError(f"sqp.backtracking must be step sizes in (0, 1], got {steps!r}")
-        object.__setattr__(self, "backtracking", steps)
-        nonnegative("sqp.margin_tolerance", self.margin_tolerance)
-        nonnegative("sqp.constraint_backoff", self.constraint_backoff)
-        nonnegative("sqp.multistart_margin", self.multistart_margin)
-        nonnegative("sqp.restart_speed", self.restart_speed)
-        if self.line_search not in (None, True, False):
-            raise ConfigError(
-                f"sqp.line_search must be None, True or False, got {self.line_search!r}"
-            )
+        set_ = object.__setattr__
+        for name in ("tolerance", "step_tolerance", "armijo"):
+            set_(self, name, positive(f"sqp.{name}", getattr(self, name)))
+        bad_steps = ConfigError(
+            f"sqp.backtracking must be a non-empty sequence of step sizes in (0, 1], "
+            f"got {self.backtracking!r}"
+        )
+        if isinstance(self.backtracking, str | bytes):
+            raise bad_steps
+        try:
+            steps = tuple(positive("sqp.backtracking", a) for a in self.backtracking)
+        except (TypeError, ConfigError):
+            raise bad_steps from None
+        if not steps or any(a > 1.0 for a in steps):
+            raise bad_steps
+        set_(self, "backtracking", steps)
+        for name in (
+            "margin_tolerance",
+            "constraint_backoff",
+            "multistart_margin",
+            "restart_speed",
+        ):
+            set_(self, name, nonnegative(f"sqp.{name}", getattr(self, name)))
+        set_(self, "multistart", flag("sqp.multistart", self.multistart))
+        if self.line_search is not None:
+            if not isinstance(self.line_search, bool | np.bool_):
+                raise ConfigError(
+                    f"sqp.line_search must be None, True or False, got {self.line_search!r}"
+                )
+            set_(self, "line_search", bool(self.line_search))
 
 
 @dataclass(frozen=True)
@@ -202,22 +235,23 @@ class PlannerConfig:
     prune_unreachable: bool = True
 
     def __post_init__(self) -> None:
-        positive_int("horizon", self.horizon)
-        positive("dt", self.dt)
-        nonnegative("robot_radius", self.robot_radius)
-        object.__setattr__(self, "v_bounds", bounds_pair("v_bounds", self.v_bounds))
-        object.__setattr__(self, "w_bounds", bounds_pair("w_bounds", self.w_bounds))
+        set_ = object.__setattr__  # numbers are stored as Python int / float
+        set_(self, "horizon", positive_int("horizon", self.horizon))
+        set_(self, "dt", positive("dt", self.dt))
+        set_(self, "robot_radius", nonnegative("robot_radius", self.robot_radius))
+        set_(self, "v_bounds", bounds_pair("v_bounds", self.v_bounds))
+        set_(self, "w_bounds", bounds_pair("w_bounds", self.w_bounds))
         for name in ("a_max", "alpha_max"):
             if getattr(self, name) is not None:
-                positive(name, getattr(self, name))
+                set_(self, name, positive(name, getattr(self, name)))
         if not isinstance(self.solver, str) or not self.solver:
             raise ConfigError(f"solver must be a solver name, got {self.solver!r}")
         if self.solver_mode not in ("auto", "session", "oneshot"):
             raise ConfigError(
                 f"solver_mode must be 'auto', 'session' or 'oneshot', got {self.solver_mode!r}"
             )
-        positive_int("max_iterations", self.max_iterations)
-        if self.tolerance not in TOLERANCE_PRESETS:
+        set_(self, "max_iterations", positive_int("max_iterations", self.max_iterations))
+        if not isinstance(self.tolerance, str) or self.tolerance not in TOLERANCE_PRESETS:
             raise ConfigError(
                 f"tolerance must be one of {TOLERANCE_PRESETS}, got {self.tolerance!r}"
             )
@@ -225,14 +259,24 @@ class PlannerConfig:
             raise ConfigError(f"weights must be a CostWeights, got {self.weights!r}")
         if not isinstance(self.sqp, SQPSettings):
             raise ConfigError(f"sqp must be an SQPSettings, got {self.sqp!r}")
-        if self.mixture_strategy not in MIXTURE_STRATEGIES:
+        if not isinstance(self.mixture_strategy, str) or (
+            self.mixture_strategy not in MIXTURE_STRATEGIES
+        ):
             raise ConfigError(
                 f"mixture_strategy must be one of {MIXTURE_STRATEGIES}, "
                 f"got {self.mixture_strategy!r}"
             )
-        if self.max_obstacles is not None and self.max_obstacles != 0:
-            positive_int("max_obstacles", self.max_obstacles)
-        self.risk  # validates the risk fields  # noqa: B018
+        if self.max_obstacles is not None:
+            if isinstance(self.max_obstacles, bool) or self.max_obstacles != 0:
+                set_(self, "max_obstacles", positive_int("max_obstacles", self.max_obstacles))
+            else:
+                set_(self, "max_obstacles", 0)
+        set_(self, "prune_unreachable", flag("prune_unreachable", self.prune_unreachable))
+        risk = self.risk  # validates the risk fields; store them as RiskConfig normalized them
+        set_(self, "delta", risk.delta)
+        set_(self, "delta_total", risk.delta_total)
+        set_(self, "risk_gamma", risk.gamma)
+        set_(self, "split_obstacles", risk.split_obstacles)
 
     @property
     def risk(self) -> RiskConfig:
@@ -246,5 +290,14 @@ class PlannerConfig:
         )
 
     def replace(self, **changes: Any) -> PlannerConfig:
-        """A copy with ``changes`` applied (validated again)."""
+        """A copy with ``changes`` applied (validated again).
+
+        Raises :class:`~sqpnav.errors.ConfigError` for a name that is not a field.
+        """
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ConfigError(
+                f"unknown PlannerConfig field(s) {unknown}; valid fields: {sorted(names)}"
+            )
         return replace(self, **changes)

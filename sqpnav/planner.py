@@ -13,6 +13,7 @@ the constraints, else braking within the acceleration limits).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from sqpnav._validation import as_array, check_psd_2x2
 from sqpnav.config import PlannerConfig
-from sqpnav.errors import InputError
+from sqpnav.errors import ConfigError, InputError
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
@@ -35,7 +36,7 @@ from sqpnav.risk.allocation import allocate_risk
 from sqpnav.risk.chance import z_value
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
-from sqpnav.solvers.status import SolveStatus
+from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.sqp import ConstraintData, SQPOutcome, merit, nonlinear_margins, plan_cost, run_sqp
 
 __all__ = ["PlanResult", "PlanStatus", "Planner", "PlannerMemory"]
@@ -63,39 +64,53 @@ class PlanStatus(Enum):
 class PlanResult:
     """The result of one planning step.
 
+    ``N`` is the horizon and ``M`` the number of constrained obstacles (for a
+    mixture prediction: the rows its strategy constrains). Every array is the
+    result's own: changing it changes neither the planner nor its next plan.
+
     Attributes
     ----------
     control : (2,)
         The control to apply now, ``[v, ω]`` [m/s, rad/s]; always finite.
     states : (N+1, 3)
-        Planned states (``states[0]`` is the current state).
+        Planned states ``[x, y, θ]`` [m, m, rad] (``states[0]`` is the current state).
     controls : (N, 2)
-        Planned controls.
+        Planned controls ``[v, ω]`` [m/s, rad/s]; ``controls[0] == control``.
     status : PlanStatus
     iterations : int
         SQP iterations of the kept plan.
     solver : str
+        Name of the QP backend.
     timings : dict[str, float]
         Milliseconds per phase (``prediction``, ``linearize``, ``assemble``,
         ``solve``, ``line_search``, ``total``).
     margins : (N, M)
-        ``nᵀ(p_k − μ_kj) − R_j − z_kj·s_kj`` at the returned states, with
+        ``nᵀ(p_k − μ_kj) − R_j − z_kj·s_kj`` [m] at the returned states, with
         ``n`` along ``p_k − μ_kj``: ≥ 0 means ``Pr(collision) ≤ δ_kj``.
     deltas : (N, M)
-        The risk level used for every constraint.
+        The risk level used for every constraint, in (0, 0.5].
     slacks : (N, M)
-        Slack values of the last QP (zeros for fallbacks).
+        Slack values [m] of the last QP (zeros for fallbacks).
     cost : float
-        Planner cost of the plan (without slack penalty).
+        Planner cost of the plan (without slack penalty, see
+        :class:`~sqpnav.config.CostWeights`).
     converged : bool
+        Whether SQP met its stopping test (always ``False`` for fallbacks).
     start : str
         Which initial nominal produced the plan (``"warm"``, ``"rollout"``,
-        ``"stop"``, ``"left"``, ``"right"``, or the fallback).
+        ``"stop"``, ``"left"``, ``"right"``, or the fallback status value).
     qp_status : SolveStatus
-        Status of the last QP solve.
+        Status of the last QP solve. A backend that raised, or returned a
+        non-finite or wrongly sized solution, shows as ``NUMERICAL_ERROR``.
     qp : QuadraticProgram or None
         The last QP, for inspection (``qp.to_qpsolvers()`` gives a
         :class:`qpsolvers.Problem`).
+    extras : dict
+        ``"mixture"``: what a mixture prediction's strategy constrained (see
+        :meth:`~sqpnav.prediction.MixtureConstraints.mixture_report`);
+        ``"iterative_risk"``: set by :class:`~sqpnav.risk.IterativeRiskAllocator`;
+        ``"qp_error"``: the backend's message (exception text or raw status)
+        when a fallback was taken.
     """
 
     control: np.ndarray
@@ -123,7 +138,21 @@ class PlanResult:
 
 @dataclass(frozen=True)
 class PlannerMemory:
-    """A snapshot of :class:`Planner`'s between-call memory (see :meth:`Planner.memory`)."""
+    """A snapshot of :class:`Planner`'s between-call memory (see :meth:`Planner.memory`).
+
+    Attributes
+    ----------
+    previous_controls : (N, 2) or None
+        The last returned plan's controls [m/s, rad/s] (``None``: no plan yet);
+        the next call starts from it shifted by one step.
+    previous_control : (2,)
+        The control assumed applied during the last step [m/s, rad/s].
+    warm_start : WarmStart or None
+        The QP solution kept for warm-starting the solver.
+
+    The arrays of a snapshot taken by :meth:`Planner.memory` are read-only
+    copies, so that a snapshot cannot change after it is taken.
+    """
 
     previous_controls: np.ndarray | None
     previous_control: np.ndarray
@@ -182,14 +211,27 @@ class Planner:
         With :meth:`restore`, lets a caller plan several alternatives from the
         same starting point (e.g. iterative risk allocation).
         """
-        return PlannerMemory(self._prev_controls, self._prev_u.copy(), self._warm)
+        prev = None if self._prev_controls is None else self._prev_controls.copy()
+        u = self._prev_u.copy()
+        for arr in (prev, u):
+            if arr is not None:
+                arr.setflags(write=False)
+        return PlannerMemory(prev, u, self._warm)
 
     def restore(self, memory: PlannerMemory) -> None:
-        """Return to a state saved by :meth:`memory`."""
+        """Return to a state saved by :meth:`memory` (or built by hand).
+
+        The arrays are copied and checked: ``previous_controls`` (N, 2) or
+        ``None`` and ``previous_control`` (2,), finite.
+        """
         if not isinstance(memory, PlannerMemory):
             raise InputError(f"memory must be a PlannerMemory, got {type(memory).__name__}")
-        self._prev_controls = memory.previous_controls
-        self._prev_u = memory.previous_control.copy()
+        N = self.config.horizon
+        prev = memory.previous_controls
+        self._prev_controls = (
+            None if prev is None else as_array("memory.previous_controls", prev, (N, 2))
+        )
+        self._prev_u = as_array("memory.previous_control", memory.previous_control, (2,))
         self._warm = memory.warm_start
 
     @property
@@ -336,8 +378,10 @@ class Planner:
             )
             result = PlanResult(
                 control=best.controls[0].copy(),
-                states=best.states,
-                controls=best.controls,
+                # copies: in real-time iteration the controls are a view of the QP
+                # solution kept as the next warm start
+                states=best.states.copy(),
+                controls=best.controls.copy(),
                 status=PlanStatus.SOLVED if feasible else PlanStatus.CONSTRAINTS_VIOLATED,
                 iterations=best.iterations,
                 solver=self.backend.name,
@@ -413,10 +457,26 @@ class Planner:
             check_psd_2x2("robot_covariance", rc)
             covs = covs + rc[None]
         M = pred.num_obstacles
-        override = getattr(pred, "deltas", None) if deltas_override is None else deltas_override
+        carried = deltas_override is None
+        override = getattr(pred, "deltas", None) if carried else deltas_override
         if override is not None:  # per-constraint budgets (argument or carried by the prediction)
-            deltas = as_array("deltas", override, (N, M))
-            z = z_value(deltas) if M else np.zeros((N, 0))
+            name = "prediction.deltas" if carried else "deltas"
+            if carried and np.shape(override)[:1] != (N,):
+                raise InputError(
+                    f"prediction.deltas must have shape ({N}, {M}) for the horizon {N}, got "
+                    f"{np.shape(override)} (built for another horizon? call as_constraints "
+                    "with this planner's config)"
+                )
+            deltas = as_array(name, override, (N, M))
+            try:
+                z = z_value(deltas) if M else np.zeros((N, 0))
+            except ConfigError:
+                bad = ~((deltas > 0.0) & (deltas <= 0.5))
+                k, j = (int(i) for i in np.argwhere(bad)[0])
+                raise InputError(
+                    f"{name}[{k}, {j}] (stage {k + 1}, obstacle {j}) must be in (0, 0.5], "
+                    f"got {deltas[k, j]}"
+                ) from None
         else:
             cached = self._risk_cache.get(M)
             if cached is None:
@@ -457,7 +517,7 @@ class Planner:
             self.model,
             cfg.dt,
             self._builder,
-            self.backend,
+            _GuardedBackend(self.backend),
             cfg.sqp,
             cfg.max_iterations,
             warm,
@@ -564,7 +624,11 @@ class Planner:
         states = self.model.rollout(x0, controls, cfg.dt)
         marg = nonlinear_margins(states[1:, :2], cons, x0[:2])
         self._warm = None
-        self.backend.reset()
+        _GuardedBackend(self.backend).reset()
+        extras: dict = {}
+        raw = getattr(outcome.qp_result, "raw_status", "")
+        if raw:
+            extras["qp_error"] = str(raw)
         return PlanResult(
             control=controls[0].copy(),
             states=states,
@@ -590,7 +654,68 @@ class Planner:
             start=status.value,
             qp_status=outcome.qp_status,
             qp=outcome.qp,
+            extras=extras,
         )
+
+
+class _GuardedBackend:
+    """Calls ``backend.solve`` so that no solver failure escapes a planning step.
+
+    An exception from the backend becomes a ``NUMERICAL_ERROR`` result (and the
+    backend is reset); so does a result that claims success with a missing,
+    wrongly sized or non-finite solution. Usable results pass through as they
+    are (same object), so the planner's numbers do not change.
+    """
+
+    __slots__ = ("backend", "name", "persistent")
+
+    def __init__(self, backend: object) -> None:
+        self.backend = backend
+        self.name: str = str(getattr(backend, "name", type(backend).__name__))
+        self.persistent: bool = bool(getattr(backend, "persistent", False))
+
+    def _name(self) -> str:
+        return self.name
+
+    def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
+        try:
+            res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
+        except Exception as exc:  # a solver failure is a status, never a crash
+            self.reset()
+            return QPResult.crashed(self._name(), exc)
+        if not isinstance(res, QPResult):
+            return QPResult(
+                None,
+                SolveStatus.NUMERICAL_ERROR,
+                self._name(),
+                raw_status=f"backend returned {type(res).__name__}, not a QPResult",
+            )
+        if res.status.ok:  # claims success: the solution must be there, sized and finite
+            z = res.z
+            why = (
+                "no solution"
+                if z is None
+                else f"a solution of shape {np.shape(z)}, expected ({qp.n},)"
+                if np.shape(z) != (qp.n,)
+                else "a non-finite solution"
+                if not res.usable
+                else ""
+            )
+            if why:
+                return QPResult(
+                    None,
+                    SolveStatus.NUMERICAL_ERROR,
+                    res.solver,
+                    iterations=res.iterations,
+                    setup_ms=res.setup_ms,
+                    solve_ms=res.solve_ms,
+                    raw_status=f"{res.raw_status or res.status.value} with {why}",
+                )
+        return res
+
+    def reset(self) -> None:
+        with contextlib.suppress(Exception):  # a broken backend must not break the fallback
+            self.backend.reset()  # type: ignore[attr-defined]
 
 
 def _better(cand: SQPOutcome, best: SQPOutcome, tol: float) -> bool:

@@ -1,0 +1,558 @@
+"""Robustness of the public API: bad input, no mutation, no aliasing, solver failures.
+
+Every test here states a behaviour a user relies on and can fail: errors name
+the field and the value before any solver runs; inputs (read-only ones
+included) are never modified; returned arrays are the caller's own; a solver
+that raises, fails or returns garbage gives a fallback status and a finite
+control.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import seed_prediction
+
+from sqpnav import (
+    ConfigError,
+    CostWeights,
+    GaussianPrediction,
+    InputError,
+    MixturePrediction,
+    Planner,
+    PlannerConfig,
+    PlanStatus,
+    SQPSettings,
+)
+from sqpnav.models import Unicycle
+from sqpnav.planner import PlannerMemory
+from sqpnav.solvers import QPResult, SolveStatus
+
+N = 10  # a short horizon keeps these tests fast
+GOAL = np.array([5.0, 0.0])
+
+
+def _read_only(a) -> np.ndarray:
+    arr = np.array(a, dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
+
+
+def _planner(**kw) -> Planner:
+    return Planner(PlannerConfig(horizon=kw.pop("horizon", N), **kw))
+
+
+class _Recorder:
+    """Wraps a backend and counts its solves and resets."""
+
+    def __init__(self, inner):
+        self.inner, self.name, self.persistent = inner, inner.name, inner.persistent
+        self.solves = self.resets = 0
+
+    def solve(self, qp, warm=None):
+        self.solves += 1
+        return self.inner.solve(qp, warm)
+
+    def reset(self):
+        self.resets += 1
+        self.inner.reset()
+
+
+class _Raising:
+    name, persistent = "raising", True
+
+    def __init__(self):
+        self.resets = 0
+
+    def solve(self, qp, warm=None):
+        raise RuntimeError("solver exploded")
+
+    def reset(self):
+        self.resets += 1
+
+
+class _Returning:
+    """A backend that claims success with a given (bad) solution."""
+
+    name, persistent = "returning", False
+
+    def __init__(self, make):
+        self.make = make
+
+    def solve(self, qp, warm=None):
+        return self.make(qp)
+
+    def reset(self):
+        pass
+
+
+def _nan_solution(qp):
+    return QPResult(np.full(qp.n, np.nan), SolveStatus.SOLVED, "nan")
+
+
+def _one_inf(qp):
+    z = np.zeros(qp.n)
+    z[qp.n // 2] = np.inf
+    return QPResult(z, SolveStatus.SOLVED_INACCURATE, "inf")
+
+
+def _wrong_size(qp):
+    return QPResult(np.zeros(3), SolveStatus.SOLVED, "short")
+
+
+def _missing(qp):
+    return QPResult(None, SolveStatus.SOLVED, "missing")
+
+
+def _not_a_result(qp):
+    return {"x": np.zeros(qp.n)}
+
+
+# ------------------------------------------------------------------ solver failures
+@pytest.mark.parametrize("max_iterations", [1, 10])
+def test_a_backend_that_raises_gives_the_shifted_plan_and_the_error_text(max_iterations):
+    planner = _planner(max_iterations=max_iterations)
+    pred = seed_prediction(horizon=N)
+    first = planner.plan(np.zeros(3), GOAL, pred)
+    assert first.status is PlanStatus.SOLVED
+    real, broken = planner.backend, _Raising()
+    planner.backend = broken
+    res = planner.plan(first.states[1], GOAL, pred)
+    assert res.status is PlanStatus.FALLBACK_SHIFTED
+    np.testing.assert_array_equal(res.control, first.controls[1])
+    assert res.qp_status is SolveStatus.NUMERICAL_ERROR
+    assert "RuntimeError: solver exploded" in res.extras["qp_error"]
+    assert broken.resets >= 1  # the session is reset after it raised
+    # the plan is the shifted one, rolled out from the current state
+    np.testing.assert_allclose(
+        res.states, Unicycle().rollout(first.states[1], res.controls, planner.config.dt)
+    )
+    planner.backend = real  # the planner recovers once the solver works again
+    again = planner.plan(res.states[1], GOAL, pred)
+    assert again.status is PlanStatus.SOLVED and "qp_error" not in again.extras
+
+
+def test_a_backend_that_raises_on_the_first_call_brakes_within_the_rate_limit():
+    cfg = PlannerConfig(horizon=N, a_max=1.0, alpha_max=2.0)
+    planner = Planner(cfg)
+    planner.backend = _Raising()
+    res = planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N), previous_control=[0.9, -0.5])
+    assert res.status is PlanStatus.FALLBACK_BRAKE
+    # braking: v and ω each move toward 0 by at most the acceleration limit per step
+    np.testing.assert_allclose(res.control, [0.9 - 1.0 * cfg.dt, -0.5 + 2.0 * cfg.dt])
+    assert np.all(np.isfinite(res.states)) and np.all(np.isfinite(res.margins))
+    assert res.slacks.shape == (N, 2) and not res.slacks.any()
+
+
+@pytest.mark.parametrize(
+    ("make", "why"),
+    [
+        (_nan_solution, "non-finite solution"),
+        (_one_inf, "non-finite solution"),
+        (_wrong_size, "shape (3,)"),
+        (_missing, "no solution"),
+        (_not_a_result, "not a QPResult"),
+    ],
+)
+@pytest.mark.parametrize("max_iterations", [1, 10])
+def test_garbage_from_a_backend_is_a_numerical_error_and_a_finite_fallback(
+    make, why, max_iterations
+):
+    planner = _planner(max_iterations=max_iterations)
+    pred = seed_prediction(horizon=N)
+    first = planner.plan(np.zeros(3), GOAL, pred)
+    planner.backend = _Returning(make)
+    res = planner.plan(first.states[1], GOAL, pred)
+    assert res.status.is_fallback
+    assert res.qp_status is SolveStatus.NUMERICAL_ERROR
+    assert why in res.extras["qp_error"]
+    assert np.all(np.isfinite(res.control)) and np.all(np.isfinite(res.controls))
+    # a second failing step still has a plan to fall back on, never NaN
+    res2 = planner.plan(res.states[1], GOAL, pred)
+    assert res2.status.is_fallback and np.all(np.isfinite(res2.control))
+
+
+# ------------------------------------------------------------------ aliasing
+@pytest.mark.parametrize("solver", ["osqp", "proxqp", "clarabel", "piqp"])
+@pytest.mark.parametrize("max_iterations", [1, 10])
+def test_mutating_a_result_does_not_change_the_next_plan(solver, max_iterations):
+    """In RTI the controls were a view of the QP solution kept as the warm start."""
+    pred = seed_prediction(horizon=N)
+    a = _planner(solver=solver, max_iterations=max_iterations)
+    b = _planner(solver=solver, max_iterations=max_iterations)
+    ra, rb = a.plan(np.zeros(3), GOAL, pred), b.plan(np.zeros(3), GOAL, pred)
+    x1 = rb.states[1].copy()
+    for arr in (ra.control, ra.states, ra.controls, ra.margins, ra.deltas, ra.slacks):
+        arr[...] = 123.0
+    ra.timings.clear()
+    na, nb = a.plan(x1, GOAL, pred), b.plan(x1, GOAL, pred)
+    np.testing.assert_array_equal(na.controls, nb.controls)
+    np.testing.assert_array_equal(na.margins, nb.margins)
+
+
+def test_a_result_does_not_change_when_the_planner_plans_again():
+    planner = _planner(solver="osqp", max_iterations=1)
+    pred = seed_prediction(horizon=N)
+    res = planner.plan(np.zeros(3), GOAL, pred)
+    kept = {k: getattr(res, k).copy() for k in ("control", "states", "controls", "margins")}
+    x = res.states[1]
+    for _ in range(3):
+        x = planner.plan(x, GOAL, pred).states[1]
+    for k, v in kept.items():
+        np.testing.assert_array_equal(getattr(res, k), v)
+
+
+def test_memory_snapshots_are_frozen_and_restore_copies():
+    planner = _planner()
+    pred = seed_prediction(horizon=N)
+    planner.plan(np.zeros(3), GOAL, pred)
+    snap = planner.memory()
+    prev = snap.previous_controls.copy()
+    assert not snap.previous_controls.flags.writeable
+    assert not snap.previous_control.flags.writeable
+    planner.plan(np.array([0.05, 0.0, 0.0]), GOAL, pred)  # later plans leave the snapshot alone
+    np.testing.assert_array_equal(snap.previous_controls, prev)
+    # a hand-built memory: changing its arrays after restore changes nothing
+    mine = np.tile([0.5, 0.0], (N, 1))
+    u = np.array([0.5, 0.0])
+    planner = _planner()  # fresh solver sessions on both sides
+    planner.restore(PlannerMemory(mine, u, None))
+    ref = _planner()
+    ref.restore(PlannerMemory(mine.copy(), u.copy(), None))
+    mine[:] = 9.0
+    u[:] = 9.0
+    x = np.array([0.1, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        planner.plan(x, GOAL, pred).controls, ref.plan(x, GOAL, pred).controls
+    )
+
+
+@pytest.mark.parametrize(
+    ("memory", "match"),
+    [
+        (
+            PlannerMemory(np.zeros((N + 1, 2)), np.zeros(2), None),
+            r"previous_controls must have shape \(10, 2\)",
+        ),
+        (
+            PlannerMemory(np.full((N, 2), np.nan), np.zeros(2), None),
+            "previous_controls must be finite",
+        ),
+        (PlannerMemory(None, np.zeros(3), None), r"previous_control must have shape \(2,\)"),
+    ],
+)
+def test_restore_rejects_a_malformed_memory(memory, match):
+    with pytest.raises(InputError, match=match):
+        _planner().restore(memory)
+
+
+# ------------------------------------------------------------------ inputs
+def test_read_only_inputs_are_accepted_and_nothing_is_mutated():
+    pred = seed_prediction(horizon=N)
+    args = {
+        "state": _read_only([0.1, -0.1, 0.05]),
+        "goal": _read_only(GOAL),
+        "reference": _read_only(np.linspace([0.0, 0.0], GOAL, N + 1)),
+        "previous_control": _read_only([0.3, 0.0]),
+        "robot_covariance": _read_only(np.diag([0.01, 0.02])),
+        "deltas": _read_only(np.full((N, 2), 0.02)),
+    }
+    before = {k: v.copy() for k, v in args.items()}
+    means, covs = pred.means.copy(), pred.covariances.copy()
+    res = _planner().plan(prediction=pred, **args)
+    assert res.status is PlanStatus.SOLVED
+    for k, v in args.items():
+        np.testing.assert_array_equal(v, before[k])
+        assert not v.flags.writeable
+    np.testing.assert_array_equal(pred.means, means)
+    np.testing.assert_array_equal(pred.covariances, covs)
+    np.testing.assert_array_equal(res.deltas, 0.02)
+    # the result is the same as from writable copies
+    again = _planner().plan(prediction=pred, **{k: v.copy() for k, v in before.items()})
+    np.testing.assert_array_equal(res.controls, again.controls)
+
+
+def test_read_only_prediction_inputs_are_accepted_and_copied():
+    base = seed_prediction(horizon=N)
+    means, covs, radii = (_read_only(a) for a in (base.means, base.covariances, base.radii))
+    pred = GaussianPrediction(means, covs, radii)
+    assert pred.means is not means and pred.means.base is not means
+    w = _read_only([[0.6, 0.4], [1.0, 0.0]])
+    mix = MixturePrediction(
+        w, np.stack([means, means + 0.1], axis=1), np.stack([covs, covs], axis=1), radii
+    )
+    np.testing.assert_array_equal(mix.weights, w)
+    res = _planner().plan(np.zeros(3), GOAL, mix)
+    assert res.status is PlanStatus.SOLVED and res.margins.shape == (N, 2)
+
+
+def _empty_mixture(strategy):
+    return MixturePrediction(
+        np.zeros((0, 2)), np.zeros((0, 2, N + 1, 2)), np.zeros((0, 2, N + 1, 2, 2)), []
+    )
+
+
+@pytest.mark.parametrize(
+    "prediction",
+    [
+        lambda: None,
+        lambda: GaussianPrediction.empty(N),
+        lambda: GaussianPrediction(np.zeros((0, N + 1, 2)), np.zeros((0, N + 1, 2, 2)), []),
+        lambda: GaussianPrediction.constant_velocity(
+            np.zeros((0, 4)), np.zeros((0, 4, 4)), [], N, 0.1
+        ),
+        lambda: seed_prediction(horizon=N).subset(np.zeros(2, dtype=bool)),
+        lambda: _empty_mixture("envelope"),
+    ],
+)
+def test_no_obstacles_plans_the_same_as_no_prediction(prediction):
+    ref = _planner().plan(np.zeros(3), GOAL, None)
+    res = _planner().plan(np.zeros(3), GOAL, prediction())
+    assert res.status is PlanStatus.SOLVED
+    assert res.margins.shape == res.deltas.shape == res.slacks.shape == (N, 0)
+    assert res.min_margin == float("inf")
+    np.testing.assert_array_equal(res.controls, ref.controls)
+    assert res.control[0] > 0.0  # free space: it drives toward the goal
+
+
+@pytest.mark.parametrize("strategy", ["envelope", "modes", "budget"])
+def test_an_empty_mixture_works_with_every_strategy(strategy):
+    res = _planner(mixture_strategy=strategy).plan(np.zeros(3), GOAL, _empty_mixture(strategy))
+    assert res.status is PlanStatus.SOLVED and res.margins.shape == (N, 0)
+    assert res.extras["mixture"]["modes"] == []
+
+
+def test_no_obstacles_with_explicit_empty_deltas():
+    res = _planner().plan(np.zeros(3), GOAL, None, deltas=np.zeros((N, 0)))
+    assert res.status is PlanStatus.SOLVED and res.deltas.shape == (N, 0)
+
+
+def test_horizon_one_with_a_single_obstacle():
+    """N = 1, M = 1: the smallest problem; the margin is the documented closed form."""
+    from scipy.stats import norm
+
+    cfg = PlannerConfig(horizon=1, delta=0.05)
+    pred = seed_prediction(horizon=1).subset([0])
+    res = Planner(cfg).plan(np.zeros(3), GOAL, pred)
+    assert res.status is PlanStatus.SOLVED
+    assert res.states.shape == (2, 3) and res.controls.shape == (1, 2)
+    assert res.margins.shape == res.deltas.shape == (1, 1)
+    d = res.states[1, :2] - pred.means[0, 1]
+    n = d / np.linalg.norm(d)
+    want = np.linalg.norm(d) - pred.radii[0] - cfg.robot_radius
+    want -= norm.ppf(0.95) * np.sqrt(n @ pred.covariances[0, 1] @ n)
+    assert res.margins[0, 0] == pytest.approx(want, abs=1e-12)
+
+
+def test_a_longer_prediction_is_used_over_the_planner_horizon_only():
+    long = seed_prediction(horizon=3 * N)
+    res = _planner().plan(np.zeros(3), GOAL, long)
+    ref = _planner().plan(np.zeros(3), GOAL, long.truncated(N))
+    np.testing.assert_array_equal(res.controls, ref.controls)
+    np.testing.assert_array_equal(res.margins, ref.margins)
+
+
+def test_mismatched_horizons_are_named():
+    planner = _planner()
+    with pytest.raises(InputError, match=f"prediction covers 4 steps but the horizon is {N}"):
+        planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=4))
+    mix = MixturePrediction.from_gaussian(seed_prediction(horizon=4))
+    with pytest.raises(InputError, match=f"prediction covers 4 steps but the horizon is {N}"):
+        planner.plan(np.zeros(3), GOAL, mix)
+    # constraints built for another planner's horizon carry deltas of the wrong length
+    rows = MixturePrediction.from_gaussian(seed_prediction(horizon=2 * N)).as_constraints(
+        PlannerConfig(horizon=2 * N)
+    )
+    with pytest.raises(InputError, match=r"prediction.deltas must have shape \(10, 2\)"):
+        planner.plan(np.zeros(3), GOAL, rows)
+
+
+_BAD_PLAN_INPUTS = [
+    ({"state": [0.0, np.nan, 0.0]}, r"state must be finite, got nan at index \(1,\)"),
+    ({"state": [np.inf, 0.0, 0.0]}, "state must be finite, got inf"),
+    ({"state": np.zeros(4)}, r"state must have shape \(3,\), got \(4,\)"),
+    ({"state": [True, False, True]}, "state must be numeric"),
+    ({"state": "origin"}, "state must be numeric"),
+    ({"goal": [1.0, -np.inf]}, "goal must be finite"),
+    ({"goal": np.zeros((1, 2))}, r"goal must have shape \(2,\)"),
+    ({"reference": np.full((N, 2), np.nan)}, "reference must be finite"),
+    ({"reference": np.zeros((N - 1, 2))}, r"reference must have shape \(10, 2\) or \(11, 2\)"),
+    ({"previous_control": [0.1]}, r"previous_control must have shape \(2,\)"),
+    ({"previous_control": [np.nan, 0.0]}, "previous_control must be finite"),
+    ({"robot_covariance": [[1.0, 0.5], [0.0, 1.0]]}, r"robot_covariance\[0\] must be symmetric"),
+    ({"robot_covariance": [[1.0, 2.0], [2.0, 1.0]]}, "robot_covariance.* positive semidefinite"),
+    ({"robot_covariance": np.eye(3)}, "robot_covariance must have shape"),
+    ({"robot_covariance": [[np.nan, 0], [0, 1]]}, "robot_covariance must be finite"),
+    (
+        {"deltas": np.full((N, 2), 0.7)},
+        r"deltas\[0, 0\] \(stage 1, obstacle 0\) must be in \(0, 0.5\], got 0.7",
+    ),
+    (
+        {"deltas": np.r_[np.full((N - 1, 2), 0.1), [[0.1, 0.0]]]},
+        r"deltas\[9, 1\] \(stage 10, obstacle 1\) must be in",
+    ),
+    ({"deltas": np.full((N, 2), np.nan)}, "deltas must be finite"),
+    ({"deltas": np.full((N, 3), 0.1)}, r"deltas must have shape \(10, 2\)"),
+    ({"prediction": "people"}, "prediction must be a GaussianPrediction"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "match"), _BAD_PLAN_INPUTS)
+def test_bad_plan_inputs_are_named_before_any_solve(kwargs, match):
+    planner = _planner()
+    rec = _Recorder(planner.backend)
+    planner.backend = rec
+    args = {"state": np.zeros(3), "goal": GOAL, "prediction": seed_prediction(horizon=N)}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=match):
+        planner.plan(**args)
+    assert rec.solves == 0
+    # and the planner is still usable, its memory untouched by the failed call
+    assert planner.memory().previous_controls is None
+    assert planner.plan(np.zeros(3), GOAL, None).status is PlanStatus.SOLVED
+
+
+# ------------------------------------------------------------------ configuration
+def test_numpy_scalars_are_accepted_and_stored_as_python_numbers():
+    cfg = PlannerConfig(
+        horizon=np.int64(8),
+        dt=np.float32(0.125),
+        delta=np.float64(0.05),
+        robot_radius=np.int32(0),
+        a_max=np.float32(2.0),
+        max_iterations=np.int16(3),
+        v_bounds=np.array([0.0, 1.0]),
+    )
+    assert type(cfg.horizon) is int and type(cfg.max_iterations) is int
+    assert type(cfg.dt) is float and cfg.dt == 0.125
+    assert type(cfg.delta) is float and type(cfg.a_max) is float
+    assert cfg.v_bounds == (0.0, 1.0) and all(type(v) is float for v in cfg.v_bounds)
+    assert cfg == PlannerConfig(
+        horizon=8,
+        dt=0.125,
+        delta=0.05,
+        robot_radius=0.0,
+        a_max=2.0,
+        max_iterations=3,
+        v_bounds=(0.0, 1.0),
+    )
+    # the risk config is validated the same way
+    assert (
+        PlannerConfig(risk_allocation="uniform", delta_total=np.float32(0.25)).risk.delta_total
+        == 0.25
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"horizon": True}, "horizon must be a positive integer, got True"),
+        ({"horizon": -3}, "horizon must be a positive integer, got -3"),
+        ({"horizon": 10.0}, "horizon must be a positive integer, got 10.0"),
+        ({"max_iterations": True}, "max_iterations must be a positive integer, got True"),
+        ({"max_obstacles": True}, "max_obstacles must be a positive integer, got True"),
+        ({"max_obstacles": False}, "max_obstacles must be a positive integer, got False"),
+        ({"max_obstacles": -1}, "max_obstacles must be a positive integer, got -1"),
+        ({"dt": True}, "dt must be a number, got True"),
+        ({"dt": "0.1"}, "dt must be a number, got '0.1'"),
+        ({"dt": float("inf")}, "dt must be finite, got inf"),
+        ({"robot_radius": -0.1}, "robot_radius must be >= 0, got -0.1"),
+        ({"delta": True}, r"delta must be in \(0, 0.5\], got True"),
+        ({"delta": "0.01"}, r"delta must be in \(0, 0.5\], got '0.01'"),
+        ({"delta": float("nan")}, r"delta must be in \(0, 0.5\], got nan"),
+        ({"delta": 0.5000001}, r"delta must be in \(0, 0.5\]"),
+        (
+            {"risk_allocation": "uniform", "delta_total": "0.1"},
+            r"delta_total must be in \(0, 0.5\], got '0.1'",
+        ),
+        (
+            {"risk_allocation": "uniform", "delta_total": 0.0},
+            r"delta_total must be in \(0, 0.5\], got 0.0",
+        ),
+        ({"risk_gamma": True}, "gamma must be a number, got True"),
+        ({"split_obstacles": "yes"}, "split_obstacles must be True or False, got 'yes'"),
+        ({"prune_unreachable": 1}, "prune_unreachable must be True or False, got 1"),
+        ({"a_max": True}, "a_max must be a number, got True"),
+        ({"v_bounds": ("a", 1.0)}, r"v_bounds must be a \(low, high\) pair of numbers"),
+        ({"v_bounds": 1.0}, r"v_bounds must be a \(low, high\) pair"),
+        ({"w_bounds": (-1.0, float("inf"))}, "w_bounds must be finite"),
+        ({"tolerance": ["low"]}, "tolerance must be one of"),
+        ({"sqp": SQPSettings}, "sqp must be an SQPSettings"),
+    ],
+)
+def test_bad_config_values_are_named_with_their_value(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        PlannerConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: CostWeights(control=5), "weights.control must be a pair, got 5"),
+        (lambda: CostWeights(rate=(0.1, "x")), "weights.rate must be a number"),
+        (lambda: CostWeights(position=np.nan), "weights.position must be finite"),
+        (lambda: CostWeights(heading=True), "weights.heading must be a number, got True"),
+        (lambda: SQPSettings(backtracking=5), "sqp.backtracking must be a non-empty sequence"),
+        (lambda: SQPSettings(backtracking="ab"), "sqp.backtracking must be a non-empty sequence"),
+        (lambda: SQPSettings(backtracking=()), "sqp.backtracking must be a non-empty sequence"),
+        (lambda: SQPSettings(backtracking=(1.0, np.nan)), "sqp.backtracking"),
+        (lambda: SQPSettings(multistart="no"), "sqp.multistart must be True or False, got 'no'"),
+        (lambda: SQPSettings(line_search=1), "sqp.line_search must be None, True or False, got 1"),
+        (lambda: SQPSettings(tolerance=-1e-3), "sqp.tolerance must be > 0"),
+    ],
+)
+def test_bad_weights_and_sqp_settings_are_named(make, match):
+    with pytest.raises(ConfigError, match=match):
+        make()
+
+
+def test_config_values_are_normalized_but_equal():
+    w = CostWeights(control=np.array([0.1, 0.2]), position=np.float32(2.0))
+    assert w.control == (0.1, 0.2) and type(w.position) is float
+    s = SQPSettings(backtracking=np.array([1.0, 0.5]), line_search=np.bool_(False))
+    assert s.backtracking == (1.0, 0.5) and s.line_search is False
+
+
+def test_replace_names_unknown_fields():
+    cfg = PlannerConfig()
+    with pytest.raises(ConfigError, match=r"unknown PlannerConfig field\(s\) \['horizn'\]"):
+        cfg.replace(horizn=3)
+    assert cfg.replace(delta=np.float32(0.25)).delta == 0.25
+
+
+def test_delta_one_half_is_the_deterministic_constraint():
+    """δ = 0.5 is allowed: z = 0, the margin is the distance to the mean minus R."""
+    pred = seed_prediction(horizon=N)
+    res = _planner(delta=0.5).plan(np.zeros(3), GOAL, pred)
+    d = np.linalg.norm(res.states[1:, None, :2] - np.swapaxes(pred.means[:, 1:], 0, 1), axis=-1)
+    np.testing.assert_allclose(res.margins, d - (pred.radii + 0.25), atol=1e-12)
+
+
+# ------------------------------------------------------------------ risk allocation
+def test_allocate_risk_validates_its_sizes_and_handles_no_obstacles():
+    from sqpnav.risk import RiskConfig, allocate_risk
+
+    cfg = RiskConfig(allocation="geometric", delta_total=0.1, gamma=0.5, split_obstacles=True)
+    assert allocate_risk(cfg, 4, 0).shape == (4, 0)
+    d = allocate_risk(cfg, 4, np.int64(2))
+    np.testing.assert_allclose(d.sum(), 0.1)
+    np.testing.assert_allclose(d[:, 0], 0.05 * np.array([8, 4, 2, 1]) / 15)
+    for bad, match in [
+        ((cfg, 0, 2), "horizon must be a positive integer, got 0"),
+        ((cfg, True, 2), "horizon must be a positive integer, got True"),
+        ((cfg, 4, -1), "num_obstacles must be an integer >= 0, got -1"),
+        ((cfg, 4, 1.5), "num_obstacles must be an integer >= 0, got 1.5"),
+        (({"delta": 0.1}, 4, 2), "config must be a RiskConfig, got dict"),
+    ]:
+        with pytest.raises(ConfigError, match=match):
+            allocate_risk(*bad)
+
+
+@pytest.mark.parametrize("gamma", [1e-6, 1e6])
+def test_a_geometric_ratio_that_over_or_underflows_is_an_error_not_a_zero_risk(gamma):
+    from sqpnav.risk import RiskConfig, allocate_risk
+
+    cfg = RiskConfig(allocation="geometric", delta_total=0.1, gamma=gamma)
+    assert np.all(allocate_risk(cfg, 20, 1) > 0)  # 1e±120: still representable
+    with pytest.raises(ConfigError, match=rf"gamma={gamma!r} over horizon=200 stages"):
+        allocate_risk(cfg, 200, 1)
