@@ -556,3 +556,233 @@ def test_a_geometric_ratio_that_over_or_underflows_is_an_error_not_a_zero_risk(g
     assert np.all(allocate_risk(cfg, 20, 1) > 0)  # 1e±120: still representable
     with pytest.raises(ConfigError, match=rf"gamma={gamma!r} over horizon=200 stages"):
         allocate_risk(cfg, 200, 1)
+
+
+# ------------------------------------------------------------------ predictions
+def _mixture(horizon=N):
+    a = seed_prediction(horizon=horizon)
+    b = GaussianPrediction(a.means + np.array([0.0, 0.4]), 2.0 * a.covariances, a.radii)
+    return MixturePrediction.from_components([a, b], [[0.7, 0.3], [0.5, 0.5]])
+
+
+def test_subset_selects_rows_and_rejects_bad_indices():
+    pred = seed_prediction(horizon=N)
+    one = pred.subset(1)  # a scalar index keeps the obstacle axis
+    assert one.means.shape == (1, N + 1, 2)
+    np.testing.assert_array_equal(one.means[0], pred.means[1])
+    rev = pred.subset([1, 0, 1])
+    np.testing.assert_array_equal(rev.covariances, pred.covariances[[1, 0, 1]])
+    np.testing.assert_array_equal(rev.radii, pred.radii[[1, 0, 1]])
+    assert pred.subset([]).num_obstacles == 0
+    assert pred.subset(np.array([False, True])).num_obstacles == 1
+    assert not rev.means.flags.writeable
+    for bad, match in [
+        ([2], "index 2 is out of range for 2 obstacles"),
+        ([True], r"a boolean index must have shape \(2,\)"),
+        ([0.5], "index must be integer obstacle indices"),
+        ("a", "index must be integer obstacle indices"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            pred.subset(bad)
+
+
+@pytest.mark.parametrize("make", [lambda: seed_prediction(horizon=N), _mixture])
+def test_truncated_and_sample_validate_their_arguments(make):
+    pred = make()
+    short = pred.truncated(0)
+    assert short.horizon == 0 and short.num_obstacles == 2
+    np.testing.assert_array_equal(short.means[..., 0, :], pred.means[..., 0, :])
+    np.testing.assert_array_equal(pred.truncated(N).covariances, pred.covariances)
+    for bad, match in [
+        (-1, r"horizon must be in \[0, 10\]"),
+        (N + 1, r"horizon must be in \[0, 10\] \(the prediction covers 10 steps\), got 11"),
+        (2.5, "horizon must be an integer, got 2.5"),
+        (True, "horizon must be an integer, got True"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            pred.truncated(bad)
+    rng = np.random.default_rng(0)
+    assert pred.sample(rng, 0).shape == (0, 2, N + 1, 2)
+    with pytest.raises(InputError, match="rng must be a numpy.random.Generator"):
+        pred.sample(0, 3)
+    for n in (-1, 2.5, True):
+        with pytest.raises(InputError, match="n must be an integer >= 0"):
+            pred.sample(rng, n)
+
+
+def test_cv_helpers_and_constant_velocity_reject_bad_numbers():
+    from sqpnav.prediction import cv_process_noise_diag, cv_transition
+
+    np.testing.assert_array_equal(cv_transition(np.float32(0.5))[:2, 2:], 0.5 * np.eye(2))
+    with pytest.raises(ConfigError, match="dt must be finite, got nan"):
+        cv_transition(np.nan)
+    with pytest.raises(ConfigError, match="q_vel must be >= 0, got -0.1"):
+        cv_process_noise_diag(0.1, -0.1)
+    P = np.eye(4)[None]
+    with pytest.raises(ConfigError, match="q_pos must be a number, got 'a'"):
+        GaussianPrediction.constant_velocity(np.zeros((1, 4)), P, [0.3], 5, 0.1, q_pos="a")
+    with pytest.raises(InputError, match=r"states must be finite, got nan at index \(0, 2\)"):
+        GaussianPrediction.constant_velocity([[0, 0, np.nan, 0]], P, [0.3], 5, 0.1)
+    with pytest.raises(InputError, match="process_noise.* positive semidefinite"):
+        GaussianPrediction.constant_velocity(
+            np.zeros((1, 4)), P, [0.3], 5, 0.1, process_noise=-np.eye(4)
+        )
+    with pytest.raises(ConfigError, match="horizon must be a positive integer, got True"):
+        GaussianPrediction.constant_velocity(np.zeros((1, 4)), P, [0.3], True, 0.1)
+
+
+def test_constant_velocity_accepts_read_only_inputs_and_leaves_them_alone():
+    states = _read_only([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
+    covs = _read_only(np.tile(np.diag([0.02, 0.02, 0.09, 0.09]), (2, 1, 1)))
+    radii = _read_only([0.35, 0.35])
+    Q = _read_only(np.diag([1e-3, 1e-3, 1e-2, 1e-2]))
+    before = [a.copy() for a in (states, covs, radii, Q)]
+    a = GaussianPrediction.constant_velocity(states, covs, radii, N, 0.1, process_noise=Q)
+    b = GaussianPrediction.constant_velocity(
+        *(x.copy() for x in before[:3]), N, 0.1, process_noise=before[3]
+    )
+    for x, y in zip((states, covs, radii, Q), before, strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(a.covariances, b.covariances)
+    # μ_ℓ = μ_0 + ℓ·dt·v for every stage
+    np.testing.assert_allclose(a.means[1, 4], [4.0, -1.2 + 4 * 0.1 * 0.7])
+
+
+def test_mode_generators_accept_read_only_inputs_and_no_tracks():
+    from sqpnav.prediction import goal_modes, maneuver_modes
+
+    x = _read_only([[0.0, 0.0, 1.0, 0.0]])
+    P = _read_only(np.eye(4)[None] * 0.05)
+    goals = _read_only([[3.0, 1.0], [3.0, -1.0]])
+    man = maneuver_modes(x, P, 0.3, N, 0.1)
+    gm = goal_modes(x, P, [0.3], goals, N, 0.1)
+    np.testing.assert_array_equal(x, [[0.0, 0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(goals, [[3.0, 1.0], [3.0, -1.0]])
+    np.testing.assert_allclose(gm.weights, [[0.5, 0.5]])  # symmetric goals: equal weights
+    # "straight" is exactly the constant-velocity mean
+    np.testing.assert_allclose(man.means[0, 0, :, 0], 0.1 * np.arange(N + 1), atol=1e-12)
+    empty = maneuver_modes(np.zeros((0, 4)), np.zeros((0, 4, 4)), [], N, 0.1)
+    assert empty.num_obstacles == 0 and empty.means.shape == (0, 4, N + 1, 2)
+    res = _planner().plan(np.zeros(3), GOAL, empty)
+    assert res.status is PlanStatus.SOLVED and res.margins.shape == (N, 0)
+
+
+def test_propagators_validate_shapes_and_covariances():
+    from sqpnav.prediction.modes import turn_propagate, unscented_propagate
+
+    step = lambda x: x  # noqa: E731
+    with pytest.raises(InputError, match=r"covariance must have shape \(1, 4, 4\)"):
+        unscented_propagate(step, np.zeros((1, 4)), np.eye(4), 3, np.eye(4))
+    with pytest.raises(InputError, match="noise.* positive semidefinite"):
+        unscented_propagate(step, np.zeros((1, 4)), np.eye(4)[None], 3, -np.eye(4))
+    with pytest.raises(InputError, match="step must be a callable"):
+        unscented_propagate(None, np.zeros((1, 4)), np.eye(4)[None], 3, np.eye(4))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="turn_rate_std must be >= 0"):
+        turn_propagate(np.zeros((1, 4)), np.eye(4)[None], 0.5, -0.1, 3, 0.1, np.eye(4))
+    with pytest.raises(InputError, match=r"mean must have shape \(\*, 4\)"):
+        turn_propagate(np.zeros((1, 5)), np.eye(5)[None], 0.5, 0.1, 3, 0.1, np.eye(5))
+    # ω = 0 with no rate uncertainty is the constant-velocity recursion
+    x0, P0, Q = np.array([[0.0, 0.0, 1.0, 0.5]]), np.eye(4)[None] * 0.1, np.eye(4) * 0.01
+    _, P = turn_propagate(x0, P0, 0.0, 0.0, 3, 0.1, Q)
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = 0.1
+    np.testing.assert_allclose(P[0, 2], F @ (F @ P0[0] @ F.T + Q) @ F.T + Q, atol=1e-15)
+
+
+def test_mixture_methods_validate_their_arguments():
+    mix = _mixture()
+    np.testing.assert_array_equal(mix.component(1).means, mix.means[:, 1])
+    for bad in (2, -1, True, 0.0):
+        with pytest.raises(InputError, match=r"mode must be an integer in \[0, 2\)"):
+            mix.component(bad)
+    # a robot covariance that is not PSD is rejected even when the sums would be
+    with pytest.raises(InputError, match="robot_covariance.* positive semidefinite"):
+        mix.with_robot_uncertainty(-1e-3 * np.eye(2))
+    rc = _read_only(np.diag([0.01, 0.02]))
+    out = mix.with_robot_uncertainty(rc)
+    np.testing.assert_allclose(
+        out.covariances - mix.covariances, np.broadcast_to(rc, out.covariances.shape)
+    )
+    with pytest.raises(InputError, match="components must be a non-empty sequence"):
+        MixturePrediction.from_components(seed_prediction(horizon=N), [1.0])  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"components\[1\] must be a GaussianPrediction, got str"):
+        MixturePrediction.from_components([seed_prediction(horizon=N), "b"], [0.5, 0.5])  # type: ignore[list-item]
+    with pytest.raises(ConfigError, match="config must be a PlannerConfig, got dict"):
+        mix.as_constraints({"horizon": N})  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="envelope_delta_max must be in"):
+        mix.as_constraints(PlannerConfig(horizon=N), envelope_delta_max="0.1")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"drop_fraction must be in \[0, 1\), got 1.0"):
+        mix.as_constraints(PlannerConfig(horizon=N), strategy="budget", drop_fraction=1.0)
+
+
+def test_envelope_validates_delta_max_and_every_shape_gives_the_same_envelope():
+    mix = _mixture()
+    a = mix.envelope(0.05)
+    b = mix.envelope(np.full(2, 0.05))
+    c = mix.envelope(np.full((2, N + 1), 0.05))
+    np.testing.assert_array_equal(a.covariances, b.covariances)
+    np.testing.assert_array_equal(a.covariances, c.covariances)
+    with pytest.raises(
+        InputError, match=r"delta_max must be a scalar, \(2,\) or \(2, 11\), got \(11,\)"
+    ):
+        mix.envelope(np.full(N + 1, 0.05))
+    for bad in (0.5, 0.0, -0.1):
+        with pytest.raises(ConfigError, match=r"delta_max must be in \(0, 0.5\)"):
+            mix.envelope(bad)
+    with pytest.raises(InputError, match="delta_max must be finite"):
+        mix.envelope(np.nan)
+
+
+def test_envelope_gaussian_validates_and_matches_the_method():
+    from sqpnav.prediction import envelope_gaussian
+
+    mix = _mixture()
+    w = np.broadcast_to(mix.weights[:, None, :], (2, N + 1, 2))
+    mu, cov = envelope_gaussian(
+        w, np.swapaxes(mix.means, 1, 2), np.swapaxes(mix.covariances, 1, 2), 0.05
+    )
+    env = mix.envelope(0.05)
+    np.testing.assert_array_equal(mu, env.means)
+    np.testing.assert_array_equal(cov, env.covariances)
+    good = ([0.5, 0.5], [[0.0, 0.0], [1.0, 0.0]], np.tile(np.eye(2), (2, 1, 1)), 0.05)
+    cases = [
+        ((good[0], [[0.0, 0.0]], good[2], 0.05), InputError, r"means must have shape \(2, 2\)"),
+        (
+            (good[0], good[1], np.eye(2), 0.05),
+            InputError,
+            r"covariances must have shape \(2, 2, 2\)",
+        ),
+        (([0.5, -0.5], *good[1:]), InputError, r"weights\[1\] must be >= 0"),
+        (([0.0, 0.0], *good[1:]), InputError, "weights must have at least one positive"),
+        (
+            (good[0], good[1], np.tile([[1.0, 2.0], [2.0, 1.0]], (2, 1, 1)), 0.05),
+            InputError,
+            "positive semidefinite",
+        ),
+        ((good[0], [[np.nan, 0.0], [1.0, 0.0]], good[2], 0.05), InputError, "means must be finite"),
+        ((*good[:3], 0.5), ConfigError, r"delta_max must be in \(0, 0.5\)"),
+        ((*good[:3], [0.1, 0.1, 0.1]), InputError, r"delta_max must broadcast to \(\)"),
+    ]
+    for args, err, match in cases:
+        with pytest.raises(err, match=match):
+            envelope_gaussian(*args)
+
+
+def test_budget_deltas_validates_and_keeps_the_budget():
+    from sqpnav.prediction import budget_deltas
+
+    w, delta = np.array([0.9, 0.06, 0.04]), np.array([0.1, 0.2])
+    dl32, _ = budget_deltas(w, delta, np.float32(0.5))
+    dl, D = budget_deltas(w, delta, 0.5)
+    np.testing.assert_array_equal(dl32, dl)
+    assert float(D) == pytest.approx(0.04)  # 0.04 <= 0.5 * min δ = 0.05, 0.1 > 0.05
+    np.testing.assert_allclose(dl @ w, delta)  # Σ_m π_m δ_km = δ_k (dropped modes count 1)
+    for args, err, match in [
+        (([0.5, 0.6], delta), InputError, "weights must be K >= 1 values >= 0 summing to 1"),
+        (([1.5, -0.5], delta), InputError, "weights must be K >= 1 values >= 0 summing to 1"),
+        ((w, np.full((2, 2), 0.1)), InputError, r"delta must have shape \(N,\)"),
+        ((w, [0.7]), ConfigError, r"delta must be in \(0, 0.5\]"),
+        ((w, delta, True), ConfigError, "drop_fraction must be in"),
+    ]:
+        with pytest.raises(err, match=match):
+            budget_deltas(*args)

@@ -12,18 +12,25 @@ from sqpnav._validation import (
     as_array,
     check_psd,
     check_psd_2x2,
+    finite,
+    nonnegative,
+    nonnegative_int,
     positive,
     positive_int,
     radii_array,
     set_frozen_arrays,
 )
-from sqpnav.errors import InputError
+from sqpnav.errors import ConfigError, InputError
 
 __all__ = ["GaussianPrediction", "cv_process_noise_diag", "cv_transition"]
 
 
 def cv_transition(dt: float) -> FloatArray:
-    """Constant-velocity transition matrix ``F`` (4, 4) for state ``[x, y, vx, vy]``."""
+    """Constant-velocity transition matrix ``F`` (4, 4) for state ``[x, y, vx, vy]``.
+
+    ``dt`` [s] is the (finite) step; ``F = [[I, dt·I], [0, I]]``.
+    """
+    dt = finite("dt", dt)
     F = np.eye(4)
     F[0, 2] = F[1, 3] = dt
     return F
@@ -32,8 +39,10 @@ def cv_transition(dt: float) -> FloatArray:
 def cv_process_noise_diag(q_pos: float, q_vel: float) -> FloatArray:
     """The seed's diagonal process noise ``Q = diag(q_pos², q_pos², q_vel², q_vel²)`` (4, 4).
 
-    ``q_pos`` [m] and ``q_vel`` [m/s] are per-step standard deviations.
+    ``q_pos`` [m] and ``q_vel`` [m/s] are per-step standard deviations (finite, ≥ 0).
     """
+    q_pos = nonnegative("q_pos", q_pos)
+    q_vel = nonnegative("q_vel", q_vel)
     return np.diag([q_pos**2, q_pos**2, q_vel**2, q_vel**2])
 
 
@@ -130,8 +139,6 @@ class GaussianPrediction:
         p0 = as_array("covariances", covariances, (m, 4, 4))
         check_psd("covariances", p0)
         if process_noise is None:
-            if q_pos < 0 or q_vel < 0 or not np.isfinite(q_pos + q_vel):
-                raise InputError(f"q_pos and q_vel must be finite and >= 0, got {q_pos}, {q_vel}")
             Q = cv_process_noise_diag(q_pos, q_vel)
         else:
             Q = as_array("process_noise", process_noise, (4, 4))
@@ -193,9 +200,8 @@ class GaussianPrediction:
         return GaussianPrediction(self.means, self.covariances + rc[None], self.radii)
 
     def truncated(self, horizon: int) -> GaussianPrediction:
-        """The first ``horizon + 1`` stages (requires ``horizon <= self.horizon``)."""
-        if horizon > self.horizon:
-            raise InputError(f"prediction covers {self.horizon} steps, {horizon} requested")
+        """The first ``horizon + 1`` stages (an integer ``0 <= horizon <= self.horizon``)."""
+        horizon = check_truncation(horizon, self.horizon)
         return GaussianPrediction._trusted(
             self.means[:, : horizon + 1].copy(),
             self.covariances[:, : horizon + 1].copy(),
@@ -203,8 +209,11 @@ class GaussianPrediction:
         )
 
     def subset(self, index: ArrayLike) -> GaussianPrediction:
-        """The obstacles selected by ``index`` (an index array or boolean mask)."""
-        idx = np.asarray(index)
+        """The obstacles selected by ``index``: integer indices (M',) or a boolean mask (M,).
+
+        An empty index gives a prediction without obstacles; indices may repeat.
+        """
+        idx = obstacle_index(index, self.num_obstacles)
         return GaussianPrediction._trusted(self.means[idx], self.covariances[idx], self.radii[idx])
 
     def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
@@ -212,11 +221,61 @@ class GaussianPrediction:
 
         Returns an array of shape (n, M, N+1, 2) [m]. Stages are sampled
         independently (the per-stage marginals, which is what per-stage chance
-        constraints speak about).
+        constraints speak about). ``rng`` is a :class:`numpy.random.Generator`,
+        ``n >= 0`` an integer.
         """
+        n = check_sample_args(rng, n)
         chol = _psd_sqrt(self.covariances)  # (M, N+1, 2, 2)
         z = rng.standard_normal((n, *self.means.shape))
         return self.means[None] + np.einsum("mkab,smkb->smka", chol, z)
+
+
+def check_truncation(horizon: int, available: int) -> int:
+    """Validate the ``horizon`` of ``truncated`` against the ``available`` steps (internal)."""
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer):
+        raise InputError(f"horizon must be an integer, got {horizon!r}")
+    if not 0 <= horizon <= available:
+        raise InputError(
+            f"horizon must be in [0, {available}] (the prediction covers {available} steps), "
+            f"got {horizon}"
+        )
+    return int(horizon)
+
+
+def check_sample_args(rng: object, n: int) -> int:
+    """Validate ``sample``'s generator and sample count (internal)."""
+    if not isinstance(rng, np.random.Generator):
+        raise InputError(
+            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+            f"got {type(rng).__name__}"
+        )
+    try:
+        return nonnegative_int("n", n)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+def obstacle_index(index: ArrayLike, m: int) -> np.ndarray:
+    """Validated obstacle selection: int indices in ``[-m, m)`` or a boolean mask (m,)."""
+    idx = np.asarray(index)
+    if idx.ndim == 0 and idx.dtype.kind in "iu":
+        idx = idx.reshape(1)
+    if idx.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    if idx.ndim != 1 or idx.dtype.kind not in "biu":
+        raise InputError(
+            f"index must be integer obstacle indices or a boolean mask of shape ({m},), "
+            f"got {index!r}"
+        )
+    if idx.dtype.kind == "b":
+        if idx.shape != (m,):
+            raise InputError(f"a boolean index must have shape ({m},), got {idx.shape}")
+        return idx
+    out_of_range = (idx < -m) | (idx >= m)
+    if np.any(out_of_range):
+        bad = int(idx[np.argmax(out_of_range)])
+        raise InputError(f"index {bad} is out of range for {m} obstacles")
+    return idx
 
 
 def _psd_sqrt(covs: FloatArray) -> FloatArray:

@@ -28,9 +28,21 @@ from typing import TYPE_CHECKING, Any, Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sqpnav._validation import FloatArray, as_array, radii_array, set_frozen_arrays
+from sqpnav._validation import (
+    FloatArray,
+    as_array,
+    check_psd_2x2,
+    in_range,
+    radii_array,
+    set_frozen_arrays,
+)
 from sqpnav.errors import ConfigError, InputError
-from sqpnav.prediction.gaussian import GaussianPrediction, _psd_sqrt
+from sqpnav.prediction.gaussian import (
+    GaussianPrediction,
+    _psd_sqrt,
+    check_sample_args,
+    check_truncation,
+)
 from sqpnav.risk.allocation import allocate_risk
 from sqpnav.risk.chance import z_value
 
@@ -106,13 +118,15 @@ def envelope_gaussian(
     Parameters
     ----------
     weights : (..., K)
-        Mode weights ``π`` (only their positivity matters here).
+        Mode weights ``π`` ≥ 0, at least one positive per mixture (only their
+        positivity matters here).
     means : (..., K, 2)
         Mode means [m].
     covariances : (..., K, 2, 2)
-        Mode covariances [m²] (PSD).
+        Mode covariances [m²] (symmetric PSD).
     delta_max : (...) or scalar
-        Largest risk in (0, 0.5) the envelope must be valid for.
+        Largest risk in (0, 0.5) the envelope must be valid for (broadcast
+        against the leading shape ``...``).
 
     Returns
     -------
@@ -120,11 +134,50 @@ def envelope_gaussian(
         Envelope mean [m].
     covariance : (..., 2, 2)
         Envelope covariance [m²].
+
+    Raises :class:`~sqpnav.errors.InputError` for malformed arrays and
+    :class:`~sqpnav.errors.ConfigError` for ``delta_max`` outside (0, 0.5).
     """
-    w = np.asarray(weights, dtype=np.float64)
-    mu = np.asarray(means, dtype=np.float64)
-    cov = np.asarray(covariances, dtype=np.float64)
-    dmax = np.asarray(delta_max, dtype=np.float64)
+    w = as_array("weights", weights)
+    if w.ndim < 1 or w.shape[-1] < 1:
+        raise InputError(f"weights must have shape (..., K) with K >= 1, got {w.shape}")
+    mu = as_array("means", means)
+    if mu.shape != (*w.shape, 2):
+        raise InputError(f"means must have shape {(*w.shape, 2)} to match weights, got {mu.shape}")
+    cov = as_array("covariances", covariances)
+    if cov.shape != (*w.shape, 2, 2):
+        raise InputError(
+            f"covariances must have shape {(*w.shape, 2, 2)} to match weights, got {cov.shape}"
+        )
+    check_psd_2x2("covariances", cov)
+    if np.any(w < 0):
+        idx = [int(i) for i in np.argwhere(w < 0)[0]]
+        raise InputError(f"weights{idx} must be >= 0, got {w[tuple(idx)]}")
+    none = ~np.any(w > 0, axis=-1)
+    if np.any(none):
+        where = f"{[int(i) for i in np.argwhere(none)[0]]}" if none.ndim else ""
+        raise InputError(f"weights{where} must have at least one positive mode weight")
+    dmax = as_array("delta_max", delta_max)
+    try:
+        fits = np.broadcast_shapes(dmax.shape, w.shape[:-1]) == w.shape[:-1]
+    except ValueError:
+        fits = False
+    if not fits:
+        raise InputError(f"delta_max must broadcast to {w.shape[:-1]}, got shape {dmax.shape}")
+    _check_delta_max(dmax)
+    return _envelope(w, mu, cov, dmax)
+
+
+def _check_delta_max(dmax: FloatArray) -> None:
+    bad = ~((dmax > 0.0) & (dmax < 0.5))
+    if np.any(bad):
+        raise ConfigError(f"envelope delta_max must be in (0, 0.5), got {dmax[bad].flat[0]}")
+
+
+def _envelope(
+    w: FloatArray, mu: FloatArray, cov: FloatArray, dmax: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The kernel of :func:`envelope_gaussian` (inputs already validated)."""
     if np.any(dmax >= 0.5):
         raise ConfigError(f"envelope delta_max must be < 0.5, got {float(dmax.max())}")
     z0 = np.broadcast_to(z_value(dmax), w.shape[:-1])
@@ -189,10 +242,24 @@ def budget_deltas(
     dropped_weight : float array, shape ()
         ``D``, the weight left unconstrained.
     """
-    if not (isinstance(drop_fraction, int | float) and 0.0 <= drop_fraction < 1.0):
-        raise ConfigError(f"drop_fraction must be in [0, 1), got {drop_fraction!r}")
-    w = np.asarray(weights, dtype=np.float64)
-    dk = np.atleast_1d(np.asarray(delta, dtype=np.float64))
+    eta = _drop_fraction(drop_fraction)
+    w = as_array("weights", weights, (None,))
+    if w.size < 1 or np.any(w < 0) or abs(float(w.sum()) - 1.0) > WEIGHT_SUM_TOLERANCE:
+        raise InputError(f"weights must be K >= 1 values >= 0 summing to 1, got {w.tolist()}")
+    dk = np.atleast_1d(as_array("delta", delta))
+    if dk.ndim != 1 or dk.size < 1:
+        raise InputError(f"delta must have shape (N,) with N >= 1, got {dk.shape}")
+    return _budget_deltas(w, dk, eta)
+
+
+def _drop_fraction(value: float) -> float:
+    return in_range("drop_fraction", value, 0.0, 1.0, low_open=False, high_open=True)
+
+
+def _budget_deltas(
+    w: FloatArray, dk: FloatArray, drop_fraction: float
+) -> tuple[FloatArray, FloatArray]:
+    """The kernel of :func:`budget_deltas` (``w`` (K,), ``dk`` (N,) float arrays)."""
     z_value(dk)  # validates (0, 0.5]
     order = np.argsort(w, kind="stable")
     positive = w[order] > 0
@@ -457,10 +524,14 @@ class MixturePrediction:
         weights : (K,) or (M, K)
             Mode weights (shared by all obstacles when 1-D).
         """
-        if not components:
-            raise InputError("components must hold at least one GaussianPrediction")
+        if isinstance(components, GaussianPrediction) or not components:
+            raise InputError("components must be a non-empty sequence of GaussianPrediction")
         first = components[0]
         for m, c in enumerate(components):
+            if not isinstance(c, GaussianPrediction):
+                raise InputError(
+                    f"components[{m}] must be a GaussianPrediction, got {type(c).__name__}"
+                )
             if c.means.shape != first.means.shape:
                 raise InputError(
                     f"components[{m}] has means of shape {c.means.shape}, "
@@ -485,7 +556,10 @@ class MixturePrediction:
 
     # -------------------------------------------------------------- queries
     def component(self, mode: int) -> GaussianPrediction:
-        """Mode ``mode`` of every obstacle as a :class:`GaussianPrediction`."""
+        """Mode ``mode`` (an integer in ``[0, K)``) of every obstacle, as a Gaussian prediction."""
+        K = self.num_modes
+        if isinstance(mode, bool) or not isinstance(mode, int | np.integer) or not 0 <= mode < K:
+            raise InputError(f"mode must be an integer in [0, {K}), got {mode!r}")
         return GaussianPrediction(self.means[:, mode], self.covariances[:, mode], self.radii)
 
     def moment_matched(self) -> GaussianPrediction:
@@ -509,16 +583,21 @@ class MixturePrediction:
         Parameters
         ----------
         delta_max : scalar, (M,) or (M, N+1)
-            The envelope is valid for every risk ``δ' ≤ delta_max`` (< 0.5).
+            The envelope is valid for every risk ``δ' ≤ delta_max``, in (0, 0.5).
+
+        Returns
+        -------
+        GaussianPrediction
+            Means (M, N+1, 2) [m], covariances (M, N+1, 2, 2) [m²], the radii.
         """
-        dmax = np.broadcast_to(
-            np.asarray(delta_max, dtype=np.float64).reshape(
-                np.shape(delta_max) + (1,) * (2 - np.ndim(delta_max))
-            ),
-            (self.num_obstacles, self.horizon + 1),
-        )
+        M, S = self.num_obstacles, self.horizon + 1
+        d = as_array("delta_max", delta_max)
+        if d.shape not in ((), (M,), (M, S)):
+            raise InputError(f"delta_max must be a scalar, ({M},) or ({M}, {S}), got {d.shape}")
+        _check_delta_max(d)
+        dmax = np.broadcast_to(d.reshape(d.shape + (1,) * (2 - d.ndim)), (M, S))
         w = np.broadcast_to(self.weights[:, None, :], (*dmax.shape, self.num_modes))
-        mu, cov = envelope_gaussian(
+        mu, cov = _envelope(
             w,
             np.swapaxes(self.means, 1, 2),
             np.swapaxes(self.covariances, 1, 2),
@@ -541,14 +620,14 @@ class MixturePrediction:
                 f"robot_covariance must have shape (2, 2) or ({self.horizon + 1}, 2, 2), "
                 f"got {rc.shape}"
             )
+        check_psd_2x2("robot_covariance", rc)
         return MixturePrediction(
             self.weights, self.means, self.covariances + rc[None, None], self.radii
         )
 
     def truncated(self, horizon: int) -> MixturePrediction:
-        """The first ``horizon + 1`` stages (requires ``horizon <= self.horizon``)."""
-        if horizon > self.horizon:
-            raise InputError(f"prediction covers {self.horizon} steps, {horizon} requested")
+        """The first ``horizon + 1`` stages (an integer ``0 <= horizon <= self.horizon``)."""
+        horizon = check_truncation(horizon, self.horizon)
         return MixturePrediction(
             self.weights,
             self.means[:, :, : horizon + 1],
@@ -581,7 +660,10 @@ class MixturePrediction:
             Sampled positions [m].
         modes : (n, M) int
             The drawn modes (only with ``return_modes=True``).
+
+        ``rng`` is a :class:`numpy.random.Generator`, ``n >= 0`` an integer.
         """
+        n = check_sample_args(rng, n)
         M, K, S = self.means.shape[:3]
         cum = np.cumsum(self.weights, axis=1)
         u = rng.random((n, M))
@@ -633,6 +715,10 @@ class MixturePrediction:
         envelope_delta_max : float, optional
             Validity limit (< 0.5) of the envelope, ≥ every ``δ_kj``.
         """
+        from sqpnav.config import PlannerConfig  # here: sqpnav.config imports this package
+
+        if not isinstance(config, PlannerConfig):
+            raise ConfigError(f"config must be a PlannerConfig, got {type(config).__name__}")
         strategy = config.mixture_strategy if strategy is None else strategy
         N, M, K = config.horizon, self.num_obstacles, self.num_modes
         if self.horizon < N:
@@ -642,6 +728,17 @@ class MixturePrediction:
         if strategy == "envelope":
             dmax = base.T.copy()  # (M, N)
             if envelope_delta_max is not None:
+                try:
+                    envelope_delta_max = in_range(
+                        "envelope_delta_max",
+                        envelope_delta_max,
+                        0,
+                        0.5,
+                        low_open=True,
+                        high_open=True,
+                    )
+                except ConfigError:
+                    envelope_delta_max = float("nan")
                 if not 0.0 < envelope_delta_max < 0.5 or np.any(base > envelope_delta_max):
                     raise ConfigError(
                         "envelope_delta_max must be in (0, 0.5) and >= every allocated "
@@ -676,7 +773,7 @@ class MixturePrediction:
         if strategy == "modes":
             eta = 0.0
         elif strategy == "budget":
-            eta = drop_fraction
+            eta = _drop_fraction(drop_fraction)
         else:
             raise ConfigError(
                 f"mixture_strategy must be one of ('envelope', 'modes', 'budget'), got {strategy!r}"
@@ -687,7 +784,7 @@ class MixturePrediction:
         dropped: list[tuple[int, int]] = []
         D = np.zeros(M)
         for j in range(M):
-            dl, Dj = budget_deltas(self.weights[j], base[:, j], eta)
+            dl, Dj = _budget_deltas(self.weights[j], base[:, j], eta)
             D[j] = float(Dj)
             for m in range(K):
                 if self.weights[j, m] <= 0:

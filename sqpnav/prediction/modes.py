@@ -33,7 +33,9 @@ from sqpnav._validation import (
     FloatArray,
     as_array,
     check_psd,
+    finite,
     nonnegative,
+    nonnegative_int,
     positive,
     positive_int,
 )
@@ -92,9 +94,9 @@ def unscented_propagate(
     means : (M, N+1, n)
     covariances : (M, N+1, n, n)
     """
-    mu = np.asarray(mean, dtype=np.float64)
-    P = np.asarray(covariance, dtype=np.float64)
-    Q = np.asarray(noise, dtype=np.float64)
+    if not callable(step):
+        raise InputError(f"step must be a callable, got {type(step).__name__}")
+    mu, P, Q, horizon = _gaussians(mean, covariance, noise, horizon, None)
     M, n = mu.shape
     means = np.empty((M, horizon + 1, n))
     covs = np.empty((M, horizon + 1, n, n))
@@ -176,9 +178,11 @@ def turn_propagate(
     means : (M, N+1, 4)
     covariances : (M, N+1, 4, 4)
     """
-    mu0 = np.asarray(mean, dtype=np.float64)
-    P = np.asarray(covariance, dtype=np.float64)
-    Q = np.asarray(noise, dtype=np.float64)
+    mu0, P, Q, horizon = _gaussians(mean, covariance, noise, horizon, 4)
+    turn_rate = finite("turn_rate", turn_rate)
+    turn_rate_std = nonnegative("turn_rate_std", turn_rate_std)
+    dt = positive("dt", dt)
+    nodes = positive_int("nodes", nodes)
     if turn_rate_std > 0:
         xi, wq = np.polynomial.hermite_e.hermegauss(nodes)
         wq = wq / wq.sum()
@@ -199,6 +203,19 @@ def turn_propagate(
         means[:, k] = m
         covs[:, k] = np.einsum("i,miab->mab", wq, P_i + d[..., :, None] * d[..., None, :])
     return means, covs
+
+
+def _gaussians(
+    mean: ArrayLike, covariance: ArrayLike, noise: ArrayLike, horizon: int, n: int | None
+) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """Validated means (M, n), covariances (M, n, n), noise (n, n) and horizon >= 0."""
+    mu = as_array("mean", mean, (None, n))
+    M, n = mu.shape
+    P = as_array("covariance", covariance, (M, n, n))
+    check_psd("covariance", P)
+    Q = as_array("noise", noise, (n, n))
+    check_psd("noise", Q[None])
+    return mu, P, Q, nonnegative_int("horizon", horizon)
 
 
 def _cv_step(dt: float) -> StepFunction:
