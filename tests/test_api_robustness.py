@@ -786,3 +786,174 @@ def test_budget_deltas_validates_and_keeps_the_budget():
     ]:
         with pytest.raises(err, match=match):
             budget_deltas(*args)
+
+
+# ------------------------------------------------------------------ risk
+def _halfspace_args(rng, n=6, m=3):
+    from conftest import random_covariances
+
+    from sqpnav.risk import z_value
+
+    return (
+        rng.normal(size=(n, 2)) * 3,
+        rng.normal(size=(m, n, 2)),
+        random_covariances(rng, (m, n)),
+        rng.uniform(0.3, 0.7, m),
+        z_value(rng.uniform(0.01, 0.2, (n, m))),
+    )
+
+
+def test_linearize_chance_constraints_checks_its_arrays(rng):
+    from sqpnav.risk import linearize_chance_constraints
+
+    pos, mu, cov, radii, z = _halfspace_args(rng)
+    swapped = np.swapaxes(mu, 0, 1)  # (N, M, 2) instead of (M, N, 2)
+    cases = [
+        ((pos, swapped, cov, radii, z), r"means must have shape \(\*, 6, 2\), got \(6, 3, 2\)"),
+        ((pos, mu, cov[:, :-1], radii, z), r"covariances must have shape \(3, 6, 2, 2\)"),
+        ((pos, mu, -cov, radii, z), "covariances.* positive semidefinite"),
+        ((pos, mu, cov, -radii, z), r"safety_radii\[0\] \(obstacle 0\) must be >= 0"),
+        ((pos, mu, cov, radii, z.T), r"z must have shape \(6, 3\)"),
+        ((pos, mu, cov, radii, np.full_like(z, np.inf)), "z must be finite"),
+        ((pos[:, :1], mu, cov, radii, z), r"nominal_positions must have shape \(\*, 2\)"),
+    ]
+    for args, match in cases:
+        with pytest.raises(InputError, match=match):
+            linearize_chance_constraints(*args)
+    with pytest.raises(InputError, match=r"fallback_positions must have shape \(6, 2\) or \(2,\)"):
+        linearize_chance_constraints(pos, mu, cov, radii, z, np.zeros((5, 2)))
+
+
+def test_linearize_chance_constraints_accepts_read_only_inputs_and_a_single_fallback(rng):
+    from sqpnav.risk import linearize_chance_constraints
+
+    args = [_read_only(a) for a in _halfspace_args(rng)]
+    pos = np.array(args[0])
+    pos[2] = args[1][1, 2]  # a degenerate stage: the nominal on an obstacle mean
+    args[0] = _read_only(pos)
+    before = [a.copy() for a in args]
+    x0 = _read_only([0.3, -0.4])
+    a = linearize_chance_constraints(*args, x0)
+    b = linearize_chance_constraints(*before, np.tile(x0, (6, 1)))
+    for x, y in zip(args, before, strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(a.normals, b.normals)
+    np.testing.assert_array_equal(a.offsets, b.offsets)
+    assert a.degenerate[2, 1] and a.degenerate.sum() == 1
+    u = (x0 - args[1][1, 2]) / np.linalg.norm(x0 - args[1][1, 2])  # toward the fallback
+    np.testing.assert_allclose(a.normals[2, 1], u, atol=1e-12)
+
+
+def test_reallocate_validates_and_keeps_budget_floor_and_caps():
+    from sqpnav.risk import reallocate
+
+    d = np.full((4, 2), 0.01)
+    r = np.full((4, 2), 1e-4)
+    r[0, 0] = np.nan  # an undefined risk counts as 1: that entry is not lowered
+    act = np.zeros((4, 2), dtype=bool)
+    act[3, 1] = True
+    w = np.array([1.0, 0.5])
+    new = reallocate(d, r, act, 0.06, weights=w, upper=0.02, floor=1e-6)
+    assert np.sum(new * w) <= 0.06
+    assert np.all(new >= 1e-6) and np.all(new <= 0.02)
+    assert new[0, 0] == 0.01 and new[3, 1] == 0.02  # NaN kept; the active one raised to the cap
+    np.testing.assert_allclose(new[1:, 0], 0.5 * 0.01 + 0.5 * 1e-4)  # δ ← α δ + (1 − α) r
+    for kwargs, err, match in [
+        ({"deltas": np.full((4, 2), 0.7)}, InputError, r"deltas\[0, 0\] must be in \(0, 0.5\]"),
+        ({"deltas": np.zeros((4, 2))}, InputError, r"deltas\[0, 0\] must be in"),
+        ({"risks": np.zeros((2, 4))}, InputError, r"risks must have shape \(4, 2\)"),
+        ({"active": np.zeros((4, 2)) + 0.5}, InputError, "active must be a boolean array"),
+        ({"budget": -1.0}, ConfigError, "budget must be >= 0"),
+        ({"budget": np.nan}, ConfigError, "budget must be finite"),
+        ({"weights": [1.0, -1.0]}, InputError, r"weights\[1\] must be >= 0"),
+        ({"weights": [1.0]}, InputError, r"weights must have shape \(2,\)"),
+        ({"upper": np.zeros(3) + 0.1}, InputError, r"upper must broadcast to \(4, 2\)"),
+        ({"mixing": 1.0}, ConfigError, r"mixing must be in \[0, 1\)"),
+        ({"floor": 0.0}, ConfigError, "floor must be > 0"),
+    ]:
+        args = {"deltas": d, "risks": r, "active": act, "budget": 0.06, "weights": w}
+        args.update(kwargs)
+        with pytest.raises(err, match=match):
+            reallocate(
+                args.pop("deltas"),
+                args.pop("risks"),
+                args.pop("active"),
+                args.pop("budget"),
+                **args,
+            )
+
+
+def test_fit_budget_validates_and_fits():
+    from sqpnav.risk import fit_budget
+
+    d = np.full((3, 2), 0.1)
+    out = fit_budget(d, [1.0, 2.0], 0.3)
+    assert np.sum(out * [1.0, 2.0]) <= 0.3
+    np.testing.assert_allclose(out, 0.1 * 0.3 / 0.9, rtol=1e-12)
+    np.testing.assert_array_equal(fit_budget(d, 1.0, 0.0), 0.0)
+    np.testing.assert_array_equal(d, 0.1)  # not modified
+    for args, err, match in [
+        ((d, 1.0, -0.1), ConfigError, "budget must be >= 0, got -0.1"),
+        ((d, 1.0, np.nan), ConfigError, "budget must be finite"),
+        ((d, [1.0, 1.0, 1.0], 0.3), InputError, r"weights must broadcast to \(3, 2\)"),
+        ((d, -1.0, 0.3), InputError, "weights must be >= 0"),
+        ((-d, 1.0, 0.3), InputError, "deltas must be >= 0"),
+    ]:
+        with pytest.raises(err, match=match):
+            fit_budget(*args)
+
+
+def test_actual_risks_validates_and_is_the_half_space_probability():
+    from scipy.stats import norm
+
+    from sqpnav.risk import actual_risks
+
+    pred = seed_prediction(horizon=N)
+    p = np.column_stack([np.linspace(0.1, 3.0, N), np.zeros(N)])
+    rc = np.diag([0.01, 0.04])
+    risk = actual_risks(p, pred, 0.25, rc)
+    k, j = 4, 1
+    d = p[k] - pred.means[j, k + 1]
+    n = d / np.linalg.norm(d)
+    s = np.sqrt(n @ (pred.covariances[j, k + 1] + rc) @ n)
+    want = norm.cdf((pred.radii[j] + 0.25 - np.linalg.norm(d)) / s)
+    assert risk.shape == (N, 2) and risk[k, j] == pytest.approx(want, rel=1e-12)
+    for args, match in [
+        ((np.zeros((N + 1, 2)), pred, 0.25), "prediction covers 10 steps but positions has 11"),
+        ((p, pred.means, 0.25), "prediction must be a GaussianPrediction, got ndarray"),
+        ((p, pred, 0.25, np.eye(3)), r"robot_covariance must have shape \(2, 2\) or \(11, 2, 2\)"),
+        ((p, pred, 0.25, -np.eye(2)), "robot_covariance.* positive semidefinite"),
+        ((p[:, :1], pred, 0.25), r"positions must have shape \(\*, 2\)"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            actual_risks(*args)
+    with pytest.raises(ConfigError, match="robot_radius must be >= 0"):
+        actual_risks(p, pred, -0.1)
+
+
+def test_iterative_risk_allocator_validates_its_settings_and_options():
+    from sqpnav.risk import IterativeRiskAllocator
+
+    planner = _planner()
+    ira = IterativeRiskAllocator(planner, np.float32(0.25), mixing=np.float64(0.3))
+    assert ira.delta_total == 0.25 and type(ira.mixing) is float
+    for kwargs, match in [
+        ({"delta_total": 0.6}, r"delta_total must be in \(0, 0.5\], got 0.6"),
+        ({"delta_total": True}, "delta_total must be in"),
+        ({"mixing": 1.0}, r"mixing must be in \[0, 1\)"),
+        ({"active_tolerance": np.nan}, "active_tolerance must be finite"),
+        ({"active_tolerance": -1e-3}, "active_tolerance must be >= 0"),
+        ({"constraint_options": {"drop": 0.1}}, r"unknown constraint_options \['drop'\]"),
+        ({"constraint_options": [("strategy", "modes")]}, "constraint_options must be a dict"),
+    ]:
+        args = {"delta_total": 0.05, **kwargs}
+        with pytest.raises(ConfigError, match=match):
+            IterativeRiskAllocator(planner, args.pop("delta_total"), **args)
+    with pytest.raises(ConfigError, match="planner must be a Planner, got PlannerConfig"):
+        IterativeRiskAllocator(PlannerConfig(), 0.05)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"unknown keyword argument\(s\) \['refrence'\]"):
+        ira.plan(np.zeros(3), GOAL, seed_prediction(horizon=N), refrence=np.zeros((N, 2)))
+    # no obstacles: one plan, nothing to allocate
+    out = ira.plan(np.zeros(3), GOAL, GaussianPrediction.empty(N))
+    assert out.iterations == 1 and out.deltas.shape == (N, 0)
+    assert out.result.status is PlanStatus.SOLVED

@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import ndtri
 
-from sqpnav._validation import FloatArray
-from sqpnav.errors import ConfigError
+from sqpnav._validation import FloatArray, as_array, check_psd_2x2, radii_array
+from sqpnav.errors import ConfigError, InputError
 
 __all__ = [
     "Halfspaces",
@@ -93,18 +93,40 @@ def linearize_chance_constraints(
         ``R_j`` = robot radius + obstacle radius [m].
     z : (N, M)
         ``Φ⁻¹(1 − δ_kj)``.
-    fallback_positions : (N, 2), optional
+    fallback_positions : (N, 2) or (2,), optional
         Where ``p̄_k`` coincides with ``μ_kj`` (closer than
         :data:`DEGENERATE_DISTANCE`), the direction is taken from ``μ_kj`` to
         this point instead (the planner passes the robot's current position).
         If that is degenerate too, ``n = (1, 0)``. Any unit ``n`` keeps the
         guarantee, so the rule only affects optimality, never safety.
+
+    Returns
+    -------
+    Halfspaces
+        Normals (N, M, 2), spreads (N, M) [m], offsets (N, M) [m], degenerate (N, M).
+
+    The inputs are checked (shapes, finite values, symmetric PSD covariances,
+    radii ≥ 0); an :class:`~sqpnav.errors.InputError` names the argument. The
+    inputs are not modified.
     """
+    pos = as_array("nominal_positions", nominal_positions, (None, 2))
+    n = pos.shape[0]
+    means = as_array("means", means, (None, n, 2))
+    m = means.shape[0]
+    covariances = as_array("covariances", covariances, (m, n, 2, 2))
+    check_psd_2x2("covariances", covariances)
+    safety_radii = radii_array("safety_radii", safety_radii, m)
+    z = as_array("z", z, (n, m))
+    fb = None
+    if fallback_positions is not None:
+        f = as_array("fallback_positions", fallback_positions)
+        if f.shape not in ((n, 2), (2,)):
+            raise InputError(f"fallback_positions must have shape ({n}, 2) or (2,), got {f.shape}")
+        fb = np.broadcast_to(f, (n, 2))[:, None, :]
     mu = np.swapaxes(means, 0, 1)  # (N, M, 2)
     cov = np.swapaxes(covariances, 0, 1)
-    fb = None if fallback_positions is None else np.asarray(fallback_positions)[:, None, :]
     cov_entries = (cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1])
-    return stage_halfspaces(nominal_positions, mu, cov_entries, safety_radii, z, fb)
+    return stage_halfspaces(pos, mu, cov_entries, safety_radii, z, fb)
 
 
 def stage_halfspaces(

@@ -35,7 +35,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.stats import norm
 
-from sqpnav._validation import FloatArray, as_array, positive, positive_int
+from sqpnav._validation import (
+    FloatArray,
+    as_array,
+    check_psd_2x2,
+    in_range,
+    nonnegative,
+    positive,
+    positive_int,
+)
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
 
@@ -89,14 +97,32 @@ def reallocate(
         New risks with ``Σ w·δ ≤ budget`` and ``floor ≤ δ ≤ upper``
         (entries already below ``floor`` are left as they are).
     """
-    d = np.array(deltas, dtype=np.float64)
-    r = np.asarray(risks, dtype=np.float64)
-    act = np.asarray(active, dtype=bool)
-    w = np.ones(d.shape[1]) if weights is None else np.asarray(weights, dtype=np.float64)
+    d = as_array("deltas", deltas, (None, None))
+    if np.any((d <= 0.0) | (d > DELTA_CAP)):
+        k, j = (int(i) for i in np.argwhere((d <= 0.0) | (d > DELTA_CAP))[0])
+        raise InputError(f"deltas[{k}, {j}] must be in (0, 0.5], got {d[k, j]}")
+    try:
+        r = np.array(risks, dtype=np.float64)  # NaN allowed: an undefined risk counts as 1
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"risks must be numeric, got {risks!r}") from exc
+    if r.shape != d.shape:
+        raise InputError(f"risks must have shape {d.shape} like deltas, got {r.shape}")
+    act = np.asarray(active)
+    if act.shape != d.shape or act.dtype.kind not in "biu":
+        raise InputError(f"active must be a boolean array of shape {d.shape}, got {act.shape}")
+    act = act.astype(bool)
+    budget = nonnegative("budget", budget)
+    w = np.ones(d.shape[1]) if weights is None else _weights(weights, d.shape[1])
     W = np.broadcast_to(w[None, :], d.shape)
-    cap = np.broadcast_to(np.minimum(np.asarray(upper, dtype=np.float64), DELTA_CAP), d.shape)
-    if not 0.0 <= mixing < 1.0:
-        raise ConfigError(f"mixing must be in [0, 1), got {mixing!r}")
+    up = as_array("upper", upper)
+    try:
+        cap = np.broadcast_to(np.minimum(up, DELTA_CAP), d.shape)
+    except ValueError:
+        raise InputError(f"upper must broadcast to {d.shape}, got shape {up.shape}") from None
+    if np.any(cap <= 0.0):
+        raise InputError("upper must be > 0")
+    in_range("mixing", mixing, 0.0, 1.0, low_open=False, high_open=True)
+    floor = positive("floor", floor)
     target = np.clip(np.nan_to_num(r, nan=1.0), floor, None)
     lowered = np.minimum(mixing * d + (1.0 - mixing) * target, d)
     new = np.where(act, d, lowered)
@@ -119,11 +145,23 @@ def fit_budget(deltas: ArrayLike, weights: ArrayLike, budget: float) -> FloatArr
     Parameters
     ----------
     deltas : (N, M)
+        Risks ≥ 0.
     weights : (N, M) or (M,)
+        Budget weights ≥ 0.
     budget : float
+        ≥ 0.
     """
-    d = np.array(deltas, dtype=np.float64)
-    W = np.broadcast_to(np.asarray(weights, dtype=np.float64), d.shape)
+    d = as_array("deltas", deltas, (None, None))
+    if np.any(d < 0):
+        raise InputError(f"deltas must be >= 0, got {float(d.min())}")
+    w = as_array("weights", weights)
+    try:
+        W = np.broadcast_to(w, d.shape)
+    except ValueError:
+        raise InputError(f"weights must broadcast to {d.shape}, got shape {w.shape}") from None
+    if np.any(W < 0):
+        raise InputError(f"weights must be >= 0, got {float(W.min())}")
+    budget = nonnegative("budget", budget)
     for _ in range(60):
         total = float(np.sum(W * d))
         if total <= budget:
@@ -156,14 +194,34 @@ def actual_risks(
     ``s = sqrt(nᵀΣn)`` along ``n = (p − μ)/‖p − μ‖``; this is the quantity the
     margin compares with ``δ`` (margin ≥ 0 ⇔ risk ≤ δ). With ``s = 0`` the
     risk is 1 inside ``R`` and 0 outside; at ``p = μ`` it is 1.
+
+    Returns
+    -------
+    (N, M)
+        Risks in [0, 1].
     """
-    p = np.asarray(positions, dtype=np.float64)
+    p = as_array("positions", positions, (None, 2))
     N = p.shape[0]
+    if not isinstance(prediction, GaussianPrediction):
+        raise InputError(
+            f"prediction must be a GaussianPrediction, got {type(prediction).__name__}"
+        )
+    if prediction.horizon < N:
+        raise InputError(f"prediction covers {prediction.horizon} steps but positions has {N}")
+    robot_radius = nonnegative("robot_radius", robot_radius)
     mu = prediction.means[:, 1 : N + 1]
     cov = prediction.covariances[:, 1 : N + 1]
     if robot_covariance is not None:
-        rc = np.asarray(robot_covariance, dtype=np.float64)
-        rc = rc[1:] if rc.ndim == 3 else np.broadcast_to(rc, (N, 2, 2))
+        rc = as_array("robot_covariance", robot_covariance)
+        if rc.shape == (N + 1, 2, 2):
+            rc = rc[1:]
+        elif rc.shape == (2, 2):
+            rc = np.broadcast_to(rc, (N, 2, 2))
+        else:
+            raise InputError(
+                f"robot_covariance must have shape (2, 2) or ({N + 1}, 2, 2), got {rc.shape}"
+            )
+        check_psd_2x2("robot_covariance", rc)
         cov = cov + rc[None]
     d = p[None] - mu  # (M, N, 2)
     dist = np.linalg.norm(d, axis=-1)
@@ -261,18 +319,28 @@ class IterativeRiskAllocator:
         delta_floor: float = 1e-10,
         constraint_options: dict[str, Any] | None = None,
     ) -> None:
-        if not (isinstance(delta_total, int | float) and 0.0 < delta_total <= 0.5):
-            raise ConfigError(f"delta_total must be in (0, 0.5], got {delta_total!r}")
-        if not 0.0 <= mixing < 1.0:
-            raise ConfigError(f"mixing must be in [0, 1), got {mixing!r}")
+        from sqpnav.planner import Planner  # here: sqpnav.planner imports this package
+
+        if not isinstance(planner, Planner):
+            raise ConfigError(f"planner must be a Planner, got {type(planner).__name__}")
         self.planner = planner
-        self.delta_total = float(delta_total)
+        self.delta_total = in_range(
+            "delta_total", delta_total, 0, 0.5, low_open=True, high_open=False
+        )
         self.max_iterations = positive_int("max_iterations", max_iterations)
-        self.mixing = float(mixing)
-        self.active_tolerance = float(active_tolerance)
+        self.mixing = in_range("mixing", mixing, 0, 1, low_open=False, high_open=True)
+        self.active_tolerance = nonnegative("active_tolerance", active_tolerance)
         self.tolerance = positive("tolerance", tolerance)
         self.delta_floor = positive("delta_floor", delta_floor)
-        self.constraint_options = dict(constraint_options or {})
+        options = {} if constraint_options is None else constraint_options
+        if not isinstance(options, dict):
+            raise ConfigError(f"constraint_options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(_CONSTRAINT_OPTIONS))
+        if unknown:
+            raise ConfigError(
+                f"unknown constraint_options {unknown}; valid: {list(_CONSTRAINT_OPTIONS)}"
+            )
+        self.constraint_options = dict(options)
 
     # ---------------------------------------------------------------- setup
     def constraints(
@@ -362,6 +430,12 @@ class IterativeRiskAllocator:
         """
         if "deltas" in plan_kwargs:
             raise InputError("IterativeRiskAllocator chooses the deltas; do not pass deltas=")
+        unknown = sorted(set(plan_kwargs) - set(_PLAN_KWARGS))
+        if unknown:
+            raise InputError(
+                f"unknown keyword argument(s) {unknown}; Planner.plan options passed through: "
+                f"{list(_PLAN_KWARGS)}"
+            )
         planner = self.planner
         cfg = planner.config
         rows, w, upper, fixed, deltas = self.constraints(prediction)
@@ -435,6 +509,20 @@ class IterativeRiskAllocator:
             "uniform_cost": out.costs[0],
         }
         return out
+
+
+def _weights(weights: ArrayLike, m: int) -> FloatArray:
+    w = as_array("weights", weights, (m,))
+    if np.any(w < 0):
+        j = int(np.argmin(w))
+        raise InputError(f"weights[{j}] must be >= 0, got {w[j]}")
+    return w
+
+
+#: the keyword arguments of :meth:`MixturePrediction.as_constraints` the allocator may pass
+_CONSTRAINT_OPTIONS = ("strategy", "drop_fraction", "envelope_delta_max")
+#: the keyword arguments of :meth:`Planner.plan` the allocator passes through
+_PLAN_KWARGS = ("reference", "previous_control")
 
 
 def _better(cand: PlanResult, cand_ok: bool, best: PlanResult, best_ok: bool) -> bool:
