@@ -86,7 +86,17 @@ def check_psd_2x2(name: str, covs: FloatArray, tol: float = 1e-9) -> None:
 
 
 def check_psd(name: str, mats: FloatArray, tol: float = 1e-9) -> None:
-    """Check that square matrices ``mats`` (..., n, n) are symmetric PSD."""
+    """Check that square matrices ``mats`` (..., n, n) are symmetric PSD.
+
+    Raises :class:`InputError` naming the first offending index (none for a
+    single (n, n) matrix).
+    """
+    if mats.ndim == 2:
+        try:
+            check_psd(name, mats[None], tol)
+        except InputError as exc:
+            raise InputError(str(exc).replace(f"{name}[0]", name, 1)) from None
+        return
     sym = np.swapaxes(mats, -1, -2)
     lead, n = mats.shape[:-2], mats.shape[-1]
     flat = mats.reshape(-1, n * n)  # one reduction axis: cheaper than axis=(-1, -2)

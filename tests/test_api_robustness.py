@@ -957,3 +957,133 @@ def test_iterative_risk_allocator_validates_its_settings_and_options():
     out = ira.plan(np.zeros(3), GOAL, GaussianPrediction.empty(N))
     assert out.iterations == 1 and out.deltas.shape == (N, 0)
     assert out.result.status is PlanStatus.SOLVED
+
+
+# ------------------------------------------------------------------ tracking
+_NEG4 = -0.1 * np.eye(4)
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (
+            lambda t: t.kf_predict(np.zeros(4), _NEG4, np.eye(4), np.eye(4)),
+            "covariance must be positive semidefinite",
+        ),
+        (
+            lambda t: t.kf_predict(np.zeros(4), np.eye(4), np.eye(4), _NEG4),
+            "Q must be positive semidefinite",
+        ),
+        (
+            lambda t: t.kf_predict(
+                np.zeros((2, 4)), np.stack([np.eye(4), _NEG4]), np.eye(4), np.eye(4)
+            ),
+            r"covariance\[1\] must be positive semidefinite",
+        ),
+        (
+            lambda t: t.kf_update(np.zeros(4), _NEG4, np.zeros(2), np.eye(2)),
+            "covariance must be positive semidefinite",
+        ),
+        (
+            lambda t: t.kf_update(np.zeros(4), np.eye(4), np.zeros(2), -np.eye(2)),
+            "R must be positive semidefinite",
+        ),
+        (
+            lambda t: t.innovation(np.zeros(4), np.eye(4), np.zeros(2), -np.eye(2)),
+            "R must be positive semidefinite",
+        ),
+        (
+            lambda t: t.nis(np.ones(2), np.diag([1.0, -1.0])),
+            "innovation_covariance must be positive semidefinite",
+        ),
+        (
+            lambda t: t.nees(np.ones(4), np.zeros(4), -np.eye(4)),
+            "covariance must be positive semidefinite",
+        ),
+        (
+            lambda t: t.mahalanobis_sq(
+                np.zeros((1, 2)), np.diag([1.0, -1.0])[None], np.ones((1, 2))
+            ),
+            r"innovation_covariance\[0\] must be positive semidefinite",
+        ),
+        (
+            lambda t: t.mahalanobis_sq(
+                np.zeros((1, 2)), np.array([[[1.0, 0.5], [0.0, 1.0]]]), np.ones((1, 2))
+            ),
+            r"innovation_covariance\[0\] must be symmetric",
+        ),
+        (
+            lambda t: t.gnn_associate(np.zeros((2, 2)), np.ones((2, 2), dtype=int)),
+            "gated must be a boolean array of shape \\(2, 2\\), got int64",
+        ),
+        (
+            lambda t: t.ConstantTurnKF(dt=0.1).predict(np.zeros(5), -np.eye(5)),
+            "covariance must be positive semidefinite",
+        ),
+        (
+            lambda t: t.Tracker(dt=0.1).update([[0.0, 0.0]], radii=[-0.2]),
+            r"radii\[0\] must be >= 0, got -0.2",
+        ),
+        (lambda t: t.Tracker(dt=0.1).update([[True, False]]), "detections must be numeric"),
+    ],
+)
+def test_tracking_functions_reject_non_psd_and_malformed_input(call, match):
+    import sqpnav.tracking as t
+
+    with pytest.raises(InputError, match=match):
+        call(t)
+
+
+def test_tracking_numbers_accept_numpy_scalars_and_reject_strings():
+    from sqpnav.tracking import TrackerConfig, chi2_interval, gate_threshold
+
+    assert TrackerConfig(gate_probability=np.float32(0.5)).gate_probability == pytest.approx(0.5)
+    assert gate_threshold(np.float64(0.99)) == pytest.approx(9.21034037, rel=1e-8)
+    with pytest.raises(ConfigError, match=r"gate_probability must be in \(0, 1\), got '0.99'"):
+        gate_threshold("0.99")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"confidence must be in \(0, 1\), got '0.9'"):
+        chi2_interval(2, 1, "0.9")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"gate_probability must be in \(0, 1\), got True"):
+        TrackerConfig(gate_probability=True)
+
+
+def test_kalman_functions_accept_read_only_inputs_and_return_the_textbook_update():
+    from sqpnav.tracking import POSITION_H, kf_predict, kf_update
+
+    mean, P = _read_only([[1.0, 2.0, 0.5, 0.0]]), _read_only(np.eye(4)[None] * 0.5)
+    z, R = _read_only([[1.2, 1.9]]), _read_only(np.eye(2) * 0.1)
+    F, Q = _read_only(np.eye(4)), _read_only(np.eye(4) * 0.01)
+    keep = [a.copy() for a in (mean, P, z, R, F, Q)]
+    m1, P1 = kf_predict(mean, P, F, Q)
+    res = kf_update(m1, P1, z, R)
+    for a, b in zip((mean, P, z, R, F, Q), keep, strict=True):
+        np.testing.assert_array_equal(a, b)
+    S = POSITION_H @ P1[0] @ POSITION_H.T + R
+    K = P1[0] @ POSITION_H.T @ np.linalg.inv(S)
+    np.testing.assert_allclose(res.mean[0], m1[0] + K @ (z[0] - POSITION_H @ m1[0]), atol=1e-12)
+    np.testing.assert_allclose(res.covariance[0], (np.eye(4) - K @ POSITION_H) @ P1[0], atol=1e-12)
+
+
+def test_tracker_accepts_read_only_frames_and_hands_out_read_only_snapshots():
+    from sqpnav.tracking import Tracker
+
+    frames = [_read_only([[0.1 * k, 0.0], [3.0, 0.05 * k]]) for k in range(4)]
+    radii = _read_only([0.2, 0.4])
+    kept = [f.copy() for f in frames]
+    a, b = Tracker(dt=0.1, confirm_hits=2), Tracker(dt=0.1, confirm_hits=2)
+    for f in frames:
+        ta = a.update(f, radii)
+        tb = b.update(f.copy(), radii.copy())
+    assert [t.id for t in ta] == [0, 1]
+    for x, y in zip(ta, tb, strict=True):
+        np.testing.assert_array_equal(x.mean, y.mean)
+    for f, k in zip(frames, kept, strict=True):
+        np.testing.assert_array_equal(f, k)
+    assert not ta[0].mean.flags.writeable and not ta[0].covariance.flags.writeable
+    ta.clear()  # the returned list is the caller's
+    assert len(a.tracks) == 2
+    pred = a.predict(horizon=N)
+    assert not pred.means.flags.writeable and pred.radii.tolist() == [0.2, 0.4]
+    # an empty frame is a valid frame: every track misses once
+    a.update(np.zeros((0, 2)))
+    assert [t.misses for t in a.tracks] == [1, 1]

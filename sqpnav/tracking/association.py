@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
-from sqpnav._validation import FloatArray, as_array
+from sqpnav._validation import FloatArray, as_array, check_psd, in_range
 from sqpnav.errors import ConfigError, InputError
 
 __all__ = ["Association", "gate_threshold", "gnn_associate", "mahalanobis_sq"]
@@ -51,9 +51,7 @@ def gate_threshold(probability: float, dof: int = 2) -> float:
     A detection of a consistently tracked target falls inside the gate with
     the given ``probability`` (e.g. 0.99 → 9.21 for 2 dof).
     """
-    p = float(probability)
-    if not 0.0 < p < 1.0:
-        raise ConfigError(f"gate_probability must be in (0, 1), got {probability!r}")
+    p = in_range("gate_probability", probability, 0.0, 1.0, low_open=True, high_open=True)
     if isinstance(dof, bool) or not isinstance(dof, int | np.integer) or dof < 1:
         raise ConfigError(f"dof must be a positive integer, got {dof!r}")
     return float(chi2.ppf(p, int(dof)))
@@ -83,6 +81,7 @@ def mahalanobis_sq(
         raise InputError(f"predicted must have shape (T, m), got {zh.shape}")
     t, m = zh.shape
     S = as_array("innovation_covariance", innovation_covariance, (t, m, m))
+    check_psd("innovation_covariance", S)
     z = as_array("detections", detections, (None, m))
     try:
         S_inv = np.linalg.inv(S).astype(np.float64, copy=False)
@@ -132,7 +131,10 @@ def gnn_associate(cost: ArrayLike, gated: ArrayLike | None = None) -> Associatio
     else:
         g = np.asarray(gated)
         if g.shape != c.shape or g.dtype != np.bool_:
-            raise InputError(f"gated must be a boolean array of shape {c.shape}, got {g.shape}")
+            raise InputError(
+                f"gated must be a boolean array of shape {c.shape}, "
+                f"got {g.dtype} of shape {g.shape}"
+            )
     return _gnn(c, g)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.stats import chi2
 
-from sqpnav._validation import FloatArray, as_array, nonnegative, positive
+from sqpnav._validation import FloatArray, as_array, check_psd, in_range, nonnegative, positive
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import cv_process_noise_diag, cv_transition
 
@@ -210,6 +210,7 @@ def _batch(
     if P.shape != (t, n, n):
         want = f"({n}, {n})" if single else f"({t}, {n}, {n})"
         raise InputError(f"{cov_name} must have shape {want}, got {P.shape}")
+    check_psd(cov_name, P[0] if single else P)
     return m, P, single
 
 
@@ -227,6 +228,7 @@ def _square(name: str, value: ArrayLike, size: int) -> FloatArray:
     arr = as_array(name, value, (size, size))
     if np.abs(arr - arr.T).max() > 1e-9 * max(1.0, float(np.abs(arr).max())):
         raise InputError(f"{name} must be symmetric, got {arr.tolist()}")
+    check_psd(name, arr)
     return arr
 
 
@@ -247,6 +249,7 @@ def _noise_R(R: ArrayLike, t: int, m: int) -> FloatArray:
         raise InputError(f"R must have shape ({m}, {m}) or ({t}, {m}, {m}), got {r.shape}")
     if np.abs(r - np.swapaxes(r, -1, -2)).max() > 1e-9 * max(1.0, float(np.abs(r).max())):
         raise InputError("R must be symmetric")
+    check_psd("R", r)
     return r
 
 
@@ -260,11 +263,11 @@ def kf_predict(
     mean : array, shape (T, n) or (n,)
         Track means.
     covariance : array, shape (T, n, n) or (n, n)
-        Track covariances.
+        Track covariances (symmetric PSD).
     F : array, shape (n, n)
         Transition matrix (see :func:`sqpnav.prediction.cv_transition`).
     Q : array, shape (n, n)
-        Per-step process-noise covariance.
+        Per-step process-noise covariance (symmetric PSD).
 
     Returns
     -------
@@ -291,11 +294,11 @@ def innovation(
     Parameters
     ----------
     mean, covariance : array, shape (T, n), (T, n, n)
-        Predicted track means and covariances.
+        Predicted track means and covariances (symmetric PSD).
     z : array, shape (T, m)
         One measurement per track [m].
     R : array, shape (m, m) or (T, m, m)
-        Measurement-noise covariance [m²].
+        Measurement-noise covariance [m²] (symmetric PSD).
     H : array, shape (m, n), optional
         Measurement matrix; defaults to :data:`POSITION_H` for 4-dim states.
 
@@ -328,7 +331,7 @@ def kf_update(
     Parameters
     ----------
     mean, covariance : array, shape (T, n), (T, n, n)
-        Predicted (prior) means and covariances.
+        Predicted (prior) means and covariances (symmetric PSD).
     z : array, shape (T, m)
         One measurement per track [m].
     R : array, shape (m, m) or (T, m, m)
@@ -356,7 +359,9 @@ def nis(innovation: ArrayLike, innovation_covariance: ArrayLike) -> FloatArray:
     Parameters
     ----------
     innovation : array, shape (T, m) or (m,)
+        Innovations ``y`` [m].
     innovation_covariance : array, shape (T, m, m) or (m, m)
+        ``S`` [m²], symmetric positive definite.
 
     Returns
     -------
@@ -376,7 +381,7 @@ def nees(truth: ArrayLike, mean: ArrayLike, covariance: ArrayLike) -> FloatArray
     truth : array, shape (T, n) or (n,)
         True states.
     mean, covariance : array, shape (T, n), (T, n, n)
-        Filter estimates.
+        Filter estimates (covariances symmetric positive definite).
 
     Returns
     -------
@@ -409,9 +414,7 @@ def chi2_interval(dof: int, runs: int = 1, confidence: float = 0.95) -> tuple[fl
         raise ConfigError(f"dof must be a positive integer, got {dof!r}")
     if isinstance(runs, bool) or not isinstance(runs, int | np.integer) or runs < 1:
         raise ConfigError(f"runs must be a positive integer, got {runs!r}")
-    c = float(confidence)
-    if not 0.0 < c < 1.0:
-        raise ConfigError(f"confidence must be in (0, 1), got {confidence!r}")
+    c = in_range("confidence", confidence, 0.0, 1.0, low_open=True, high_open=True)
     a = 0.5 * (1.0 - c)
     k = int(dof) * int(runs)
     return float(chi2.ppf(a, k)) / runs, float(chi2.ppf(1.0 - a, k)) / runs

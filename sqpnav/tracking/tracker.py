@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sqpnav._validation import FloatArray, as_array, nonnegative, positive, positive_int
+from sqpnav._validation import FloatArray, as_array, in_range, nonnegative, positive, positive_int
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.tracking.association import _gnn, _mahalanobis_sq_2d, gate_threshold
@@ -80,10 +80,8 @@ class TrackerConfig:
             )
         set_ = object.__setattr__
         set_(self, "measurement_std", positive("measurement_std", self.measurement_std))
-        p = self.gate_probability
-        if isinstance(p, bool) or not isinstance(p, int | float) or not 0.0 < float(p) < 1.0:
-            raise ConfigError(f"gate_probability must be in (0, 1), got {p!r}")
-        set_(self, "gate_probability", float(p))
+        p = in_range("gate_probability", self.gate_probability, 0, 1, low_open=True, high_open=True)
+        set_(self, "gate_probability", p)
         for name in ("confirm_hits", "max_misses", "tentative_max_misses"):
             set_(self, name, positive_int(name, getattr(self, name)))
         set_(self, "init_velocity_std", nonnegative("init_velocity_std", self.init_velocity_std))
