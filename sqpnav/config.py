@@ -118,6 +118,31 @@ class SQPSettings:
     ``constraint_backoff`` [m] tightens every QP chance row, so that solver
     tolerances (~1e-5) and the last linearization error do not leave the
     returned margins a hair below zero; the reported margins are exact.
+
+    Attributes
+    ----------
+    tolerance : float
+        Relative stopping tolerance on the predicted merit decrease (> 0).
+    step_tolerance : float
+        Stop when the max-norm of the accepted control step is below this
+        [m/s, rad/s] (> 0).
+    armijo : float
+        Sufficient-decrease factor ``η`` of the line search (> 0).
+    backtracking : tuple of float
+        Step lengths tried, each in (0, 1].
+    multistart : bool
+    line_search : bool or None
+    multistart_margin : float
+        [m], ≥ 0.
+    margin_tolerance : float
+        [m], ≥ 0: margins above ``−margin_tolerance`` count as satisfied.
+    constraint_backoff : float
+        [m], ≥ 0.
+    restart_speed : float
+        [m/s], ≥ 0.
+
+    Every field is validated on construction (numbers stored as ``float``,
+    flags as ``bool``); a bad one raises :class:`~sqpnav.errors.ConfigError`.
     """
 
     tolerance: float = 1e-4
@@ -198,7 +223,9 @@ class PlannerConfig:
     tolerance : {"low", "default", "high"}
         Solver tolerance preset mapped to each solver's own options.
     weights : CostWeights
+        Cost weights (see its docstring for the cost and the units).
     sqp : SQPSettings
+        SQP iteration, line-search and multistart settings.
     risk_allocation, delta_total, risk_gamma, split_obstacles
         See :class:`~sqpnav.risk.RiskConfig`.
     mixture_strategy : {"envelope", "modes", "budget"}
@@ -210,6 +237,12 @@ class PlannerConfig:
         position the robot can reach within the horizon (an exact test, see
         :meth:`sqpnav.sqp.ConstraintData.unreachable`); their margins are still
         reported.
+
+    Every field is validated on construction: a bad value raises
+    :class:`~sqpnav.errors.ConfigError` naming the field and the value
+    (``delta must be in (0, 0.5], got 0.7``). Numbers may be given as numpy
+    scalars and are stored as Python ``int`` / ``float``; booleans are not
+    accepted where a number is expected, nor numbers where a flag is.
     """
 
     horizon: int = 25

@@ -164,8 +164,24 @@ class Planner:
 
     Parameters
     ----------
+    config : PlannerConfig, optional
+        Frozen configuration; see its docstring for every field (default
+        ``PlannerConfig()``).
+
+    Raises
+    ------
+    InputError
+        ``config`` is not a :class:`~sqpnav.config.PlannerConfig`.
+    SolverNotFound
+        The configured solver is unknown or not installed.
+
+    Attributes
+    ----------
     config : PlannerConfig
-        Frozen configuration; see its docstring for every field.
+    model : Unicycle
+    backend : SolverBackend
+        The QP backend; it may be replaced by any object with ``name``,
+        ``persistent``, ``solve(qp, warm)`` and ``reset()``.
 
     Notes
     -----
@@ -285,6 +301,24 @@ class Planner:
         deltas : (N, M), optional
             Per-constraint risk levels in (0, 0.5], overriding the configured
             allocation (used by iterative risk allocation).
+
+        Returns
+        -------
+        PlanResult
+            The plan, its status and diagnostics; ``control`` is always finite.
+            A QP that fails, or a backend that raises or returns no usable
+            solution, gives a fallback status (never an exception).
+
+        Raises
+        ------
+        InputError
+            Malformed input (wrong shape, non-finite values, non-PSD covariance,
+            risk levels outside (0, 0.5], a prediction shorter than the horizon),
+            checked before any QP is built; the planner's memory is unchanged.
+
+        Notes
+        -----
+        The inputs are copied, never modified; read-only arrays are accepted.
         """
         t_start = time.perf_counter()
         cfg = self.config

@@ -1087,3 +1087,33 @@ def test_tracker_accepts_read_only_frames_and_hands_out_read_only_snapshots():
     # an empty frame is a valid frame: every track misses once
     a.update(np.zeros((0, 2)))
     assert [t.misses for t in a.tracks] == [1, 1]
+
+
+# ------------------------------------------------------------------ documentation
+def _public_api():
+    import importlib
+    import inspect
+
+    seen: dict[int, str] = {}
+    for mod in ("sqpnav", "sqpnav.prediction", "sqpnav.tracking", "sqpnav.risk", "sqpnav.config"):
+        m = importlib.import_module(mod)
+        for name in m.__all__:
+            obj = getattr(m, name)
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)) or id(obj) in seen:
+                continue
+            seen[id(obj)] = f"{mod}.{name}"
+            yield f"{mod}.{name}", obj
+            if inspect.isclass(obj):
+                for attr, val in vars(obj).items():
+                    fn = val.fget if isinstance(val, property) else getattr(val, "__func__", val)
+                    if not attr.startswith("_") and inspect.isfunction(fn):
+                        yield f"{mod}.{name}.{attr}", fn
+
+
+def test_every_public_name_and_method_has_a_docstring():
+    import inspect
+
+    names = dict(_public_api())
+    assert "sqpnav.Planner.plan" in names and "sqpnav.tracking.Tracker.update" in names
+    missing = [n for n, obj in names.items() if not (inspect.getdoc(obj) or "").strip()]
+    assert missing == []

@@ -130,7 +130,13 @@ class GaussianPrediction:
             Per-step process-noise standard deviations [m], [m/s] of the seed's
             diagonal ``Q``; ignored when ``process_noise`` is given.
         process_noise : array, shape (4, 4), optional
-            A full per-step process-noise covariance ``Q``.
+            A full per-step process-noise covariance ``Q`` (symmetric PSD).
+
+        Returns
+        -------
+        GaussianPrediction
+            Means (M, N+1, 2) [m], covariances (M, N+1, 2, 2) [m²], radii (M,) [m];
+            ``M = 0`` tracks give an empty prediction.
         """
         n = positive_int("horizon", horizon)
         dt = positive("dt", dt)
@@ -183,10 +189,11 @@ class GaussianPrediction:
         return obj
 
     def with_robot_uncertainty(self, robot_covariance: ArrayLike) -> GaussianPrediction:
-        """Add the robot's position covariance (2, 2) or (N+1, 2, 2) to every obstacle.
+        """Add the robot's position covariance (2, 2) or (N+1, 2, 2) [m²] to every obstacle.
 
         The relative position ``p − o`` of an uncertain robot and an independent
-        obstacle has covariance ``Σ_o + Σ_p``.
+        obstacle has covariance ``Σ_o + Σ_p``. Returns a new prediction; the
+        robot covariance must be symmetric PSD.
         """
         rc = as_array("robot_covariance", robot_covariance)
         if rc.shape == (2, 2):

@@ -475,6 +475,11 @@ def goal_modes(
         ``τ`` [s] (> 0).
     process_noise, q_pos, q_vel
         As in :func:`maneuver_modes`.
+
+    Returns
+    -------
+    MixturePrediction
+        Weights (M, G), means (M, G, N+1, 2) [m], covariances (M, G, N+1, 2, 2) [m²].
     """
     x0, P0, r, N, dt = _track_inputs(states, covariances, radii, horizon, dt)
     M = x0.shape[0]
