@@ -39,7 +39,12 @@ from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.sqp import ConstraintData, SQPOutcome, merit, nonlinear_margins, plan_cost, run_sqp
 
-__all__ = ["PlanResult", "PlanStatus", "Planner", "PlannerMemory"]
+__all__ = ["MAX_HEADING", "PlanResult", "PlanStatus", "Planner", "PlannerMemory"]
+
+#: largest accepted ``|θ|`` [rad] of the robot state. The model does not wrap
+#: headings; beyond about 1e15 rad one float step exceeds a control step's turn
+#: (and the cost overflows near 1e154), so such a heading is rejected, not planned with.
+MAX_HEADING = 1e9
 
 
 class PlanStatus(Enum):
@@ -285,7 +290,8 @@ class Planner:
         Parameters
         ----------
         state : (3,)
-            Robot state ``[x, y, θ]`` [m, m, rad].
+            Robot state ``[x, y, θ]`` [m, m, rad]; ``|θ| ≤`` :data:`MAX_HEADING`
+            (unwrapped headings are fine, the model does not wrap them).
         goal : (2,)
             Goal position [m] (terminal cost; also the reference when none is given).
         prediction : GaussianPrediction or MixturePrediction, optional
@@ -324,6 +330,11 @@ class Planner:
         cfg = self.config
         N = cfg.horizon
         x0 = as_array("state", state, (3,))
+        if abs(x0[2]) > MAX_HEADING:
+            raise InputError(
+                f"state[2] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[2]:g}; "
+                "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
+            )
         g = as_array("goal", goal, (2,))
         if reference is None:
             ref = np.broadcast_to(g, (N, 2))

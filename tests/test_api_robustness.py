@@ -1117,3 +1117,51 @@ def test_every_public_name_and_method_has_a_docstring():
     assert "sqpnav.Planner.plan" in names and "sqpnav.tracking.Tracker.update" in names
     missing = [n for n, obj in names.items() if not (inspect.getdoc(obj) or "").strip()]
     assert missing == []
+
+
+def test_an_absurd_heading_is_rejected_and_an_unwrapped_one_is_planned_with():
+    from sqpnav.models.unicycle import wrap_angle
+    from sqpnav.planner import MAX_HEADING
+
+    planner = _planner()
+    rec = _Recorder(planner.backend)
+    planner.backend = rec
+    with pytest.raises(InputError, match=r"state\[2\] \(heading\) must be within ±1e\+09 rad"):
+        planner.plan([0.0, 0.0, 1e300], GOAL, None)  # crashed with OverflowError in the QP build
+    with pytest.raises(InputError, match="heading"):
+        planner.plan([0.0, 0.0, -2 * MAX_HEADING], GOAL, None)
+    assert rec.solves == 0
+    theta = 0.3 + 2 * np.pi * 150  # 150 turns of unwrapped odometry
+    unwrapped = _planner().plan([0.0, 0.0, theta], GOAL, seed_prediction(horizon=N))
+    wrapped = _planner().plan(
+        [0.0, 0.0, float(wrap_angle(theta))], GOAL, seed_prediction(horizon=N)
+    )
+    assert unwrapped.status is wrapped.status is PlanStatus.SOLVED
+    # the same plan up to the SQP stopping tolerances (step_tolerance = 1e-4 per iteration)
+    np.testing.assert_allclose(unwrapped.controls, wrapped.controls, atol=2e-3)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_copies_of_predictions_stay_frozen(how):
+    import copy
+    import pickle
+
+    clone = copy.deepcopy if how == "deepcopy" else (lambda o: pickle.loads(pickle.dumps(o)))
+    pred = seed_prediction(horizon=N)
+    mix = _mixture()
+    rows = mix.as_constraints(PlannerConfig(horizon=N), strategy="modes")
+    for obj, arrays in [
+        (pred, ("means", "covariances", "radii")),
+        (mix, ("weights", "means", "covariances", "radii")),
+        (rows, ("means", "deltas", "risk_weights", "source_obstacle")),
+    ]:
+        c = clone(obj)
+        assert type(c) is type(obj)
+        for name in arrays:
+            a = getattr(c, name)
+            np.testing.assert_array_equal(a, getattr(obj, name))
+            assert not a.flags.writeable, (type(obj).__name__, name)
+    c = clone(rows)
+    assert c.strategy == "modes" and c.dropped == rows.dropped
+    res = _planner().plan(np.zeros(3), GOAL, c)  # a copy plans like the original
+    np.testing.assert_array_equal(res.deltas, rows.deltas)

@@ -91,6 +91,10 @@ class GaussianPrediction:
         """Number of predicted steps ``N`` (the arrays hold ``N + 1`` stages)."""
         return int(self.means.shape[1]) - 1
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling and :func:`copy.deepcopy` keep the arrays read-only."""
+        restore_frozen(self, state)
+
     @classmethod
     def empty(cls, horizon: int) -> GaussianPrediction:
         """A prediction with no obstacles over ``horizon`` steps."""
@@ -235,6 +239,14 @@ class GaussianPrediction:
         chol = _psd_sqrt(self.covariances)  # (M, N+1, 2, 2)
         z = rng.standard_normal((n, *self.means.shape))
         return self.means[None] + np.einsum("mkab,smkb->smka", chol, z)
+
+
+def restore_frozen(obj: object, state: dict) -> None:
+    """Set a frozen prediction's attributes from ``state``, arrays read-only (internal)."""
+    for key, value in state.items():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+        object.__setattr__(obj, key, value)
 
 
 def check_truncation(horizon: int, available: int) -> int:

@@ -42,6 +42,7 @@ from sqpnav.prediction.gaussian import (
     _psd_sqrt,
     check_sample_args,
     check_truncation,
+    restore_frozen,
 )
 from sqpnav.risk.allocation import allocate_risk
 from sqpnav.risk.chance import z_value
@@ -499,6 +500,10 @@ class MixturePrediction:
     def num_obstacles(self) -> int:
         """Number of obstacles ``M``."""
         return int(self.means.shape[0])
+
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling and :func:`copy.deepcopy` keep the arrays read-only."""
+        restore_frozen(self, state)
 
     @property
     def num_modes(self) -> int:
