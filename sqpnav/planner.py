@@ -719,33 +719,29 @@ class _GuardedBackend:
         self.name: str = str(getattr(backend, "name", type(backend).__name__))
         self.persistent: bool = bool(getattr(backend, "persistent", False))
 
-    def _name(self) -> str:
-        return self.name
-
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         try:
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
         except Exception as exc:  # a solver failure is a status, never a crash
             self.reset()
-            return QPResult.crashed(self._name(), exc)
+            return QPResult.crashed(self.name, exc)
         if not isinstance(res, QPResult):
             return QPResult(
                 None,
                 SolveStatus.NUMERICAL_ERROR,
-                self._name(),
+                self.name,
                 raw_status=f"backend returned {type(res).__name__}, not a QPResult",
             )
         if res.status.ok:  # claims success: the solution must be there, sized and finite
             z = res.z
-            why = (
-                "no solution"
-                if z is None
-                else f"a solution of shape {np.shape(z)}, expected ({qp.n},)"
-                if np.shape(z) != (qp.n,)
-                else "a non-finite solution"
-                if not res.usable
-                else ""
-            )
+            why = ""
+            if z is None:
+                why = "no solution"
+            elif not isinstance(z, np.ndarray) or z.shape != (qp.n,):
+                why = f"a solution of shape {np.shape(z)}, expected ({qp.n},)"
+            elif not math.isfinite(z.sum()) and not np.isfinite(z).all():
+                # a finite sum means finite entries; only overflow needs the entrywise test
+                why = "a non-finite solution"
             if why:
                 return QPResult(
                     None,

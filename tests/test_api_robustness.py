@@ -1165,3 +1165,22 @@ def test_copies_of_predictions_stay_frozen(how):
     assert c.strategy == "modes" and c.dropped == rows.dropped
     res = _planner().plan(np.zeros(3), GOAL, c)  # a copy plans like the original
     np.testing.assert_array_equal(res.deltas, rows.deltas)
+
+
+def test_the_solution_check_is_entrywise_even_when_the_sum_overflows():
+    """The guard tests finiteness by the sum first; a huge finite solution must pass."""
+    from sqpnav.planner import _GuardedBackend
+
+    class _QP:
+        n = 4
+
+    def result(z):
+        return QPResult(np.asarray(z, dtype=np.float64), SolveStatus.SOLVED, "fixed")
+
+    huge = result([1e308, 1e308, -1.0, 0.0])  # sum overflows to inf, every entry finite
+    assert _GuardedBackend(_Returning(lambda qp: huge)).solve(_QP()) is huge
+    for z in ([1.0, np.nan, 0.0, 0.0], [np.inf, -np.inf, 0.0, 0.0], [1e308, 1e308, np.nan, 0.0]):
+        out = _GuardedBackend(_Returning(lambda qp, z=z: result(z))).solve(_QP())
+        assert out.status is SolveStatus.NUMERICAL_ERROR and out.z is None
+    failed = QPResult(np.full(4, np.nan), SolveStatus.PRIMAL_INFEASIBLE, "fixed")
+    assert _GuardedBackend(_Returning(lambda qp: failed)).solve(_QP()) is failed  # as it is
