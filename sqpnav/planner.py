@@ -739,8 +739,7 @@ class _GuardedBackend:
                 why = "no solution"
             elif not isinstance(z, np.ndarray) or z.shape != (qp.n,):
                 why = f"a solution of shape {np.shape(z)}, expected ({qp.n},)"
-            elif not math.isfinite(z.sum()) and not np.isfinite(z).all():
-                # a finite sum means finite entries; only overflow needs the entrywise test
+            elif not np.isfinite(z).all():
                 why = "a non-finite solution"
             if why:
                 return QPResult(

@@ -1167,8 +1167,8 @@ def test_copies_of_predictions_stay_frozen(how):
     np.testing.assert_array_equal(res.deltas, rows.deltas)
 
 
-def test_the_solution_check_is_entrywise_even_when_the_sum_overflows():
-    """The guard tests finiteness by the sum first; a huge finite solution must pass."""
+def test_the_solution_check_is_entrywise_and_silent():
+    """A huge finite solution passes as it is; NaN/inf entries fail, without warnings."""
     from sqpnav.planner import _GuardedBackend
 
     class _QP:
@@ -1177,7 +1177,7 @@ def test_the_solution_check_is_entrywise_even_when_the_sum_overflows():
     def result(z):
         return QPResult(np.asarray(z, dtype=np.float64), SolveStatus.SOLVED, "fixed")
 
-    huge = result([1e308, 1e308, -1.0, 0.0])  # sum overflows to inf, every entry finite
+    huge = result([1e308, 1e308, -1.0, 0.0])  # its sum overflows, every entry is finite
     assert _GuardedBackend(_Returning(lambda qp: huge)).solve(_QP()) is huge
     for z in ([1.0, np.nan, 0.0, 0.0], [np.inf, -np.inf, 0.0, 0.0], [1e308, 1e308, np.nan, 0.0]):
         out = _GuardedBackend(_Returning(lambda qp, z=z: result(z))).solve(_QP())
