@@ -18,6 +18,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -232,12 +233,18 @@ class Planner:
         With :meth:`restore`, lets a caller plan several alternatives from the
         same starting point (e.g. iterative risk allocation).
         """
-        prev = None if self._prev_controls is None else self._prev_controls.copy()
-        u = self._prev_u.copy()
-        for arr in (prev, u):
-            if arr is not None:
-                arr.setflags(write=False)
-        return PlannerMemory(prev, u, self._warm)
+        return PlannerMemory(
+            _frozen_copy(self._prev_controls),
+            _frozen_copy(self._prev_u),
+            None
+            if self._warm is None
+            else WarmStart(
+                _frozen_copy(self._warm.z),
+                _frozen_copy(self._warm.y_eq),
+                _frozen_copy(self._warm.y_ineq),
+                _frozen_copy(self._warm.y_box),
+            ),
+        )
 
     def restore(self, memory: PlannerMemory) -> None:
         """Return to a state saved by :meth:`memory` (or built by hand).
@@ -253,6 +260,11 @@ class Planner:
             None if prev is None else as_array("memory.previous_controls", prev, (N, 2))
         )
         self._prev_u = as_array("memory.previous_control", memory.previous_control, (2,))
+        if memory.warm_start is not None and not isinstance(memory.warm_start, WarmStart):
+            raise InputError(
+                "memory.warm_start must be a WarmStart or None, "
+                f"got {type(memory.warm_start).__name__}"
+            )
         self._warm = memory.warm_start
 
     @property
@@ -701,6 +713,23 @@ class Planner:
             qp=outcome.qp,
             extras=extras,
         )
+
+
+@overload
+def _frozen_copy(arr: np.ndarray) -> np.ndarray: ...
+
+
+@overload
+def _frozen_copy(arr: None) -> None: ...
+
+
+def _frozen_copy(arr: np.ndarray | None) -> np.ndarray | None:
+    """A read-only copy of ``arr`` (``None`` stays ``None``)."""
+    if arr is None:
+        return None
+    out = np.array(arr, copy=True)
+    out.setflags(write=False)
+    return out
 
 
 class _GuardedBackend:

@@ -203,15 +203,19 @@ def test_a_result_does_not_change_when_the_planner_plans_again():
 
 
 def test_memory_snapshots_are_frozen_and_restore_copies():
-    planner = _planner()
+    planner = _planner(solver="osqp")  # OSQP sessions warm start from the kept solution
     pred = seed_prediction(horizon=N)
     planner.plan(np.zeros(3), GOAL, pred)
     snap = planner.memory()
     prev = snap.previous_controls.copy()
     assert not snap.previous_controls.flags.writeable
     assert not snap.previous_control.flags.writeable
+    assert snap.warm_start is not None  # an OSQP session keeps its QP solution
+    z = snap.warm_start.z.copy()
     planner.plan(np.array([0.05, 0.0, 0.0]), GOAL, pred)  # later plans leave the snapshot alone
     np.testing.assert_array_equal(snap.previous_controls, prev)
+    assert not snap.warm_start.z.flags.writeable
+    np.testing.assert_array_equal(snap.warm_start.z, z)
     # a hand-built memory: changing its arrays after restore changes nothing
     mine = np.tile([0.5, 0.0], (N, 1))
     u = np.array([0.5, 0.0])
@@ -239,6 +243,10 @@ def test_memory_snapshots_are_frozen_and_restore_copies():
             "previous_controls must be finite",
         ),
         (PlannerMemory(None, np.zeros(3), None), r"previous_control must have shape \(2,\)"),
+        (
+            PlannerMemory(None, np.zeros(2), "warm"),
+            "memory.warm_start must be a WarmStart or None, got str",
+        ),
     ],
 )
 def test_restore_rejects_a_malformed_memory(memory, match):
