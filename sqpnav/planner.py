@@ -40,7 +40,7 @@ from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.sqp import ConstraintData, SQPOutcome, merit, nonlinear_margins, plan_cost, run_sqp
 
-__all__ = ["MAX_HEADING", "PlanResult", "PlanStatus", "Planner", "PlannerMemory"]
+__all__ = ["PlanResult", "PlanStatus", "Planner", "PlannerMemory"]
 
 #: largest accepted ``|θ|`` [rad] of the robot state. The model does not wrap
 #: headings; beyond about 1e15 rad one float step exceeds a control step's turn
