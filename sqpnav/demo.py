@@ -17,12 +17,13 @@ from typing import TextIO
 
 import numpy as np
 
+from sqpnav._validation import nonnegative, positive_int
 from sqpnav.config import PlannerConfig
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner import Planner, PlanResult
 from sqpnav.prediction.gaussian import GaussianPrediction
 
-__all__ = ["DemoResult", "run_demo", "seed_scenario"]
+__all__ = ["DemoResult", "plot_demo", "run_demo", "seed_scenario"]
 
 #: the seed demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
 SEED_PEDESTRIANS = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
@@ -43,11 +44,15 @@ def seed_scenario() -> dict[str, np.ndarray]:
 
 @dataclass
 class DemoResult:
-    """Closed-loop record of the demo.
+    """Closed-loop record of the demo (T steps, T >= 1).
 
-    ``robot`` (T+1, 3) states, ``pedestrians`` (T+1, 2, 2) positions,
-    ``plans`` the PlanResult of every step, ``clearance`` (T+1,) distance to
-    the nearest pedestrian minus both radii [m] along the true motion.
+    ``robot`` (T+1, 3) states ``[x, y, θ]`` [m, m, rad], ``pedestrians``
+    (T+1, 2, 2) positions [m], ``plans`` the PlanResult of every step,
+    ``clearance`` (T+1,) distance to the nearest pedestrian minus both radii
+    [m] along the true motion, ``reached`` whether the goal was reached,
+    ``collisions`` the number of entries of ``clearance`` below zero,
+    ``plan_ms`` (T,) planning time per step [ms], ``dt`` the step [s],
+    ``predictions`` the prediction handed to the planner at every step.
     """
 
     robot: np.ndarray
@@ -61,7 +66,12 @@ class DemoResult:
     predictions: list[GaussianPrediction] = field(default_factory=list)
 
     def summary(self) -> dict[str, float | int | bool | str]:
-        """Headline numbers as a JSON-friendly dict."""
+        """Headline numbers as a JSON-friendly dict.
+
+        Keys: ``reached`` (bool), ``steps``, ``time_s`` [s], ``collisions``,
+        ``min_clearance_m`` [m], ``median_plan_ms``, ``max_plan_ms`` [ms] and
+        ``statuses`` (``"status: count, ..."`` over the steps).
+        """
         statuses: dict[str, int] = {}
         for p in self.plans:
             statuses[p.status.value] = statuses.get(p.status.value, 0) + 1
@@ -87,8 +97,26 @@ def run_demo(
 ) -> DemoResult:
     """Run the closed loop until the goal is within ``goal_tolerance`` [m] or ``max_steps``.
 
-    Writes one line per step to ``out`` when given.
+    Parameters
+    ----------
+    config : PlannerConfig, optional
+        The planner's configuration (default: ``PlannerConfig()``; step ``dt`` [s]).
+    max_steps : int
+        Closed-loop steps at most (>= 1).
+    q_pos, q_vel : float
+        Per-step process noise of the constant-velocity prediction [m], [m/s] (>= 0).
+    goal_tolerance : float
+        The run ends when the robot is this close to the goal [m] (>= 0).
+    out : text stream, optional
+        Receives one line per step when given.
+
+    Raises :class:`~sqpnav.errors.ConfigError` naming the argument when one is
+    out of range.
     """
+    positive_int("max_steps", max_steps)
+    nonnegative("q_pos", q_pos)
+    nonnegative("q_vel", q_vel)
+    nonnegative("goal_tolerance", goal_tolerance)
     cfg = config if config is not None else PlannerConfig()
     planner = Planner(cfg)
     model = Unicycle()
