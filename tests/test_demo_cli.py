@@ -35,7 +35,9 @@ def test_demo_cli_json_summary(tmp_path, capsys):
 def test_demo_cli_rejects_bad_config(capsys):
     code = main(["demo", "--quiet", "--delta", "0.9"])
     assert code == 2
-    assert "delta must be in (0, 0.5], got 0.9" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "argument --delta: must be in (0, 0.5], got '0.9'" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_demo_cli_plot(tmp_path):

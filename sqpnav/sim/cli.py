@@ -1,9 +1,12 @@
-"""Command-line pieces for ``sqpnav bench crowd`` and ``sqpnav render``.
+"""Command-line pieces for ``sqpnav bench crowd``, ``sqpnav bench guarantee`` and ``sqpnav render``.
 
-``sqpnav/cli.py`` calls :func:`register_crowd` on the ``bench``
-sub-command's subparsers and :func:`register_render` on the top-level
-subparsers; each sets ``func`` to a handler that takes the parsed arguments
-and returns an exit code (0 ok, 2 bad arguments or configuration).
+``sqpnav/cli.py`` calls :func:`register_crowd` and :func:`register_guarantee`
+on the ``bench`` sub-command's subparsers and :func:`register_render` on the
+top-level subparsers; each sets ``func`` to a handler that takes the parsed
+arguments and returns an exit code (0 ok, 1 a failed check, 2 bad arguments or
+configuration). Option values are checked while parsing (see the option types
+of :mod:`sqpnav.cli`); combinations that only the scenario can judge (e.g.
+``--scenario corridor --humans 5``) are checked before the first episode runs.
 """
 
 from __future__ import annotations
@@ -15,17 +18,31 @@ import os
 import shutil
 import sys
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
-from sqpnav.errors import SqpnavError
-from sqpnav.sim.planners import PLANNER_NAMES, available_planners, parse_planners
-from sqpnav.sim.scenarios import HUMAN_MODELS, Scenario, get_scenario, scenario_names
+from sqpnav.cli import (
+    ParagraphFormatter,
+    fail,
+    input_file,
+    int_at_least,
+    int_list,
+    nonnegative_float,
+    output_file,
+    risk_level,
+    solver_name,
+    write_json,
+)
+from sqpnav.errors import ConfigError, SqpnavError
+from sqpnav.sim.planners import available_planners, parse_planners
+from sqpnav.sim.scenarios import HUMAN_MODELS, SCENARIOS, Scenario, get_scenario, scenario_names
 from sqpnav.sim.sensing import SENSING_MODES, SensingConfig
 
 __all__ = [
     "SUMMARY_FIELDS",
     "crowd_command",
+    "guarantee_command",
     "register_crowd",
+    "register_guarantee",
     "register_render",
     "render_command",
 ]
@@ -49,38 +66,128 @@ SUMMARY_FIELDS = (
     "fallbacks",
 )
 
+_PLANNERS_HELP = (
+    "planners: sqp (the chance-constrained SQP planner), deterministic (the same SQP "
+    "with delta -> 0.5: mean-only avoidance), sampling (the seed's sampling MPC), orca "
+    "(CrowdNav's holonomic ORCA robot), straight (straight to the goal, ignoring everyone)"
+)
+
+_METRICS_HELP = """\
+Metrics per episode: outcome (success / collision / timeout), nav_time [s],
+path_length [m], spl (success weighted by path length), min_distance [m]
+(smallest surface clearance to a human, negative at a collision),
+danger_frequency (share of steps with clearance < 0.2 m), intrusion_time [s]
+(time with clearance < 0.45 m), jerk [m/s^3], plan_ms_median / _p95 / _max
+[ms] (policy wall time per step), solver_failures (steps whose planner status
+was not solved), fallbacks."""
+
+
+# ---------------------------------------------------------------- option types
+
+
+def _scenario_list(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",")]
+    known = scenario_names()
+    if any(not s for s in names):
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated scenario names ({', '.join(known)}), got {text!r}"
+        )
+    bad = [s for s in names if s not in known]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown scenario {', '.join(map(repr, bad))}; available: {', '.join(known)}"
+        )
+    return names
+
+
+def _scenario_name(text: str) -> str:
+    if "," in text:
+        raise argparse.ArgumentTypeError(f"must be one scenario name, got {text!r}")
+    return _scenario_list(text)[0]
+
+
+def _planners(args: argparse.Namespace, single: bool = False) -> list[str]:
+    """The planners of ``--planner`` (default: every available one), checked.
+
+    Checked in the handler rather than while parsing, so that parsers built by
+    other programs around :func:`register_crowd` get the exit status back.
+    Raises :class:`SqpnavError` naming the option and the value.
+    """
+    if args.planner is None:
+        planners = available_planners()
+        if not planners:
+            raise SqpnavError("no planner is available in this installation")
+        return planners
+    try:
+        planners = parse_planners(str(args.planner))
+    except ConfigError as exc:
+        raise SqpnavError(f"argument --planner: {exc} (got {args.planner!r})") from None
+    if single and len(planners) != 1:
+        raise SqpnavError(f"argument --planner: must be one planner name, got {args.planner!r}")
+    return planners
+
+
+def _scenarios_help() -> str:
+    return "; ".join(f"{n}: {SCENARIOS[n].description}" for n in scenario_names())
+
 
 def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
-    names = ", ".join(scenario_names())
     p.add_argument(
         "--scenario",
-        default="circle_crossing",
-        help=f"scenario name{'s, comma-separated' if multi else ''} ({names})",
+        default=["circle_crossing"] if multi else "circle_crossing",
+        type=_scenario_list if multi else _scenario_name,
+        metavar="NAME[,NAME...]" if multi else "NAME",
+        help=("scenarios, comma-separated" if multi else "scenario")
+        + " (default: circle_crossing): "
+        + _scenarios_help(),
     )
     p.add_argument(
         "--humans",
         default=None,
+        type=int_list(0) if multi else int_at_least(0),
+        metavar="M[,M...]" if multi else "M",
         help="number of humans"
         + (", comma-separated for a density sweep (e.g. 5,10,20)" if multi else "")
-        + " (default: the scenario's)",
+        + "; default: the scenario's (5 for the crossings, 2 for corridor, which needs 2, "
+        "4 for narrow_passage)",
     )
     p.add_argument(
-        "--human-model", choices=HUMAN_MODELS, default=None, help="override the crowd model"
+        "--human-model",
+        choices=HUMAN_MODELS,
+        default=None,
+        help="override the scenario's crowd model (default: the scenario's; orca for all "
+        "but corridor, which uses cv_noise)",
     )
-    p.add_argument("--visible", action="store_true", help="humans see and react to the robot")
-    p.add_argument("--sensing", choices=SENSING_MODES, default="ground_truth", help="sensing mode")
+    p.add_argument(
+        "--visible",
+        action="store_true",
+        help="humans see and react to the robot (default: the scenario's; invisible, as "
+        "in CrowdNav's test, except narrow_passage)",
+    )
+    p.add_argument(
+        "--sensing",
+        choices=SENSING_MODES,
+        default="ground_truth",
+        help="what the planners get: ground_truth (true human states) or tracker "
+        "(noisy position detections through sqpnav.tracking's tracker) (default: %(default)s)",
+    )
     p.add_argument(
         "--q-pos",
-        type=float,
+        type=nonnegative_float,
         default=0.05,
-        help="per-step position process noise of the prediction [m] (seed: 0.05)",
+        help="position process noise of the prediction [m per step], >= 0 "
+        "(default: %(default)s, the seed's)",
     )
     p.add_argument(
         "--q-vel",
-        type=float,
+        type=nonnegative_float,
         default=0.2,
-        help="per-step velocity process noise of the prediction [m/s] (seed: 0.2)",
+        help="velocity process noise of the prediction [m/s per step], >= 0 "
+        "(default: %(default)s, the seed's)",
     )
+
+
+# ---------------------------------------------------------------- bench crowd
 
 
 def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
@@ -88,74 +195,102 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "crowd",
         help="crowd navigation benchmark (CrowdNav-compatible protocol)",
-        description="Run planners on crowd scenarios and report outcome rates and metrics "
-        "with 95% confidence intervals.",
+        formatter_class=ParagraphFormatter,
+        description=(
+            "Run planners on crowd scenarios, every (scenario, humans, planner) on the same\n"
+            "episodes, and report outcome rates and metrics with 95% confidence intervals\n"
+            "(Wilson for rates, Student t for means).\n\n" + _METRICS_HELP + "\n\n"
+            "stdout: a table per (planner, scenario, humans) with the rates and their CIs;\n"
+            "the progress bar goes to stderr.\n\n"
+            "--json: {summary: one row per (planner, scenario, humans) with planner,\n"
+            "scenario, humans, episodes, total_steps, every metric above (rates for the\n"
+            "outcomes; nav_time over successes) and its <metric>_ci [low, high];\n"
+            "episodes: one row per episode (planner, scenario, humans, episode, seed, steps,\n"
+            "has_status and the metrics); config: {scenarios, planners, episodes,\n"
+            "seed_offset, sensing}}. Undefined numbers are null.\n\n"
+            "--csv: the episode rows. --plot: bar charts of the rates and nav_time with CIs.\n\n"
+            "Exit code: 0 done, 2 bad option."
+        ),
     )
     _add_scenario_args(p, multi=True)
-    p.add_argument("--episodes", type=int, default=500, help="episodes per planner and scenario")
+    p.add_argument(
+        "--episodes",
+        type=int_at_least(1),
+        default=500,
+        metavar="K",
+        help="episodes per planner, scenario and number of humans (default: %(default)s, "
+        "CrowdNav's test set)",
+    )
     p.add_argument(
         "--planner",
         default=None,
-        help="comma-separated planners among "
-        + ", ".join(PLANNER_NAMES)
-        + " (default: all available)",
+        metavar="NAME[,NAME...]",
+        help="comma-separated " + _PLANNERS_HELP + " (default: all available)",
     )
     p.add_argument(
-        "--seed-offset", type=int, default=0, help="first episode index (seed = base + index)"
+        "--seed-offset",
+        type=int_at_least(0),
+        default=0,
+        metavar="I",
+        help="index of the first episode, >= 0: episode i uses seed seed_base + I + i "
+        "(seed_base 1000 for the CrowdNav layouts, 0 for corridor) (default: %(default)s)",
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=int_at_least(1),
+        default=None,
+        metavar="W",
+        help="process-pool size, >= 1 (default: the CPU count)",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this Dask scheduler instead of a local pool, e.g. "
+        "tcp://127.0.0.1:8786 (needs sqpnav[dask])",
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="process-pool size (default: CPU count)"
+        "--json",
+        dest="json_out",
+        default=None,
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="write summary, episodes and config as JSON; '-' = stdout (the table goes to stderr)",
     )
     p.add_argument(
-        "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://127.0.0.1:8786"
+        "--csv",
+        dest="csv_out",
+        default=None,
+        metavar="PATH",
+        type=output_file(),
+        help="write the per-episode rows as CSV",
     )
-    p.add_argument("--json", dest="json_out", default=None, help="write summary + episodes as JSON")
-    p.add_argument("--csv", dest="csv_out", default=None, help="write per-episode rows as CSV")
     p.add_argument(
-        "--plot", dest="plot_out", default=None, help="write a metrics bar chart (e.g. png)"
+        "--plot",
+        dest="plot_out",
+        default=None,
+        metavar="PATH",
+        type=output_file(needs="matplotlib"),
+        help="write a metrics bar chart (format from the suffix, e.g. .png; needs matplotlib)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=crowd_command)
     return p
 
 
-def register_render(subparsers: Any) -> argparse.ArgumentParser:
-    """Add top-level ``render`` (episode animation, or metrics plot from a JSON report)."""
-    p = subparsers.add_parser(
-        "render",
-        help="animate one episode (gif/mp4) or plot metrics from a bench crowd JSON",
-    )
-    _add_scenario_args(p, multi=False)
-    p.add_argument(
-        "--seed",
-        type=int,
-        default=0,
-        help="episode index (CrowdNav test case; seed = base + index)",
-    )
-    p.add_argument(
-        "--planner", default="orca", help="planner name (" + ", ".join(PLANNER_NAMES) + ")"
-    )
-    p.add_argument(
-        "--out", default="episode.gif", help="output .gif or .mp4 (or image with --metrics)"
-    )
-    p.add_argument("--fps", type=int, default=None, help="frames per second (default: real time)")
-    p.add_argument("--metrics", default=None, help="plot this bench crowd JSON report instead")
-    p.set_defaults(func=render_command)
-    return p
-
-
 def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
-    names = (
-        [s.strip() for s in str(args.scenario).split(",") if s.strip()]
-        if multi
-        else [args.scenario]
-    )
-    humans: list[int | None] = [None]
-    if args.humans is not None:
-        try:
-            humans = [int(h) for h in str(args.humans).split(",") if h.strip()]
-        except ValueError as exc:
-            raise SqpnavError(f"--humans must be integers, got {args.humans!r}") from exc
+    """The scenarios of ``--scenario`` × ``--humans`` with the overrides applied.
+
+    Raises :class:`SqpnavError` naming the options when a combination is invalid.
+    """
+    names = args.scenario if isinstance(args.scenario, list) else [args.scenario]
+    if isinstance(args.humans, str):  # a Namespace built by hand
+        humans: list[int | None] = list(int_list(0)(args.humans))
+    elif isinstance(args.humans, list):
+        humans = list(args.humans)
+    else:
+        humans = [args.humans]
     out = []
     for name in names:
         for h in humans:
@@ -166,12 +301,19 @@ def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
                 over["human_model"] = args.human_model
             if args.visible:
                 over["robot_visible"] = True
-            out.append(get_scenario(name, **over))
+            try:
+                out.append(get_scenario(name, **over))
+            except ConfigError as exc:
+                opts = f"--scenario {name}" + (f" --humans {h}" if h is not None else "")
+                raise SqpnavError(f"{opts}: {exc}") from None
     return out
 
 
 def _sensing(args: argparse.Namespace) -> SensingConfig:
-    return SensingConfig(mode=args.sensing, q_pos=args.q_pos, q_vel=args.q_vel)
+    try:
+        return SensingConfig(mode=args.sensing, q_pos=args.q_pos, q_vel=args.q_vel)
+    except ConfigError as exc:
+        raise SqpnavError(f"--sensing/--q-pos/--q-vel: {exc}") from None
 
 
 def _fmt(v: Any) -> str:
@@ -202,7 +344,10 @@ _TABLE_COLUMNS = (
 _CI_COLUMNS = ("success", "collision", "timeout", "nav_time")
 
 
-def _print_table(summary: list[dict[str, Any]]) -> None:
+def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> None:
+    """The summary table on ``file`` (default: stdout)."""
+    stream = sys.stdout if file is None else file
+
     def cell(s: dict[str, Any], key: str) -> str:
         text = _fmt(s.get(key))
         ci = s.get(f"{key}_ci")
@@ -214,9 +359,9 @@ def _print_table(summary: list[dict[str, Any]]) -> None:
         from rich.console import Console
         from rich.table import Table
     except ImportError:
-        print("  ".join(label for _, label in _TABLE_COLUMNS))
+        print("  ".join(label for _, label in _TABLE_COLUMNS), file=stream)
         for s in summary:
-            print("  ".join(cell(s, k).replace("\n", " ") for k, _ in _TABLE_COLUMNS))
+            print("  ".join(cell(s, k).replace("\n", " ") for k, _ in _TABLE_COLUMNS), file=stream)
         return
     table = Table(title="crowd benchmark (95% CI in brackets: Wilson for rates, t for time)")
     for key, label in _TABLE_COLUMNS:
@@ -227,11 +372,11 @@ def _print_table(summary: list[dict[str, Any]]) -> None:
     for s in summary:
         table.add_row(*(cell(s, k) for k, _ in _TABLE_COLUMNS))
     width = max(150, shutil.get_terminal_size((150, 24)).columns)
-    Console(width=width).print(table)
+    Console(file=stream, width=width).print(table)
 
 
 class _Progress:
-    """A rich progress bar, or nothing when rich is missing or disabled."""
+    """A rich progress bar on stderr, or nothing when rich is missing or disabled."""
 
     def __init__(self, total: int, enabled: bool) -> None:
         self._bar: Any = None
@@ -239,6 +384,7 @@ class _Progress:
         if not enabled:
             return
         try:
+            from rich.console import Console
             from rich.progress import (
                 BarColumn,
                 MofNCompleteColumn,
@@ -254,6 +400,7 @@ class _Progress:
             MofNCompleteColumn(),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
+            console=Console(stderr=True),
         )
         self._task = self._bar.add_task("episodes", total=total)
 
@@ -275,10 +422,11 @@ def crowd_command(args: argparse.Namespace) -> int:
     """Handler of ``sqpnav bench crowd``: run, print the table, write the reports."""
     from sqpnav.sim.runner import dask_executor, make_tasks, public_rows, run_sweep, summarize
 
+    prog = "sqpnav bench crowd"
     try:
         scenarios = _scenarios(args, multi=True)
-        planners = parse_planners(args.planner) if args.planner else available_planners()
-        if args.episodes < 1:
+        planners = _planners(args)
+        if args.episodes < 1:  # a Namespace built by hand
             raise SqpnavError(f"--episodes must be >= 1, got {args.episodes}")
         if args.workers is not None and args.workers < 1:
             raise SqpnavError(f"--workers must be >= 1, got {args.workers}")
@@ -292,11 +440,10 @@ def crowd_command(args: argparse.Namespace) -> int:
                 workers = args.workers or os.cpu_count() or 1
                 rows = run_sweep(tasks, workers=workers, progress=bar.advance)
     except SqpnavError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return fail(prog, str(exc))
     summary = summarize(rows)
     episodes = public_rows(rows)
-    _print_table(summary)
+    _print_table(summary, sys.stderr if args.json_out == "-" else sys.stdout)
     report = {
         "summary": summary,
         "episodes": episodes,
@@ -308,25 +455,257 @@ def crowd_command(args: argparse.Namespace) -> int:
             "sensing": sensing.to_dict(),
         },
     }
-    if args.json_out:
-        Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)
-        with open(args.json_out, "w") as f:
-            json.dump(report, f, indent=1)
-    if args.csv_out:
-        Path(args.csv_out).parent.mkdir(parents=True, exist_ok=True)
-        with open(args.csv_out, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(episodes[0]))
-            writer.writeheader()
-            writer.writerows(episodes)
-    if args.plot_out:
-        from sqpnav.sim.render import plot_metrics
+    try:
+        if args.json_out:
+            write_json(report, args.json_out, indent=1)
+        if args.csv_out:
+            with open(args.csv_out, "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=list(episodes[0]))
+                writer.writeheader()
+                writer.writerows(episodes)
+        if args.plot_out:
+            from sqpnav.sim.render import plot_metrics
 
-        try:
             plot_metrics(summary, args.plot_out)
-        except SqpnavError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
+    except (OSError, SqpnavError) as exc:
+        return fail(prog, f"cannot write the output: {exc}")
     return 0
+
+
+# ---------------------------------------------------------------- bench guarantee
+
+
+def register_guarantee(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``guarantee`` (chance constraints vs humans that move as predicted) to ``bench``."""
+    from sqpnav.sim.guarantee import GuaranteeConfig
+
+    d = GuaranteeConfig()
+    p = subparsers.add_parser(
+        "guarantee",
+        help="check the chance constraints against humans that move as predicted",
+        formatter_class=ParagraphFormatter,
+        description=(
+            "Guarantee check: the chance constraints against the model they assume.\n\n"
+            "Humans on CrowdNav's circle crossing (seeds 1000 + i) move exactly as the\n"
+            "predictor assumes: constant velocity with per-step noise q_pos [m], q_vel\n"
+            f"[m/s]; the robot (radius {d.robot_radius} m, humans {d.human_radius} m, "
+            f"dt {d.dt} s, at most\n{d.max_steps} steps) senses their true states. "
+            f"At every step that is a multiple of {d.check_every},\n"
+            "each planned stage with a margin >= 0 is checked against --samples simulated\n"
+            "futures of the crowd: the collision frequency\n"
+            "must stay <= delta (mean over the constraints, and the 99.9% Clopper-Pearson\n"
+            "lower bound of the worst one). Closed loop: the share of episodes with a\n"
+            "collision is reported against delta_total = N * delta, the risk one plan\n"
+            "spends on one person.\n\n"
+            "stdout: the per-stage check, the closed-loop counts and PASS/FAIL; progress\n"
+            "goes to stderr.\n\n"
+            "--json: {config, checked, hits, mean_frequency, max_frequency,\n"
+            "max_lower_bound, per_stage_frequency [N], episodes, collision_episodes,\n"
+            "collision_rate, collision_rate_ci [low, high], success_episodes, delta,\n"
+            "delta_total, unsolved_steps, steps, passed}.\n\n"
+            "Exit code: 0 PASS, 1 FAIL, 2 bad option."
+        ),
+    )
+    p.add_argument(
+        "--episodes",
+        type=int_at_least(1),
+        default=d.episodes,
+        metavar="K",
+        help="closed-loop episodes (default: %(default)s)",
+    )
+    p.add_argument(
+        "--humans",
+        type=int_at_least(1),
+        default=d.humans,
+        metavar="M",
+        help="humans per episode (default: %(default)s)",
+    )
+    p.add_argument(
+        "--delta",
+        type=risk_level,
+        default=d.delta,
+        help="collision probability allowed per constraint (stage and human), in (0, 0.5] "
+        "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--horizon",
+        type=int_at_least(1),
+        default=d.horizon,
+        metavar="N",
+        help=f"planning horizon in steps of {d.dt} s (default: %(default)s)",
+    )
+    p.add_argument(
+        "--q-pos",
+        type=nonnegative_float,
+        default=d.q_pos,
+        help="position noise of the humans and the prediction [m per step], >= 0 "
+        "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--q-vel",
+        type=nonnegative_float,
+        default=d.q_vel,
+        help="velocity noise of the humans and the prediction [m/s per step], >= 0 "
+        "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--samples",
+        type=int_at_least(1),
+        default=d.samples,
+        metavar="S",
+        help="Monte Carlo futures per checked plan (default: %(default)s)",
+    )
+    p.add_argument(
+        "--solver",
+        default=d.solver,
+        type=solver_name,
+        help="QP solver of the planner (default: %(default)s)",
+    )
+    p.add_argument(
+        "--seed-offset",
+        type=int_at_least(0),
+        default=d.seed_offset,
+        metavar="I",
+        help="index of the first episode, >= 0: episode i uses seed 1000 + I + i "
+        "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--json",
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="write the report as JSON; '-' = stdout (the text report goes to stderr)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    p.set_defaults(func=guarantee_command)
+    return p
+
+
+def guarantee_command(args: argparse.Namespace) -> int:
+    """Handler of ``sqpnav bench guarantee``: 0 PASS, 1 FAIL, 2 bad configuration."""
+    from sqpnav.sim.guarantee import GuaranteeConfig, run_guarantee_check
+
+    prog = "sqpnav bench guarantee"
+    try:
+        cfg = GuaranteeConfig(
+            episodes=args.episodes,
+            humans=args.humans,
+            delta=args.delta,
+            horizon=args.horizon,
+            q_pos=args.q_pos,
+            q_vel=args.q_vel,
+            samples=args.samples,
+            solver=args.solver,
+            seed_offset=args.seed_offset,
+        )
+    except SqpnavError as exc:
+        return fail(prog, str(exc))
+    show = not args.no_progress and sys.stderr.isatty()
+
+    def progress(i: int, n: int) -> None:
+        if show:
+            sys.stderr.write(f"\rguarantee check: episode {i}/{n}")
+            if i == n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    rep = run_guarantee_check(cfg, progress=progress)
+    lo, hi = rep.collision_rate_ci
+    text = (
+        f"per-stage check: {rep.checked} constraints with margin >= 0, {cfg.samples} futures each\n"
+        f"  collision frequency: mean {rep.mean_frequency:.5f}, worst {rep.max_frequency:.4f} "
+        f"(99.9% lower bound {rep.max_lower_bound:.4f}) vs delta {rep.delta}\n"
+        f"  per stage k=1..N: " + " ".join(f"{f:.4f}" for f in rep.per_stage_frequency) + "\n"
+        f"closed loop: {rep.collision_episodes}/{rep.episodes} episodes with a collision "
+        f"(rate {rep.collision_rate:.3f}, 95% CI [{lo:.3f}, {hi:.3f}]) vs delta_total "
+        f"{rep.delta_total:.3f} per person per plan; {rep.success_episodes} reached the goal\n"
+        f"result: {'PASS' if rep.passed else 'FAIL'}\n"
+    )
+    (sys.stderr if args.json == "-" else sys.stdout).write(text)
+    if args.json:
+        try:
+            write_json(rep.to_dict(), args.json)
+        except OSError as exc:
+            return fail(prog, f"cannot write the output: {exc}")
+    return 0 if rep.passed else 1
+
+
+# ---------------------------------------------------------------- render
+
+
+def register_render(subparsers: Any) -> argparse.ArgumentParser:
+    """Add top-level ``render`` (episode animation, or metrics plot from a JSON report)."""
+    p = subparsers.add_parser(
+        "render",
+        help="animate one episode (gif/mp4) or plot metrics from a bench crowd JSON",
+        formatter_class=ParagraphFormatter,
+        description=(
+            "Run one episode of a scenario with one planner and write it as an animation\n"
+            "(.gif with Pillow, .mp4 with ffmpeg): robot with heading, goal, numbered\n"
+            "humans, walls, the robot's trail and, when the planner exposes them, its\n"
+            "planned trajectory and the predicted 2-sigma ellipses. With --metrics, plot the rate\n"
+            "and nav_time bar charts of a 'bench crowd --json' report instead (--out: any\n"
+            "image format matplotlib writes). Needs matplotlib.\n\n"
+            "Exit code: 0 written, 2 bad option."
+        ),
+    )
+    _add_scenario_args(p, multi=False)
+    p.add_argument(
+        "--seed",
+        type=int_at_least(0),
+        default=0,
+        metavar="I",
+        help="episode index, >= 0, as in bench crowd: seed = seed_base + I (CrowdNav test "
+        "case I for the crossings) (default: %(default)s)",
+    )
+    p.add_argument(
+        "--planner",
+        default="orca",
+        help="one of the " + _PLANNERS_HELP + " (default: %(default)s)",
+    )
+    p.add_argument(
+        "--out",
+        default="episode.gif",
+        metavar="PATH",
+        type=output_file(needs="matplotlib"),
+        help="output .gif or .mp4 (any image with --metrics) (default: %(default)s)",
+    )
+    p.add_argument(
+        "--fps",
+        type=int_at_least(1),
+        default=None,
+        help="frames per second of the animation (default: real time, 1/dt)",
+    )
+    p.add_argument(
+        "--metrics",
+        default=None,
+        metavar="JSON",
+        type=input_file,
+        help="plot this bench crowd JSON report instead of running an episode",
+    )
+    p.set_defaults(func=render_command)
+    return p
+
+
+def _crowd_summary(path: str) -> list[dict[str, Any]] | str:
+    """The summary rows of a ``bench crowd`` JSON report, or an error message."""
+    try:
+        report = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"cannot read {path!r}: {exc}"
+    except json.JSONDecodeError as exc:
+        return f"{path!r} is not a bench crowd JSON report (invalid JSON: {exc})"
+    summary = report.get("summary") if isinstance(report, dict) else None
+    keys = ("planner", "scenario", "humans")
+    if (
+        not isinstance(summary, list)
+        or not summary
+        or any(not isinstance(s, dict) or any(k not in s for k in keys) for s in summary)
+    ):
+        return (
+            f"{path!r} is not a bench crowd JSON report "
+            "(no summary rows with planner, scenario, humans)"
+        )
+    return summary
 
 
 def render_command(args: argparse.Namespace) -> int:
@@ -335,15 +714,29 @@ def render_command(args: argparse.Namespace) -> int:
     from sqpnav.sim.render import plot_metrics, render_episode
     from sqpnav.sim.world import run_episode
 
+    prog = "sqpnav render"
+    if args.metrics:
+        summary = _crowd_summary(args.metrics)
+        if isinstance(summary, str):
+            return fail(prog, f"argument --metrics: {summary}")
+        try:
+            plot_metrics(summary, args.out)
+        except (OSError, SqpnavError, ValueError) as exc:
+            return fail(prog, f"cannot write {args.out!r}: {exc}")
+        print(f"wrote {args.out}")
+        return 0
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        return fail(prog, f"argument --out: must end in .gif or .mp4, got {args.out!r}")
+    if suffix == ".mp4":
+        from matplotlib import animation
+
+        if not animation.writers.is_available("ffmpeg"):
+            return fail(prog, "argument --out: .mp4 needs ffmpeg on PATH; use a .gif file")
     try:
-        if args.metrics:
-            with open(args.metrics) as f:
-                report = json.load(f)
-            plot_metrics(report["summary"], args.out)
-            print(f"wrote {args.out}")
-            return 0
+        (planner,) = _planners(args, single=True)
         (scenario,) = _scenarios(args, multi=False)
-        policy = make_policy(args.planner, scenario)
+        policy = make_policy(planner, scenario)
         log = run_episode(scenario, args.seed, policy, _sensing(args), record_decisions=True)
         render_episode(
             log,
@@ -352,8 +745,7 @@ def render_command(args: argparse.Namespace) -> int:
             title=f"{args.planner} on {scenario.name} #{args.seed}: "
             f"{log.outcome} at {log.time:.2f} s",
         )
-    except (SqpnavError, OSError, KeyError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    except (SqpnavError, OSError) as exc:
+        return fail(prog, str(exc))
     print(f"wrote {args.out} ({log.outcome} at {log.time:.2f} s)")
     return 0
