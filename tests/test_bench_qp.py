@@ -205,7 +205,7 @@ def test_report_names_the_command_from_the_sqpnav_entry_point(tmp_path):
     from sqpnav.cli import main
 
     report = tmp_path / "r.md"
-    argv = ["bench", "qp", "--quick", "--problems", "step-N10-M5", "--solver", "piqp"]
+    argv = ["bench", "qp", "--quick", "--problems", "step-N10-M2", "--solver", "piqp"]
     assert main([*argv, "--report", str(report), "--no-cross-check"]) == 0
     assert f"Command: `sqpnav {' '.join(argv)} --report {report} --no-cross-check`" in (
         report.read_text()

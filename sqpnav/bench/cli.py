@@ -1,19 +1,102 @@
-"""Command line of ``sqpnav bench qp`` (also ``python -m sqpnav.bench.cli qp ...``)."""
+"""Command line of ``sqpnav bench qp`` (also ``python -m sqpnav.bench.cli qp ...``).
+
+Every option value is checked while parsing (solver ids, presets, counts,
+time limit, output paths), so a bad value stops the command with a one-line
+error and exit code 2 before any problem is built or solved.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import json
 import shlex
 import sys
+import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save_results
+from sqpnav.cli import (
+    CliParser,
+    ParagraphFormatter,
+    fail,
+    int_at_least,
+    output_file,
+    positive_float,
+)
 from sqpnav.solvers.tolerances import PRESETS
 
 __all__ = ["main", "register_qp", "run_qp"]
+
+_PROG = "sqpnav bench qp"
+
+_DESCRIPTION = """\
+Benchmark QP solvers on a deterministic set of the planner's own QPs.
+
+Problems: 'step-*' are single planner QPs (horizon N, M obstacles, isotropic or
+elliptic covariances, obstacles near the path or not); 'cl-*' are consecutive QPs
+of a closed-loop run, each solved from a cold start (/cold) and from the planner's
+warm start (/warm). --quick keeps a small subset (a few seconds per solver);
+'sqpnav bench qp list [--quick]' prints the problems.
+
+Solver ids: '<name>' is the planner's path for that solver (the persistent
+session backend for piqp, clarabel, osqp and proxqp; a qpsolvers one-shot call
+otherwise); '<name>-oneshot' is the one-shot path of a solver that has a session.
+
+A solve succeeds when the solver reports solved, the relative primal/dual
+residuals and duality gap are within the preset's tolerance (low 1e-3,
+default 1e-5, high 1e-7) and, with --time-limit, it finished in time; it is
+correct when it also matches the reference objective (Clarabel at 1e-10,
+cross-checked with cvxpy) within 10x the tolerance.
+
+stdout: the summary table per (solver, preset) - problems, success and correct
+rates, median / p95 / shifted geometric mean (shift 1 ms) runtime [ms], median
+iterations - and the warm vs cold table. The progress bar goes to stderr.
+
+--json: {results: one row per (problem, solver, preset) with problem, family,
+solver, preset, start, n, m, found, status, raw_status, success, correct,
+runtime_ms, build_ms, solve_ms, iterations, primal_residual, dual_residual,
+duality_gap, objective, objective_error; summary: the table's rows; warm_vs_cold;
+references: {problem: {objective, status, cvxpy_objective, agree}}; meta:
+{shift_ms, time_limit_s, presets}}. Infinite numbers are written as "inf",
+undefined ones as null. An existing --json file is read first and its rows are
+kept (resume), unless --rerun.
+
+--csv: the result rows. --report: Markdown with the tables, definitions and
+failures. --plot: PNG of the share of problems solved within a runtime, per
+solver (one panel per preset).
+
+Exit code: 0 done, 2 bad option."""
+
+
+def _id_list(known: Callable[[], list[str]], what: str) -> Callable[[str], list[str]]:
+    """Option type: comma-separated names, each in ``known()``."""
+
+    def parse(text: str) -> list[str]:
+        names = [s.strip() for s in text.split(",")]
+        if any(not s for s in names):
+            raise argparse.ArgumentTypeError(f"must be comma-separated {what}s, got {text!r}")
+        avail = known()
+        bad = [s for s in names if s not in avail]
+        if bad:
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(map(repr, bad))}; available: {', '.join(avail)}"
+            )
+        return names
+
+    parse.__name__ = f"{what}_list"
+    return parse
+
+
+def _name_filters(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",")]
+    if any(not s for s in names):
+        raise argparse.ArgumentTypeError(f"must be comma-separated name parts, got {text!r}")
+    return names
 
 
 def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
@@ -21,54 +104,189 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
     p = bench_subparsers.add_parser(
         "qp",
         help="benchmark QP solvers on the planner's own QPs",
-        description="Benchmark every installed sparse QP solver (one-shot) and every session "
-        "backend on a deterministic set of planner QPs.",
+        description=_DESCRIPTION,
+        formatter_class=ParagraphFormatter,
     )
     p.add_argument(
         "action",
         nargs="?",
         default="run",
         choices=("run", "list", "export"),
-        help="run the benchmark (default), list the problems, or export them as .npz",
+        help="run: the benchmark (default); list: print the selected problems (name, "
+        "variables n, constraints m, family); export: write them as .npz files to --out "
+        "(list and export ignore --solver, --preset and the output options)",
     )
     p.add_argument(
         "--solver",
-        action="append",
-        help="solver id (repeatable): a session backend (piqp, clarabel, osqp, proxqp) or "
-        "a qpsolvers one-shot path (osqp-oneshot, scs, highs, ...); default: every installed "
-        "one; an unknown id prints the list",
+        action="extend",
+        metavar="ID[,ID...]",
+        type=_id_list(bench_solvers, "solver"),
+        help="solver ids, comma-separated or repeated: a session backend (piqp, clarabel, "
+        "osqp, proxqp), another qpsolvers solver (scs, highs, ...) or the one-shot path "
+        "<name>-oneshot; default: every installed one",
     )
     p.add_argument(
         "--preset",
-        action="append",
-        choices=tuple(PRESETS),
-        help="tolerance preset (repeatable); default: all (--quick: default)",
+        action="extend",
+        metavar="NAME[,NAME...]",
+        type=_id_list(lambda: list(PRESETS), "preset"),
+        help="tolerance presets, comma-separated or repeated: "
+        + ", ".join(f"{k} ({v:g})" for k, v in PRESETS.items())
+        + "; default: all, or 'default' with --quick",
     )
-    p.add_argument("--problems", action="append", help="keep problems whose name contains this")
-    p.add_argument("--limit", type=int, help="at most this many problems")
-    p.add_argument("--quick", action="store_true", help="small subset (under a minute)")
-    p.add_argument("--time-limit", type=float, default=None, help="seconds per solve")
-    p.add_argument("--json", dest="json_path", help="results file (read to resume, then written)")
-    p.add_argument("--csv", dest="csv_path", help="write all result rows as CSV")
-    p.add_argument("--report", dest="report_path", help="write a Markdown report")
-    p.add_argument("--plot", dest="plot_path", help="write the runtime profile as PNG")
-    p.add_argument("--rerun", action="store_true", help="solve rows already in the results file")
-    p.add_argument("--out", default="bench_qp_npz", help="directory for `export`")
-    p.add_argument("--no-cross-check", action="store_true", help="skip the cvxpy cross-check")
+    p.add_argument(
+        "--problems",
+        action="extend",
+        metavar="TEXT[,TEXT...]",
+        type=_name_filters,
+        help="keep the problems whose name contains one of these (comma-separated or "
+        "repeated); default: all",
+    )
+    p.add_argument(
+        "--limit",
+        type=int_at_least(1),
+        metavar="K",
+        help="at most K problems (after --problems); default: no limit",
+    )
+    p.add_argument(
+        "--quick", action="store_true", help="the small problem subset (a few seconds per solver)"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=None,
+        metavar="SECONDS",
+        help="time limit per solve [s], > 0; passed to the solvers that take one (osqp, "
+        "clarabel, scs, highs); a slower solve counts as failed for every solver, and "
+        "as this time in the shifted geometric mean; default: none",
+    )
+    p.add_argument(
+        "--json",
+        dest="json_path",
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="results file: read first to resume (rows already there are not solved "
+        "again), then written; '-' = write to stdout (the tables go to stderr)",
+    )
+    p.add_argument(
+        "--csv",
+        dest="csv_path",
+        metavar="PATH",
+        type=output_file(),
+        help="write all result rows as CSV",
+    )
+    p.add_argument(
+        "--report",
+        dest="report_path",
+        metavar="PATH",
+        type=output_file(),
+        help="write a Markdown report",
+    )
+    p.add_argument(
+        "--plot",
+        dest="plot_path",
+        metavar="PATH",
+        type=output_file(needs="matplotlib"),
+        help="write the runtime profile as PNG (needs matplotlib)",
+    )
+    p.add_argument(
+        "--rerun",
+        action="store_true",
+        help="solve again the rows already in the --json file (and replace them)",
+    )
+    p.add_argument(
+        "--out",
+        default="bench_qp_npz",
+        metavar="DIR",
+        help="directory for `export`, created if missing (default: %(default)s)",
+    )
+    p.add_argument(
+        "--no-cross-check",
+        action="store_true",
+        help="skip the cvxpy cross-check of the reference objectives (needed when cvxpy "
+        "is not installed)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_qp)
     return p
 
 
+def _check_out_dir(text: str) -> str | None:
+    """Why ``text`` cannot be the export directory, or ``None`` when it can."""
+    d = Path(text)
+    if d.exists():
+        if not d.is_dir():
+            return f"{text!r} is not a directory"
+        probe = d
+    else:
+        probe = d.parent
+        if not probe.is_dir():
+            return f"cannot create {text!r}: {str(probe)!r} is not an existing directory"
+    try:
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        return f"cannot write in {str(probe)!r}: {exc.strerror or exc}"
+    return None
+
+
+def _resume(path: str) -> dict[str, Any] | str:
+    """The results document to resume from, or an error message."""
+    if path == "-":
+        return {}
+    try:
+        doc = load_results(path)
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"cannot read {path!r}: {exc}"
+    except json.JSONDecodeError as exc:
+        return f"{path!r} is not a bench qp results file (invalid JSON: {exc})"
+    except (AttributeError, TypeError, KeyError):
+        return f"{path!r} is not a bench qp results file"
+    if not isinstance(doc, dict) or not isinstance(doc.get("results", []), list):
+        return f"{path!r} is not a bench qp results file"
+    keys = ("problem", "solver", "preset")
+    if any(
+        not isinstance(r, dict) or any(k not in r for k in keys) for r in doc.get("results", [])
+    ):
+        return f"{path!r} is not a bench qp results file (rows without problem/solver/preset)"
+    return doc
+
+
 def run_qp(args: argparse.Namespace) -> int:
-    """Handler of ``sqpnav bench qp``; returns the exit status."""
+    """Handler of ``sqpnav bench qp``; returns the exit status (0 done, 2 bad option)."""
     from rich.console import Console
 
-    console = Console()
+    to_stdout = args.json_path == "-"
+    console = Console(stderr=to_stdout)
+    if args.action == "export":
+        why = _check_out_dir(args.out)
+        if why:
+            return fail(_PROG, f"argument --out: {why}")
+    previous: dict[str, Any] = {}
+    if args.action == "run":
+        if not args.no_cross_check and importlib.util.find_spec("cvxpy") is None:
+            return fail(
+                _PROG,
+                "the reference cross-check needs cvxpy: pip install cvxpy, or pass "
+                "--no-cross-check",
+            )
+        if args.json_path:
+            loaded = _resume(args.json_path)
+            if isinstance(loaded, str):
+                return fail(_PROG, f"argument --json: {loaded}")
+            previous = loaded
     problems = problem_set(args.quick, args.problems, args.limit)
+    if not problems:
+        return fail(
+            _PROG,
+            f"argument --problems: no problem name contains any of {args.problems}"
+            f"{' in the --quick set' if args.quick else ''}; "
+            f"'sqpnav bench qp list{' --quick' if args.quick else ''}' prints the names",
+        )
     if args.action == "list":
         for pb in problems:
             n, m = pb.size
-            console.print(f"{pb.name:48s} n={n:5d} m={m:5d} {pb.family}")
+            console.print(f"{pb.name:48s} n={n:5d} m={m:5d} {pb.family}", highlight=False)
         console.print(f"{len(problems)} problems")
         return 0
     if args.action == "export":
@@ -76,19 +294,14 @@ def run_qp(args: argparse.Namespace) -> int:
             export_npz(pb, args.out)
         console.print(f"exported {len(problems)} problems to {args.out}/")
         return 0
-    known = bench_solvers()
-    solvers = args.solver or known
-    bad = [s for s in solvers if s not in known]
-    if bad:
-        console.print(f"[red]unknown solver(s) {bad}; available: {known}")
-        return 2
-    presets = args.preset or (["default"] if args.quick else list(PRESETS))
-    previous = load_results(args.json_path) if args.json_path else {}
+    solvers = list(dict.fromkeys(args.solver or bench_solvers()))
+    presets = list(dict.fromkeys(args.preset or (["default"] if args.quick else list(PRESETS))))
     total = len(solvers) * len(presets) * len(problems)
     t0 = time.perf_counter()
     from rich.progress import Progress
 
-    with Progress(console=console, transient=True) as prog:
+    show = not args.no_progress and sys.stderr.isatty()
+    with Progress(console=Console(stderr=True), transient=True, disable=not show) as prog:
         task = prog.add_task("solving", total=total)
         doc = run_benchmark(
             problems,
@@ -113,24 +326,35 @@ def run_qp(args: argparse.Namespace) -> int:
         console.print(warm_cold_rich_table(doc["warm_vs_cold"]))
     console.print(f"{len(doc['results'])} rows in {time.perf_counter() - t0:.1f} s")
     command = "sqpnav " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["bench", "qp"]))
-    if args.json_path:
-        save_results(doc, args.json_path)
-    if args.csv_path:
-        write_csv(doc["results"], args.csv_path)
-    if args.report_path:
-        Path(args.report_path).write_text(markdown_report(doc, command.strip()))
-    if args.plot_path:
-        profile_png(doc["results"], args.plot_path)
+    try:
+        if args.json_path == "-":
+            with tempfile.TemporaryDirectory() as tmp:
+                save_results(doc, Path(tmp) / "results.json")
+                sys.stdout.write((Path(tmp) / "results.json").read_text() + "\n")
+                sys.stdout.flush()
+        elif args.json_path:
+            save_results(doc, args.json_path)
+        if args.csv_path:
+            write_csv(doc["results"], args.csv_path)
+        if args.report_path:
+            Path(args.report_path).write_text(markdown_report(doc, command.strip()))
+        if args.plot_path:
+            profile_png(doc["results"], args.plot_path)
+    except OSError as exc:
+        return fail(_PROG, f"cannot write the output: {exc}")
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sqpnav.bench.cli qp ...``."""
-    parser = argparse.ArgumentParser(prog="sqpnav bench")
+    """``python -m sqpnav.bench.cli qp ...``; returns the exit status."""
+    parser = CliParser(prog="sqpnav bench")
     sub = parser.add_subparsers(dest="bench", required=True)
     register_qp(sub)
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     args.argv = ["bench", *argv]
     return int(args.func(args))
 
