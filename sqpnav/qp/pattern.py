@@ -52,7 +52,9 @@ class SparsePattern:
     def with_data(self, data: np.ndarray) -> sp.csc_matrix:
         """A CSC matrix of this pattern holding ``data`` (nnz,), in CSC order, not copied.
 
-        Every such matrix shares the pattern's ``indices`` and ``indptr`` arrays.
+        Every such matrix shares one pair of ``indices`` and ``indptr`` arrays
+        (writeable, because PIQP's and ProxSuite's bindings refuse read-only
+        index arrays; do not write them).
         scipy's constructor (≈10 µs of index checks) runs once; later matrices
         are shallow copies of that first one with their own ``data``.
         """

@@ -27,7 +27,10 @@ class QuadraticProgram:
     sessions can update values in place. ``P`` is stored in full (symmetric).
     The builder shares its constant ``P``, ``lb`` and ``ub`` between QPs as
     read-only arrays (see :func:`read_only`); pass :func:`writeable` copies to
-    bindings that refuse read-only memory.
+    bindings that refuse read-only memory. The index arrays (``indices``,
+    ``indptr``) of ``A`` and ``C`` are shared by every QP of one builder and
+    stay writeable for those bindings: treat them as read-only (copy the
+    matrix before changing its structure).
     ``constant`` makes ``objective(z)`` equal the planner cost of
     :class:`~sqpnav.config.CostWeights`.
     """
