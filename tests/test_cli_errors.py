@@ -88,6 +88,7 @@ BAD = [
     ([*TINY_GUARANTEE, "--json", "{missing}"], "--json", "{missing}"),
     (["render", "--fps", "0"], "--fps", "'0'"),
     (["render", "--seed", "-1"], "--seed", "'-1'"),
+    (["render", "--seed-offset", "-1"], "--seed-offset", "'-1'"),  # bench crowd's spelling
     (["render", "--planner", "straight", "--out", "{txt}"], "--out", "{txt}"),
     (["render", "--metrics", "{nofile}", "--out", "{txt}"], "--metrics", "{nofile}"),
 ]

@@ -651,11 +651,13 @@ def register_render(subparsers: Any) -> argparse.ArgumentParser:
     _add_scenario_args(p, multi=False)
     p.add_argument(
         "--seed",
+        "--seed-offset",
+        dest="seed",
         type=int_at_least(0),
         default=0,
         metavar="I",
-        help="episode index, >= 0, as in bench crowd: seed = seed_base + I (CrowdNav test "
-        "case I for the crossings) (default: %(default)s)",
+        help="episode index, >= 0: the episode bench crowd runs first with --seed-offset I "
+        "(seed = seed_base + I; CrowdNav test case I for the crossings) (default: %(default)s)",
     )
     p.add_argument(
         "--planner",
