@@ -12,6 +12,7 @@ of :mod:`sqpnav.cli`); combinations that only the scenario can judge (e.g.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import os
@@ -432,13 +433,20 @@ def crowd_command(args: argparse.Namespace) -> int:
             raise SqpnavError(f"--workers must be >= 1, got {args.workers}")
         sensing = _sensing(args)
         tasks = make_tasks(scenarios, planners, args.episodes, args.seed_offset, sensing)
-        with _Progress(len(tasks), not args.no_progress and sys.stderr.isatty()) as bar:
+        with contextlib.ExitStack() as stack:
+            executor = None
             if args.scheduler:
-                with dask_executor(args.scheduler) as ex:
-                    rows = run_sweep(tasks, executor=ex, progress=bar.advance)
-            else:
-                workers = args.workers or os.cpu_count() or 1
-                rows = run_sweep(tasks, workers=workers, progress=bar.advance)
+                try:
+                    executor = stack.enter_context(dask_executor(args.scheduler))
+                except (OSError, ValueError, TypeError) as exc:
+                    raise SqpnavError(
+                        f"argument --scheduler: cannot connect to {args.scheduler!r}: {exc}"
+                    ) from None
+            workers = None if executor is not None else (args.workers or os.cpu_count() or 1)
+            bar = stack.enter_context(
+                _Progress(len(tasks), not args.no_progress and sys.stderr.isatty())
+            )
+            rows = run_sweep(tasks, executor=executor, workers=workers, progress=bar.advance)
     except SqpnavError as exc:
         return fail(prog, str(exc))
     summary = summarize(rows)
