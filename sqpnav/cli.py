@@ -10,7 +10,8 @@ Conventions shared by every subcommand:
 
 * exit code 0 on success, 1 when a run completed but its check failed
   (``demo``: goal not reached or a collision; ``bench guarantee``: FAIL),
-  2 on a bad option value or configuration, 130 when interrupted;
+  2 on a bad option value or configuration, 130 when interrupted, 141 when
+  stdout was closed early (``| head``);
 * a bad value is reported on one line on stderr, naming the option and the
   value, before any solver starts (``sqpnav demo: error: argument
   --delta: must be in (0, 0.5], got '0'``);
@@ -465,6 +466,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
         return 130
+    except BrokenPipeError:  # stdout closed early (`| head`): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":  # pragma: no cover
