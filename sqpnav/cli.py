@@ -36,6 +36,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
+import numpy as np
+
 from sqpnav import __version__
 from sqpnav.errors import SqpnavError
 
@@ -235,8 +237,8 @@ def _finite_or_none(x: Any) -> Any:
         return {k: _finite_or_none(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
         return [_finite_or_none(v) for v in x]
-    if hasattr(x, "item") and callable(x.item):  # numpy scalars
-        return _finite_or_none(x.item())
+    if isinstance(x, np.generic | np.ndarray):
+        return _finite_or_none(x.tolist())
     return x
 
 

@@ -302,3 +302,22 @@ def test_bench_qp_module_entry_point_returns_2(capsys):
 
     assert cli.main(["qp", "--limit", "0"]) == 2
     assert "argument --limit" in capsys.readouterr().err
+
+
+def test_write_json_is_strict_and_leaves_the_document_alone(tmp_path, capsys):
+    import numpy as np
+
+    from sqpnav.cli import write_json
+
+    doc = {"nan": float("nan"), "arr": np.array([np.inf, 1.0]), "n": np.int64(4), "t": (1, -np.inf)}
+    write_json(doc, "-")
+    assert _strict_json(capsys.readouterr().out) == {
+        "nan": None,
+        "arr": [None, 1.0],
+        "n": 4,
+        "t": [1, None],
+    }
+    assert np.isnan(doc["nan"]) and np.isinf(doc["arr"][0])  # the input is not modified
+    path = tmp_path / "x.json"
+    write_json(doc, str(path))
+    assert _strict_json(path.read_text())["arr"] == [None, 1.0]
