@@ -1,7 +1,8 @@
 """The ``sqpnav`` command.
 
 Subcommands: ``demo`` (the seed scenario in closed loop), ``bench qp``
-(solver benchmark on the planner's QPs), ``bench crowd`` (closed-loop crowd
+(solver benchmark on the planner's QPs), ``bench plan`` (closed-loop planner
+timing per solver, horizon and crowd size), ``bench crowd`` (closed-loop crowd
 benchmark), ``bench guarantee`` (chance constraints vs humans that move as
 predicted), ``render`` (an episode as GIF/MP4). ``sqpnav <cmd> --help``
 explains each.
@@ -415,7 +416,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser(
         "bench",
-        help="benchmarks: qp (solvers), crowd (closed loop), guarantee (chance constraints)",
+        help="benchmarks: qp (solvers), plan (planner timing), crowd (closed loop), "
+        "guarantee (chance constraints)",
         description="Benchmarks; 'sqpnav bench BENCH --help' explains each.",
     )
     bench_sub = bench.add_subparsers(dest="bench_command", metavar="BENCH")
@@ -431,6 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         register_qp(bench_sub)
+    from sqpnav.bench.plan import register_plan
+
+    register_plan(bench_sub)
     try:
         from sqpnav.sim.cli import register_crowd, register_guarantee, register_render
     except ImportError:

@@ -2,20 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 import pytest
 
-from sqpnav.bench.plan import (
-    crossing_crowd,
-    fit_exponent,
-    register_plan,
-    run_plan,
-    run_plan_bench,
-    time_closed_loop,
-)
+from sqpnav.bench.plan import crossing_crowd, fit_exponent, run_plan_bench, time_closed_loop
+from sqpnav.cli import main
 from sqpnav.errors import ConfigError
 
 
@@ -91,18 +84,10 @@ def test_bad_arguments_name_the_field_and_value(kwargs: dict, field: str, value:
     assert field in str(err.value) and value in str(err.value)
 
 
-def _parse(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    register_plan(parser.add_subparsers())
-    args = parser.parse_args(["plan", *argv])
-    args.argv = ["bench", "plan", *argv]
-    return args
-
-
 def test_command_line_json_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "plan.json"
     argv = ["--mode", "rti", "--horizon", "8", "--obstacles", "2,3", "--steps", "2"]
-    assert run_plan(_parse([*argv, "--json", str(path)])) == 0
+    assert main(["bench", "plan", *argv, "--json", str(path)]) == 0
     doc = json.loads(path.read_text())
     assert doc["command"].startswith("sqpnav bench plan --mode rti")
     assert [(r["N"], r["M"]) for r in doc["rows"]] == [(8, 2), (8, 3)]
@@ -112,18 +97,31 @@ def test_command_line_json_file(tmp_path, capsys) -> None:  # type: ignore[no-un
 
 def test_command_line_json_to_stdout_is_pure_json(capsys) -> None:  # type: ignore[no-untyped-def]
     argv = ["--mode", "sqp", "--horizon", "6", "--obstacles", "1", "--steps", "2", "--json", "-"]
-    assert run_plan(_parse(argv)) == 0
+    assert main(["bench", "plan", *argv]) == 0
     captured = capsys.readouterr()
     doc = json.loads(captured.out)
     assert doc["rows"][0]["mode"] == "sqp" and doc["rows"][0]["max_iterations"] == 10
+    assert doc["exponents"][0]["plan"] is None  # one N·M: no exponent (strict JSON null)
     assert "plan ms" in captured.err
 
 
-def test_command_line_rejects_bad_lists_and_paths(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    with pytest.raises(
-        ConfigError, match=r"--obstacles must be comma-separated integers, got '2,x'"
-    ):
-        run_plan(_parse(["--obstacles", "2,x"]))
-    missing = tmp_path / "nope" / "out.json"
-    with pytest.raises(ConfigError, match="--json: directory"):
-        run_plan(_parse(["--json", str(missing), "--steps", "1"]))
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--obstacles", "2,x"], "argument --obstacles: must be comma-separated integers >= 0"),
+        (["--horizon", "0"], "argument --horizon: must be comma-separated integers >= 1"),
+        (
+            ["--mode", "rti,fast"],
+            "argument --mode: must be a comma list of rti, sqp, got 'rti,fast'",
+        ),
+        (["--solver", "nosuch"], "argument --solver: unknown or not installed solver 'nosuch'"),
+        (["--steps", "0"], "argument --steps: must be an integer >= 1, got '0'"),
+        (["--density", "-1"], "argument --density: must be a number > 0, got '-1'"),
+        (["--json", "/nonexistent-dir/x.json"], "directory '/nonexistent-dir' does not exist"),
+    ],
+)
+def test_command_line_rejects_bad_values(argv, message, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["bench", "plan", *argv]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert message in captured.err and captured.err.count("\n") == 1

@@ -312,56 +312,97 @@ def run_plan_bench(
 
 
 # ------------------------------------------------------------------ command line
-def _int_list(option: str, text: str) -> list[int]:
-    try:
-        values = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise ConfigError(f"{option} must be comma-separated integers, got {text!r}") from None
-    return values
+def _mode_list(text: str) -> list[str]:
+    import argparse
+
+    modes = [m.strip() for m in text.split(",")]
+    if not modes or any(m not in MODES for m in modes):
+        raise argparse.ArgumentTypeError(
+            f"must be a comma list of {', '.join(MODES)}, got {text!r}"
+        )
+    return modes
 
 
 def register_plan(bench_subparsers: Any) -> Any:
     """Add the ``plan`` subcommand to an argparse subparsers object (sets ``func``)."""
+    from sqpnav.cli import (
+        ParagraphFormatter,
+        int_at_least,
+        int_list,
+        output_file,
+        positive_float,
+        solver_name,
+    )
+
     p = bench_subparsers.add_parser(
         "plan",
         help="time Planner.plan in closed loop per solver, horizon and crowd size",
-        description="Time the planner in closed loop: each case runs --steps control steps "
-        "(dt = 0.1 s) of a robot driving 7 m through a seeded crossing crowd, and reports "
-        "per step the wall time of Planner.plan (prediction to control) and the QP "
-        "solver's own time for the same step, medians over the steps. plan/solver is the "
-        "Python overhead factor. Cases: every --solver × --mode × --horizon × --obstacles. "
-        "With several N·M values the fitted exponent of time vs N·M is printed.",
+        formatter_class=ParagraphFormatter,
+        description="Time the planner in closed loop. Each case runs --steps control steps "
+        "(dt = 0.1 s) of a robot driving from the origin to (7, 0) m through a seeded crowd "
+        "crossing its way, and reports per step the wall time of Planner.plan (constant-"
+        "velocity prediction to returned control) and the QP solver's own time for the same "
+        "step (value update + solve), medians over the steps; plan/solver is the Python "
+        "overhead factor. Cases: every --solver x --mode x --horizon x --obstacles. With "
+        "several N·M values the fitted exponent of time vs N·M is printed.\n"
+        "\n"
+        "stdout: one table row per case (solver, mode, N, M, plan ms median and p95, solver "
+        "ms, plan/solver, QPs per step, solver iterations per QP, plan statuses).\n"
+        "\n"
+        "--json: {command, environment: {python, machine, cpus, numpy}, rows: one per case "
+        "with solver, mode, N, M, max_iterations, steps, plan_ms, plan_p95_ms, plan_max_ms, "
+        "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
+        "solver_ms_per_iteration, statuses, plan_ms_runs (and sampling_ratio with "
+        "--sampling); exponents: per (solver, mode) plan and solver_time (null for one N·M); "
+        "sampling: per (N, M) the sampling planner's plan_ms}.\n"
+        "\n"
+        "Exit code: 0 done, 2 bad option.",
     )
     p.add_argument(
         "--solver",
         action="append",
+        type=solver_name,
         help="planner solver (repeatable; default: the planner's default, piqp)",
     )
     p.add_argument(
         "--mode",
-        default="rti,sqp",
-        help="comma list of rti (one QP per step, max_iterations = 1) and sqp (iterate to "
-        "convergence, max_iterations = 10); default: rti,sqp",
+        type=_mode_list,
+        default=["rti", "sqp"],
+        help="comma list of rti (real-time iteration: max_iterations = 1) and sqp (iterate "
+        "to convergence: max_iterations = 10); default: rti,sqp",
     )
-    p.add_argument("--horizon", default="25", help="comma list of horizons N [steps of 0.1 s]")
     p.add_argument(
-        "--obstacles", default="10", help="comma list of crowd sizes M [people]; default: 10"
+        "--horizon",
+        type=int_list(1),
+        default=[25],
+        help="comma list of horizons N [steps of 0.1 s]; default: 25",
     )
-    p.add_argument("--steps", type=int, default=40, help="closed-loop steps per case (default 40)")
+    p.add_argument(
+        "--obstacles",
+        type=int_list(0),
+        default=[10],
+        help="comma list of crowd sizes M [people]; default: 10",
+    )
+    p.add_argument(
+        "--steps", type=int_at_least(1), default=40, help="closed-loop steps per case (default 40)"
+    )
     p.add_argument(
         "--repeats",
-        type=int,
+        type=int_at_least(1),
         default=1,
         help="runs per case; the run with the median plan time is reported (default 1)",
     )
     p.add_argument(
-        "--preset", default="default", help="solver tolerance preset: low, default or high"
+        "--preset",
+        choices=TOLERANCE_PRESETS,
+        default="default",
+        help="solver tolerance preset (default: default)",
     )
     p.add_argument(
         "--density",
-        type=float,
-        help="people per m² with a crowd box that grows with M (default: a fixed "
-        "4.5 m × 5 m box, denser with M)",
+        type=positive_float,
+        help="people per m² in a crowd box that grows with M (default: a fixed "
+        "4.5 m x 5 m box, denser with M)",
     )
     p.add_argument(
         "--no-prune", action="store_true", help="keep every person in the QP (no reach pruning)"
@@ -371,9 +412,13 @@ def register_plan(bench_subparsers: Any) -> Any:
         action="store_true",
         help="also time the seed's sampling planner on the same crowd and print the ratio",
     )
-    p.add_argument("--seed", type=int, default=0, help="crowd seed (default 0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="crowd seed (default 0)")
     p.add_argument(
-        "--json", dest="json_path", metavar="PATH", help="write rows and exponents as JSON"
+        "--json",
+        dest="json_path",
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="write rows and exponents as JSON ('-' = stdout; the table then goes to stderr)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_plan)
@@ -414,40 +459,21 @@ def _table(doc: dict[str, Any]) -> list[str]:
 
 def run_plan(args: Any) -> int:
     """Handler of ``sqpnav bench plan``; returns the exit status."""
-    import json
     import os
     import platform
     import shlex
     import sys
-    from pathlib import Path
+
+    from sqpnav.cli import write_json
 
     solvers = args.solver or [PlannerConfig().solver]
-    horizons = _int_list("--horizon", args.horizon)
-    obstacles = _int_list("--obstacles", args.obstacles)
-    modes = [m.strip() for m in args.mode.split(",")]
-    if args.json_path and args.json_path != "-":
-        parent = Path(args.json_path).resolve().parent
-        if not parent.is_dir():
-            raise ConfigError(f"--json: directory {str(parent)!r} does not exist")
-    _check_cases(
-        solvers, horizons, obstacles, modes, args.steps, args.repeats, args.preset, args.density
-    )
-    total = len(solvers) * len(modes) * len(horizons) * len(obstacles) * args.repeats
-    if args.sampling:
-        total += len(horizons) * len(obstacles)
-    bar: Any = None
-    if not args.no_progress and sys.stderr.isatty():
-        try:
-            from rich.progress import Progress
-        except ImportError:
-            bar = None
-        else:
-            bar = Progress(transient=True)
+    total = len(solvers) * len(args.mode) * len(args.horizon) * len(args.obstacles)
+    total = total * args.repeats + (len(args.horizon) * len(args.obstacles) if args.sampling else 0)
     kwargs: dict[str, Any] = dict(
         solvers=solvers,
-        horizons=horizons,
-        obstacles=obstacles,
-        modes=modes,
+        horizons=args.horizon,
+        obstacles=args.obstacles,
+        modes=args.mode,
         steps=args.steps,
         repeats=args.repeats,
         preset=args.preset,
@@ -456,12 +482,20 @@ def run_plan(args: Any) -> int:
         sampling=args.sampling,
         seed=args.seed,
     )
+    bar: Any = None
+    if not args.no_progress and sys.stderr.isatty():
+        try:
+            from rich.console import Console
+            from rich.progress import Progress
+        except ImportError:
+            bar = None
+        else:
+            bar = Progress(console=Console(stderr=True), transient=True)
     if bar is not None:
         with bar:
             task = bar.add_task("timing", total=total)
             doc = run_plan_bench(
-                **kwargs,
-                progress=lambda msg: bar.update(task, advance=1, description=msg),
+                **kwargs, progress=lambda msg: bar.update(task, advance=1, description=msg)
             )
     else:
         doc = run_plan_bench(**kwargs)
@@ -478,9 +512,5 @@ def run_plan(args: Any) -> int:
             },
             **doc,
         }
-        text = json.dumps(doc, indent=1)
-        if args.json_path == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            Path(args.json_path).write_text(text + "\n")
+        write_json(doc, args.json_path, indent=1)
     return 0
