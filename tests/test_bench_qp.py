@@ -13,6 +13,7 @@ from sqpnav.bench import cli
 from sqpnav.bench.metrics import residuals, shifted_geometric_mean
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import load_results, run_benchmark, summarize
+from sqpnav.errors import ConfigError
 from sqpnav.qp import QPLayout, QuadraticProgram
 from sqpnav.solvers.status import QPResult, SolveStatus
 
@@ -90,6 +91,14 @@ def test_problem_set_is_deterministic_and_exports(tmp_path):
     assert abs(P - a[0].qp.P).max() == 0
     names = [p.name for p in problem_set(quick=True)]
     assert any(n.endswith("/warm") for n in names) and any("near" in n for n in names)
+
+
+def test_problem_set_limit_keeps_the_first_problems_and_is_validated():
+    every = [p.name for p in problem_set(quick=True, names=["step-N10"])]
+    assert [p.name for p in problem_set(quick=True, names=["step-N10"], limit=2)] == every[:2]
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(ConfigError, match=r"limit must be an integer >= 1 or None, got"):
+            problem_set(quick=True, limit=bad)
 
 
 def test_json_schema_and_resume(tmp_path, monkeypatch):

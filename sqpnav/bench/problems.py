@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sqpnav.config import CostWeights, PlannerConfig
+from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
 from sqpnav.prediction import GaussianPrediction
@@ -231,8 +232,14 @@ def problem_set(
     names : iterable of str, optional
         Keep problems whose name contains any of these substrings.
     limit : int, optional
-        Keep at most this many problems (after filtering).
+        Keep at most this many problems (after filtering), ``>= 1``.
+
+    Raises :class:`~sqpnav.errors.ConfigError` for a ``limit`` below 1.
     """
+    if limit is not None and (
+        isinstance(limit, bool) or not isinstance(limit, int | np.integer) or limit < 1
+    ):
+        raise ConfigError(f"limit must be an integer >= 1 or None, got {limit!r}")
     wanted = list(names) if names else None
 
     def keep(name: str) -> bool:
