@@ -11,7 +11,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from sqpnav._validation import bounds_pair, flag, nonnegative, positive, positive_int
+from sqpnav._validation import (
+    bounds_pair,
+    flag,
+    nonnegative,
+    nonnegative_int,
+    positive,
+    positive_int,
+)
 from sqpnav.errors import ConfigError
 from sqpnav.risk.allocation import RiskConfig
 
@@ -108,6 +115,21 @@ class SQPSettings:
     converged or the violation exceeds ``multistart_margin`` [m]; smaller
     violations are left to the next steps' iterations.
 
+    ``multistart_backoff`` [control steps]: after a multistart in which no
+    alternative beat the warm-started plan, the next multistarts are skipped
+    for 1, 2, 4, … steps, at most ``multistart_backoff`` (0: never skip), as
+    long as every violated stage lies at least ``multistart_backoff_lead``
+    [s] ahead. A violation sooner than that, or a failed QP, always runs the
+    alternatives; an alternative that wins or a plan that satisfies the
+    constraints ends the backoff. With long horizons the late stages often
+    stay violated for many steps (the constant-velocity covariances outgrow
+    the free space), and the multistart would otherwise run three extra SQP
+    solves on every step. Off by default: measured (docs/planner.md) it cut
+    the median plan time at N = 100, M = 20 from 293 to 87 ms (SQP) with the
+    same progress, but on CrowdNav square crossing (N = 10, dt = 0.25 s, 300
+    episodes) it turned 3 successes into timeouts for a 7 % saving; try 8
+    for horizons of 5 s and more.
+
     ``restart_speed`` [m/s]: a warm-started plan whose speeds all stay below
     this (or whose QP failed) is compared with the goal rollout, and SQP
     restarts from the rollout when that alone has a lower merit. Linearized at
@@ -140,6 +162,10 @@ class SQPSettings:
         [m], ≥ 0.
     restart_speed : float
         [m/s], ≥ 0.
+    multistart_backoff : int
+        [control steps], ≥ 0.
+    multistart_backoff_lead : float
+        [s], ≥ 0.
 
     Every field is validated on construction (numbers stored as ``float``,
     flags as ``bool``); a bad one raises :class:`~sqpnav.errors.ConfigError`.
@@ -155,9 +181,16 @@ class SQPSettings:
     margin_tolerance: float = 1e-6  # [m] margins above −this count as satisfied
     constraint_backoff: float = 1e-3  # [m] QP chance rows tightened by this
     restart_speed: float = 0.1  # [m/s] see below
+    multistart_backoff: int = 0  # [control steps] see below (0: off)
+    multistart_backoff_lead: float = 2.0  # [s] see below
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        set_(
+            self,
+            "multistart_backoff",
+            nonnegative_int("sqp.multistart_backoff", self.multistart_backoff),
+        )
         for name in ("tolerance", "step_tolerance", "armijo"):
             set_(self, name, positive(f"sqp.{name}", getattr(self, name)))
         bad_steps = ConfigError(
@@ -178,6 +211,7 @@ class SQPSettings:
             "constraint_backoff",
             "multistart_margin",
             "restart_speed",
+            "multistart_backoff_lead",
         ):
             set_(self, name, nonnegative(f"sqp.{name}", getattr(self, name)))
         set_(self, "multistart", flag("sqp.multistart", self.multistart))

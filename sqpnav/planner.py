@@ -155,6 +155,9 @@ class PlannerMemory:
         The control assumed applied during the last step [m/s, rad/s].
     warm_start : WarmStart or None
         The QP solution kept for warm-starting the solver.
+    multistart_backoff : (int, int)
+        Current backoff length and steps still to skip before the next
+        multistart (see :class:`~sqpnav.config.SQPSettings`); ``(0, 0)``: none.
 
     The arrays of a snapshot taken by :meth:`Planner.memory` are read-only
     copies, so that a snapshot cannot change after it is taken.
@@ -163,6 +166,7 @@ class PlannerMemory:
     previous_controls: np.ndarray | None
     previous_control: np.ndarray
     warm_start: WarmStart | None
+    multistart_backoff: tuple[int, int] = (0, 0)
 
 
 class Planner:
@@ -225,10 +229,13 @@ class Planner:
         self._prev_controls: np.ndarray | None = None
         self._prev_u = np.clip(np.zeros(2), self._u_lo, self._u_hi)
         self._warm: WarmStart | None = None
+        # multistart backoff (SQPSettings.multistart_backoff): current length, steps left
+        self._ms_wait = 0
+        self._ms_skip = 0
         self.backend.reset()
 
     def memory(self) -> PlannerMemory:
-        """What the planner carries between calls (previous plan, last control, warm start).
+        """What the planner carries between calls (plan, control, warm start, multistart backoff).
 
         With :meth:`restore`, lets a caller plan several alternatives from the
         same starting point (e.g. iterative risk allocation).
@@ -244,6 +251,7 @@ class Planner:
                 _frozen_copy(self._warm.y_ineq),
                 _frozen_copy(self._warm.y_box),
             ),
+            (self._ms_wait, self._ms_skip),
         )
 
     def restore(self, memory: PlannerMemory) -> None:
@@ -266,6 +274,19 @@ class Planner:
                 f"got {type(memory.warm_start).__name__}"
             )
         self._warm = memory.warm_start
+        backoff = memory.multistart_backoff
+        if (
+            not isinstance(backoff, tuple)
+            or len(backoff) != 2
+            or not all(
+                isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0
+                for v in backoff
+            )
+        ):
+            raise InputError(
+                f"memory.multistart_backoff must be two integers >= 0, got {backoff!r}"
+            )
+        self._ms_wait, self._ms_skip = int(backoff[0]), int(backoff[1])
 
     @property
     def capacity(self) -> int:
@@ -411,7 +432,14 @@ class Planner:
         rti = cfg.max_iterations == 1
         stuck = not rti or outcome.converged or worst < -cfg.sqp.multistart_margin
         violated = (not outcome.qp_ok) or (worst < -cfg.sqp.margin_tolerance and stuck)
-        if violated and cfg.sqp.multistart:
+        multistart = violated and cfg.sqp.multistart
+        if multistart and outcome.qp_ok and self._ms_skip > 0:
+            # back off after fruitless multistarts, unless a violation is imminent
+            stages = np.flatnonzero((outcome.margins < -cfg.sqp.margin_tolerance).any(axis=1))
+            if stages.size and (stages[0] + 1) * cfg.dt >= cfg.sqp.multistart_backoff_lead:
+                self._ms_skip -= 1
+                multistart = False
+        if multistart:
             alternatives += self._alternative_starts(x0, g, u_prev, cons, outcome)
         for alt in alternatives:
             cand, name = self._solve_from(alt, x0, cons, ref, g, u_prev, None)
@@ -419,6 +447,11 @@ class Planner:
                 timings[key] = timings.get(key, 0.0) + val
             if _better(cand, best, cfg.sqp.margin_tolerance):
                 best, best_start = cand, name
+        if multistart and best_start == start and outcome.qp_ok:
+            self._ms_wait = min(max(1, 2 * self._ms_wait), cfg.sqp.multistart_backoff)
+            self._ms_skip = self._ms_wait
+        elif multistart or worst >= -cfg.sqp.margin_tolerance:
+            self._ms_wait = self._ms_skip = 0
         timings["prediction"] = (t_pred - t_start) * 1e3
 
         if not best.qp_ok:

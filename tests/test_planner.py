@@ -397,3 +397,89 @@ def test_plan_cost_equals_the_qp_objective_at_the_nominal_rollout(rng):
         Jb = plan_cost(np.stack([X, X]), np.stack([U, U]), ref, goal, u_prev, cfg.weights)
         np.testing.assert_allclose(Jb, [J, J], rtol=1e-12)
     assert len(set(np.round(costs, 6))) == 3
+
+
+def _long_horizon_crowd(
+    backoff: int, steps: int, lead: float = 0.0
+) -> list[tuple[int, str, tuple[int, int]]]:
+    """(QPs, winning start, backoff state) per RTI step, N = 60 among 10 crossing people."""
+    from sqpnav.bench.plan import DT, GOAL, _prediction, crossing_crowd
+    from sqpnav.config import SQPSettings
+    from sqpnav.models import Unicycle
+
+    sqp = SQPSettings(multistart_backoff=backoff, multistart_backoff_lead=lead)
+    planner = Planner(PlannerConfig(horizon=60, max_iterations=1, max_obstacles=10, sqp=sqp))
+    count = _counting(planner)
+    people, x, out = crossing_crowd(10), np.zeros(3), []
+    for _ in range(steps):
+        count[0] = 0
+        r = planner.plan(x, GOAL, _prediction(people, 60))
+        out.append((count[0], r.start, planner.memory().multistart_backoff))
+        x = Unicycle().step(x, r.control, DT)
+        people[:, :2] += DT * people[:, 2:]
+    return out
+
+
+def test_fruitless_multistarts_back_off_by_doubling():
+    """After a multistart the warm plan wins, the next ones wait 1, 2, 4, … steps."""
+    steps = _long_horizon_crowd(8, 12)
+    always = _long_horizon_crowd(0, 12)
+    assert all(b == (0, 0) for _, _, b in always)
+    assert sum(n for n, _, _ in steps) < sum(n for n, _, _ in always)
+    prev = (0, 0)
+    ran_fruitless = 0
+    for n, start, state in steps:
+        ran = n >= 4  # warm start + stop / left / right
+        if prev[1] > 0:  # inside a backoff window: skipped, one step fewer to wait
+            assert not ran and n == 1
+            assert state in ((prev[0], prev[1] - 1), (0, 0))
+        elif ran and start == "warm":  # fruitless: the window doubles (1, 2, 4, 8)
+            ran_fruitless += 1
+            assert state == (min(max(1, 2 * prev[0]), 8),) * 2
+        elif ran:  # an alternative won: no backoff
+            assert state == (0, 0)
+        prev = state
+    assert ran_fruitless >= 2
+    # where the multistart ran in both, it ran at the same first steps
+    assert [n for n, _, _ in steps[:3]] == [n for n, _, _ in always[:3]]
+
+
+def test_imminent_violations_never_back_off():
+    """With the lead time covering the whole horizon every violation is imminent."""
+    imminent = _long_horizon_crowd(8, 8, lead=10.0)
+    always = _long_horizon_crowd(0, 8)
+    assert [n for n, _, _ in imminent] == [n for n, _, _ in always]
+    assert max(n for n, _, _ in always) >= 4  # the multistart did run
+
+
+def test_memory_carries_the_multistart_backoff():
+    from sqpnav.planner import PlannerMemory
+
+    cfg = PlannerConfig(horizon=10)
+    planner = Planner(cfg)
+    planner.restore(PlannerMemory(None, np.zeros(2), None, (4, 3)))
+    assert planner.memory().multistart_backoff == (4, 3)
+    with pytest.raises(
+        InputError, match=r"multistart_backoff must be two integers >= 0, got \(1,\)"
+    ):
+        planner.restore(PlannerMemory(None, np.zeros(2), None, (1,)))  # type: ignore[arg-type]
+    planner.reset()
+    assert planner.memory().multistart_backoff == (0, 0)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "8"])
+def test_multistart_backoff_is_validated(bad):
+    from sqpnav.config import SQPSettings
+    from sqpnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"sqp\.multistart_backoff must be an integer >= 0"):
+        SQPSettings(multistart_backoff=bad)
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("nan"), "2"])
+def test_multistart_backoff_lead_is_validated(bad):
+    from sqpnav.config import SQPSettings
+    from sqpnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"sqp\.multistart_backoff_lead"):
+        SQPSettings(multistart_backoff_lead=bad)
