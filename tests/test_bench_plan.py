@@ -50,6 +50,16 @@ def test_closed_loop_accounts_for_every_step_and_solve() -> None:
 def test_closed_loop_without_people() -> None:
     r = time_closed_loop(8, 0, steps=3, max_iterations=1)
     assert r["statuses"] == {"solved": 3}
+    assert r["min_clearance"] == np.inf
+    assert 6.0 < r["goal_distance"] < 7.0  # it drove toward the goal 7 m ahead
+
+
+def test_clearance_is_the_smallest_gap_between_robot_and_person_discs() -> None:
+    # one seeded person crossing the robot's way: the planner keeps its disc clear
+    r = time_closed_loop(20, 1, steps=30, max_iterations=10, seed=0)
+    assert np.isfinite(r["min_clearance"])
+    assert r["min_clearance"] > 0.0
+    assert r["goal_distance"] < 7.0
 
 
 def test_run_plan_bench_rows_exponents_and_sampling_ratio() -> None:
@@ -75,6 +85,7 @@ def test_run_plan_bench_rows_exponents_and_sampling_ratio() -> None:
         ({"repeats": 0}, "repeats", "0"),
         ({"preset": "tight"}, "preset", "'tight'"),
         ({"density": -0.5}, "density", "-0.5"),
+        ({"multistart_backoff": -1}, "multistart_backoff", "-1"),
     ],
 )
 def test_bad_arguments_name_the_field_and_value(kwargs: dict, field: str, value: str) -> None:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig
+from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig, SQPSettings
 from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
@@ -99,6 +99,7 @@ def time_closed_loop(
     prune: bool = True,
     seed: int = 0,
     record: bool = False,
+    multistart_backoff: int = 0,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -107,8 +108,13 @@ def time_closed_loop(
     ``solver_ms`` (the backend's update + solve time per step), ``overhead_ratio``
     (median of plan / solver per step), ``qps_per_step``, ``solver_ms_per_qp``,
     ``iterations_per_qp``, ``solver_ms_per_iteration`` (medians) and
-    ``statuses`` (plan status → count). With ``record=True`` also ``calls``:
-    every ``(qp, warm_start, iterations)`` the backend was given, in order.
+    ``statuses`` (plan status → count), and, so that a faster setting cannot
+    hide a worse plan, ``goal_distance`` [m] (robot to goal after the last
+    step) and ``min_clearance`` [m] (smallest distance between the robot's and
+    a person's disc over the steps, the people moving exactly at their
+    predicted mean velocity). With ``record=True`` also ``calls``: every
+    ``(qp, warm_start, iterations)`` the backend was given, in order.
+    ``multistart_backoff`` sets :class:`~sqpnav.config.SQPSettings`'s field.
     """
     cfg = PlannerConfig(
         solver=solver or PlannerConfig().solver,
@@ -118,6 +124,7 @@ def time_closed_loop(
         tolerance=preset,
         max_obstacles=M or None,
         prune_unreachable=prune,
+        sqp=SQPSettings(multistart_backoff=multistart_backoff),
     )
     planner = Planner(cfg)
     solve = planner.backend.solve
@@ -139,6 +146,7 @@ def time_closed_loop(
     model = Unicycle()
     total, solver_ms, n_qp, n_it = [], [], [], []
     statuses: dict[str, int] = {}
+    clearance = np.inf
     for _ in range(steps):
         step_ms.clear()
         step_its.clear()
@@ -151,6 +159,9 @@ def time_closed_loop(
         statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
         x = model.step(x, r.control, DT)
         people[:, :2] += DT * people[:, 2:]
+        if M:
+            gap = np.hypot(*(people[:, :2] - x[:2]).T) - PERSON_RADIUS - cfg.robot_radius
+            clearance = min(clearance, float(gap.min()))
     tot, sol = np.array(total), np.array(solver_ms)
     qps, its = np.maximum(np.array(n_qp), 1), np.maximum(np.array(n_it), 1)
     out: dict[str, Any] = {
@@ -169,6 +180,8 @@ def time_closed_loop(
         "iterations_per_qp": float(np.median(np.array(n_it) / qps)),
         "solver_ms_per_iteration": float(np.median(sol / its)),
         "statuses": statuses,
+        "goal_distance": float(np.hypot(x[0] - GOAL[0], x[1] - GOAL[1])),
+        "min_clearance": clearance,
     }
     if record:
         out["calls"] = calls
@@ -255,6 +268,7 @@ def run_plan_bench(
     sampling: bool = False,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    multistart_backoff: int = 0,
 ) -> dict[str, Any]:
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
@@ -266,6 +280,7 @@ def run_plan_bench(
     Raises :class:`~sqpnav.errors.ConfigError` for bad arguments before any run.
     """
     _check_cases(solvers, horizons, obstacles, modes, steps, repeats, preset, density)
+    SQPSettings(multistart_backoff=multistart_backoff)  # validates it
     rows: list[dict[str, Any]] = []
     for solver in solvers:
         for mode in modes:
@@ -276,7 +291,7 @@ def run_plan_bench(
                         runs.append(
                             time_closed_loop(
                                 int(N), int(M), steps, MODES[mode], preset, solver,
-                                density, prune, seed,
+                                density, prune, seed, multistart_backoff=multistart_backoff,
                             )
                         )  # fmt: skip
                         if progress is not None:
@@ -347,12 +362,14 @@ def register_plan(bench_subparsers: Any) -> Any:
         "several N·M values the fitted exponent of time vs N·M is printed.\n"
         "\n"
         "stdout: one table row per case (solver, mode, N, M, plan ms median and p95, solver "
-        "ms, plan/solver, QPs per step, solver iterations per QP, plan statuses).\n"
+        "ms, plan/solver, QPs per step, solver iterations per QP, distance to the goal "
+        "after the last step [m], smallest robot-person clearance [m], plan statuses).\n"
         "\n"
         "--json: {command, environment: {python, machine, cpus, numpy}, rows: one per case "
         "with solver, mode, N, M, max_iterations, steps, plan_ms, plan_p95_ms, plan_max_ms, "
         "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
-        "solver_ms_per_iteration, statuses, plan_ms_runs (and sampling_ratio with "
+        "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_ms_runs (and "
+        "sampling_ratio with "
         "--sampling); exponents: per (solver, mode) plan and solver_time (null for one N·M); "
         "sampling: per (N, M) the sampling planner's plan_ms}.\n"
         "\n"
@@ -414,6 +431,14 @@ def register_plan(bench_subparsers: Any) -> Any:
     )
     p.add_argument("--seed", type=int_at_least(0), default=0, help="crowd seed (default 0)")
     p.add_argument(
+        "--multistart-backoff",
+        type=int_at_least(0),
+        default=0,
+        metavar="K",
+        help="SQPSettings.multistart_backoff: skip fruitless multistarts for up to K steps "
+        "(default 0: the planner's default, off)",
+    )
+    p.add_argument(
         "--json",
         dest="json_path",
         metavar="PATH",
@@ -428,7 +453,8 @@ def register_plan(bench_subparsers: Any) -> Any:
 def _table(doc: dict[str, Any]) -> list[str]:
     head = (
         f"{'solver':>9} {'mode':>4} {'N':>4} {'M':>3} {'plan ms':>8} {'p95':>7} "
-        f"{'solver ms':>9} {'plan/solver':>11} {'QPs/step':>8} {'iter/QP':>7}  statuses"
+        f"{'solver ms':>9} {'plan/solver':>11} {'QPs/step':>8} {'iter/QP':>7} "
+        f"{'goal m':>6} {'clear m':>7}  statuses"
     )
     lines = [head, "-" * len(head)]
     for r in doc["rows"]:
@@ -436,7 +462,8 @@ def _table(doc: dict[str, Any]) -> list[str]:
         lines.append(
             f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} {r['plan_ms']:8.3f} "
             f"{r['plan_p95_ms']:7.2f} {r['solver_ms']:9.3f} {r['overhead_ratio']:11.2f} "
-            f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f}  {st}"
+            f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f} "
+            f"{r['goal_distance']:6.2f} {r['min_clearance']:7.2f}  {st}"
         )
     for e in doc["exponents"]:
         if np.isfinite(e["plan"]):
@@ -481,6 +508,7 @@ def run_plan(args: Any) -> int:
         prune=not args.no_prune,
         sampling=args.sampling,
         seed=args.seed,
+        multistart_backoff=args.multistart_backoff,
     )
     bar: Any = None
     if not args.no_progress and sys.stderr.isatty():
