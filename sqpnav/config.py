@@ -100,8 +100,9 @@ class SQPSettings:
     """SQP iteration and globalization settings.
 
     Globalization is a backtracking line search on the control step with the
-    exact-penalty merit function ``φ = J + slack_linear · Σ max(0, −c_kj)``
-    (``c_kj`` the nonlinear chance-constraint margin), evaluated on the
+    exact-penalty merit function ``φ = J + Σ_kj (slack_linear·v_kj +
+    slack_quadratic·v_kj²)`` with ``v_kj = max(0, −c_kj)`` (``c_kj`` the
+    nonlinear chance-constraint margin), evaluated on the
     nonlinear rollout. The iteration stops when the predicted merit decrease
     is below ``tolerance·(1 + |φ|)`` or the step is below ``step_tolerance``.
 
@@ -124,11 +125,12 @@ class SQPSettings:
     constraints ends the backoff. With long horizons the late stages often
     stay violated for many steps (the constant-velocity covariances outgrow
     the free space), and the multistart would otherwise run three extra SQP
-    solves on every step. Off by default: measured (docs/planner.md) it cut
-    the median plan time at N = 100, M = 20 from 293 to 87 ms (SQP) with the
-    same progress, but on CrowdNav square crossing (N = 10, dt = 0.25 s, 300
-    episodes) it turned 3 successes into timeouts for a 7 % saving; try 8
-    for horizons of 5 s and more.
+    solves on every step. Off by default: with 8 it cut the median plan time
+    at N = 100, M = 20 about threefold with the same progress, but on
+    CrowdNav square crossing (N = 10, dt = 0.25 s) it turned 3 of 300
+    successes into timeouts for a 7 % saving (docs/planner.md,
+    benchmarks/bench_multistart_backoff.py); try 8 for horizons of 5 s and
+    more.
 
     ``restart_speed`` [m/s]: a warm-started plan whose speeds all stay below
     this (or whose QP failed) is compared with the goal rollout, and SQP
@@ -244,7 +246,7 @@ class PlannerConfig:
         ``|u_k − u_{k−1}|/dt``; ``None`` disables them.
     solver : str
         QP solver name: ``"piqp"`` (default: the fastest correct path measured
-        on these QPs, ~13–16 interior-point iterations, about half Clarabel's
+        on these QPs, ~13–16 interior-point iterations, a third of Clarabel's
         time), ``"clarabel"``, ``"osqp"``, ``"proxqp"`` or any sparse solver
         qpsolvers knows. OSQP needs hundreds to thousands of ADMM iterations at
         the default tolerance on these QPs; see ``docs/solvers.md``.

@@ -1,12 +1,12 @@
 """OSQP session backend: one workspace per sparsity pattern, values updated in place.
 
 OSQP solves ``min ½ zᵀPz + qᵀz`` s.t. ``l ≤ K z ≤ u`` with ``P`` upper
-triangular. The planner QP is handed over as::
+triangular. The planner QP is handed over in the form qpsolvers builds::
 
-    K = [A; C; E_box],   l = [b; c_lower; lb_box],   u = [b; c_upper; ub_box]
+    K = [C_up; −C_lo; A; I],   l = [−inf; −inf; b; lb],   u = [c_upper; −c_lower; b; ub]
 
-where ``E_box`` holds the identity rows of the variables that have a finite
-bound (the states are free and get no row). The first call for a pattern
+with ``C_up`` / ``C_lo`` the rows of ``C`` whose upper / lower side is finite
+and ``I`` one identity row per variable (see ``_Pattern``). The first call for a pattern
 runs ``setup``; every later call with the same pattern only writes values:
 ``update(Px=, Ax=, q=, l=, u=)`` in the fixed CSC order, then
 ``warm_start(x=, y=)`` from the given :class:`~sqpnav.solvers.base.WarmStart`

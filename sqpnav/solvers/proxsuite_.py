@@ -35,23 +35,12 @@ from sqpnav.qp.problem import QuadraticProgram, writeable
 from sqpnav.solvers.base import WarmStart, map_status_text
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked
-from sqpnav.solvers.tolerances import PRESETS, solver_options
+from sqpnav.solvers.tolerances import solver_options
 
 __all__ = ["ProxsuiteBackend", "ProxsuiteSession", "proxsuite_form"]
 
 #: ProxQP's stand-in for an infinite bound
 BIG = 1e20
-
-
-def _gap_options(preset: str) -> dict[str, Any]:
-    """Also stop on the duality gap (ProxQP checks only residuals by default)."""
-    tol = PRESETS.get(preset, PRESETS["default"])
-    # a tenth of the tolerance: ProxQP measures the gap on its preconditioned problem
-    return {
-        "check_duality_gap": True,
-        "eps_duality_gap_abs": 0.1 * tol,
-        "eps_duality_gap_rel": 0.1 * tol,
-    }
 
 
 def proxsuite_form(
@@ -81,11 +70,8 @@ class ProxsuiteBackend:
     name = "proxqp"
 
     def __init__(self, preset: str = "default", options: dict | None = None) -> None:
-        self.options = {
-            **_gap_options(preset),
-            **solver_options("proxqp", preset),
-            **(options or {}),
-        }
+        # the preset also turns on ProxQP's duality-gap test (see solver_options)
+        self.options = {**solver_options("proxqp", preset), **(options or {})}
 
     def reset(self) -> None:
         """Nothing is kept between calls."""
@@ -184,11 +170,8 @@ class ProxsuiteSession:
         warm_duals: bool = True,
         warm_mu: tuple[float, float] = (1e-7, 1e-5),
     ) -> None:
-        self.options = {
-            **_gap_options(preset),
-            **solver_options("proxqp", preset),
-            **(options or {}),
-        }
+        # the preset also turns on ProxQP's duality-gap test (see solver_options)
+        self.options = {**solver_options("proxqp", preset), **(options or {})}
         self.update_preconditioner = update_preconditioner
         self.warm_duals = warm_duals
         self.warm_mu = (float(warm_mu[0]), float(warm_mu[1]))
