@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_plan_per_solver.py [--solvers osqp,clarabel,proxqp] [--json PATH]
+    python benchmarks/bench_plan_per_solver.py [--solvers piqp,clarabel,osqp,proxqp] [--json PATH]
 
 The M=2 run is the seed corridor (``sqpnav demo``). The M=10 run adds eight
 more pedestrians crossing the corridor at seeded positions and speeds. Each
@@ -74,7 +74,7 @@ def closed_loop(solver: str, m: int, steps: int = 90) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--solvers", default="osqp,clarabel,proxqp")
+    ap.add_argument("--solvers", default="piqp,clarabel,osqp,proxqp")
     ap.add_argument("--json", metavar="PATH")
     args = ap.parse_args()
     rows = [closed_loop(s, m) for m in (2, 10) for s in args.solvers.split(",")]

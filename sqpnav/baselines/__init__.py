@@ -2,8 +2,8 @@
 
 - :mod:`sqpnav.baselines.sampling`: the seed's sampling MPC, vectorized
   (:class:`SeedSamplingPlanner`);
-- :class:`OrcaRobotPolicy`: CrowdNav's holonomic ORCA robot;
-- :class:`StraightToGoalPolicy`: ignores everyone;
+- :class:`sqpnav.baselines.orca.OrcaRobotPolicy`: CrowdNav's holonomic ORCA robot;
+- :class:`sqpnav.baselines.straight.StraightToGoalPolicy`: ignores everyone;
 - :mod:`sqpnav.baselines.adapters`: :class:`PlannerPolicy` and the
   ``sqp`` / ``deterministic`` / ``sampling`` policy factories.
 """

@@ -50,7 +50,7 @@ class BenchProblem:
     Attributes
     ----------
     name : str
-        Unique id, e.g. ``step-N25-M10-ell-near-s3`` or ``cl-crowd-N25-M10-s0-q017/warm``.
+        Unique id, e.g. ``step-N25-M10-ell-near-d1-s2`` or ``cl-crowd-N25-M10-s0-q017/warm``.
     qp : QuadraticProgram
     warm : WarmStart or None
         Initial guess (``None``: cold start).

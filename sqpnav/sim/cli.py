@@ -154,10 +154,11 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
     )
     p.add_argument(
         "--human-model",
-        choices=HUMAN_MODELS,
+        # replay needs recorded trajectories, which only the Python API can pass
+        choices=tuple(m for m in HUMAN_MODELS if m != "replay"),
         default=None,
         help="override the scenario's crowd model (default: the scenario's; orca for all "
-        "but corridor, which uses cv_noise)",
+        "but corridor, which uses cv_noise; replayed trajectories: Python API only)",
     )
     p.add_argument(
         "--visible",

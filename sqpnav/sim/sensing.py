@@ -9,7 +9,6 @@
     Noisy position detections (true position + N(0, detection_std² I)) fed
     each step to ``sqpnav.tracking.Tracker``; the observation holds the
     confirmed tracks' estimates and the prediction is ``Tracker.predict``.
-    Available when ``sqpnav.tracking`` provides ``Tracker``.
 
 Static obstacle discs (walls) within ``static_range`` of the robot, nearest
 ``max_static`` first, are appended to every prediction as zero-velocity
