@@ -106,9 +106,13 @@ class SQPSettings:
     nonlinear rollout. The iteration stops when the predicted merit decrease
     is below ``tolerance·(1 + |φ|)`` or the step is below ``step_tolerance``.
 
-    ``line_search``: ``None`` (default) backtracks on every iteration except
-    in real-time iteration (``max_iterations=1``), which takes the full QP
-    step; ``True``/``False`` force it on or off.
+    ``line_search``: ``None`` (default) and ``True`` backtrack on every
+    iteration, real-time iteration (``max_iterations=1``) included; ``False``
+    takes the full QP step, as plain RTI schemes do. Full steps are cheaper
+    (≈0.1 ms per step at N = 25, M = 10) but unsafe with long horizons: at
+    N = 100 among 10 crossing people (6 seeds, 60 steps) they left plans with
+    violated first stages on 18 steps and one collision, backtracking none
+    (docs/planner.md).
 
     ``multistart``: when the plan violates a chance constraint, the planner
     also runs SQP from the stop / pass-left / pass-right nominals. In
@@ -178,7 +182,7 @@ class SQPSettings:
     armijo: float = 1e-4
     backtracking: tuple[float, ...] = (1.0, 0.5, 0.25, 0.125, 0.0625)
     multistart: bool = True
-    line_search: bool | None = None  # None: on, except in real-time iteration
+    line_search: bool | None = None  # None: on (also in real-time iteration)
     multistart_margin: float = 0.05  # [m] see below
     margin_tolerance: float = 1e-6  # [m] margins above −this count as satisfied
     constraint_backoff: float = 1e-3  # [m] QP chance rows tightened by this

@@ -15,9 +15,10 @@ A step is accepted when ``φ(α) ≤ φ(0) − η·α·pred`` (Armijo). The iter
 stops when ``pred ≤ tol·(1 + |φ|)``, when the accepted control step is
 below ``step_tolerance`` (max-norm), or after ``max_iterations``.
 
-Real-time iteration (``max_iterations=1``) takes the full step without line
-search by default (``SQPSettings.line_search=None``), as RTI schemes do: the
-next control step continues from the shifted plan.
+Real-time iteration (``max_iterations=1``) solves one QP and backtracks on
+its step like any other iteration (``SQPSettings.line_search=False`` takes
+the full step instead, as plain RTI schemes do); the next control step
+continues from the shifted plan.
 """
 
 from __future__ import annotations
@@ -255,7 +256,7 @@ def run_sqp(
 
     th_ref = heading_reference(x0, goal)
     U = nominal_controls.copy()
-    use_ls = settings.line_search if settings.line_search is not None else max_iterations > 1
+    use_ls = settings.line_search is not False
     margins: np.ndarray | None = None
     if use_ls:
         phi_arr, J_arr, margins, X = merit(

@@ -85,7 +85,7 @@ def test_run_plan_bench_rows_exponents_and_sampling_ratio() -> None:
         ({"repeats": 0}, "repeats", "0"),
         ({"preset": "tight"}, "preset", "'tight'"),
         ({"density": -0.5}, "density", "-0.5"),
-        ({"multistart_backoff": -1}, "multistart_backoff", "-1"),
+        ({"sqp": {"multistart_backoff": 8}}, "sqp must be an SQPSettings", "dict"),
     ],
 )
 def test_bad_arguments_name_the_field_and_value(kwargs: dict, field: str, value: str) -> None:

@@ -242,12 +242,13 @@ def test_nonlinear_margins_equal_halfspace_through_the_point(rng):
     assert got[0, 2, 1] == pytest.approx(-cons.safety_radii[1] - cons.z[2, 1] * s, abs=1e-12)
 
 
-def test_rti_takes_the_full_qp_step():
-    """max_iterations=1: the plan is the QP's controls, rolled out (no backtracking)."""
+def test_rti_without_line_search_takes_the_full_qp_step():
+    """line_search=False: the plan is the QP's controls, rolled out (no backtracking)."""
     from sqpnav.config import SQPSettings
     from sqpnav.solvers import make_backend
 
-    cfg = PlannerConfig(max_iterations=1, solver="clarabel", sqp=SQPSettings(multistart=False))
+    sqp = SQPSettings(multistart=False, line_search=False)
+    cfg = PlannerConfig(max_iterations=1, solver="clarabel", sqp=sqp)
     res = Planner(cfg).plan(np.zeros(3), np.array([6.0, 0.0]), seed_prediction())
     assert res.start == "rollout" and res.iterations == 1 and res.qp is not None
     z = make_backend("clarabel", "oneshot", "high").solve(res.qp).z
@@ -407,7 +408,8 @@ def _long_horizon_crowd(
     from sqpnav.config import SQPSettings
     from sqpnav.models import Unicycle
 
-    sqp = SQPSettings(multistart_backoff=backoff, multistart_backoff_lead=lead)
+    # full RTI steps: this crowd then has several fruitless multistarts in a row
+    sqp = SQPSettings(multistart_backoff=backoff, multistart_backoff_lead=lead, line_search=False)
     planner = Planner(PlannerConfig(horizon=60, max_iterations=1, max_obstacles=10, sqp=sqp))
     count = _counting(planner)
     people, x, out = crossing_crowd(10), np.zeros(3), []
@@ -483,3 +485,30 @@ def test_multistart_backoff_lead_is_validated(bad):
 
     with pytest.raises(ConfigError, match=r"sqp\.multistart_backoff_lead"):
         SQPSettings(multistart_backoff_lead=bad)
+
+
+def test_rti_backtracking_keeps_long_horizon_plans_off_people():
+    """At N = 100 full RTI steps drive into a crossing person; the default backtracks."""
+    from sqpnav.bench.plan import DT, GOAL, PERSON_RADIUS, _prediction, crossing_crowd
+    from sqpnav.config import SQPSettings
+    from sqpnav.models import Unicycle
+
+    def run(line_search: bool | None) -> tuple[int, float]:
+        cfg = PlannerConfig(
+            horizon=100, max_iterations=1, max_obstacles=5, sqp=SQPSettings(line_search=line_search)
+        )
+        planner, people, x = Planner(cfg), crossing_crowd(5), np.zeros(3)
+        first_stage_violated, clearance = 0, np.inf
+        for _ in range(14):
+            r = planner.plan(x, GOAL, _prediction(people, 100))
+            first_stage_violated += int(r.margins[0].min() < -cfg.sqp.margin_tolerance)
+            x = Unicycle().step(x, r.control, DT)
+            people[:, :2] += DT * people[:, 2:]
+            gap = np.hypot(*(people[:, :2] - x[:2]).T) - PERSON_RADIUS - cfg.robot_radius
+            clearance = min(clearance, float(gap.min()))
+        return first_stage_violated, clearance
+
+    full_violated, full_clearance = run(False)
+    assert full_violated > 0 and full_clearance < 0.0  # the failure this guards against
+    violated, clearance = run(None)
+    assert violated == 0 and clearance > 0.3

@@ -99,7 +99,7 @@ def time_closed_loop(
     prune: bool = True,
     seed: int = 0,
     record: bool = False,
-    multistart_backoff: int = 0,
+    sqp: SQPSettings | None = None,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -114,7 +114,7 @@ def time_closed_loop(
     a person's disc over the steps, the people moving exactly at their
     predicted mean velocity). With ``record=True`` also ``calls``: every
     ``(qp, warm_start, iterations)`` the backend was given, in order.
-    ``multistart_backoff`` sets :class:`~sqpnav.config.SQPSettings`'s field.
+    ``sqp``: the planner's :class:`~sqpnav.config.SQPSettings` (default: its defaults).
     """
     cfg = PlannerConfig(
         solver=solver or PlannerConfig().solver,
@@ -124,7 +124,7 @@ def time_closed_loop(
         tolerance=preset,
         max_obstacles=M or None,
         prune_unreachable=prune,
-        sqp=SQPSettings(multistart_backoff=multistart_backoff),
+        sqp=sqp if sqp is not None else SQPSettings(),
     )
     planner = Planner(cfg)
     solve = planner.backend.solve
@@ -268,7 +268,7 @@ def run_plan_bench(
     sampling: bool = False,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
-    multistart_backoff: int = 0,
+    sqp: SQPSettings | None = None,
 ) -> dict[str, Any]:
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
@@ -280,7 +280,8 @@ def run_plan_bench(
     Raises :class:`~sqpnav.errors.ConfigError` for bad arguments before any run.
     """
     _check_cases(solvers, horizons, obstacles, modes, steps, repeats, preset, density)
-    SQPSettings(multistart_backoff=multistart_backoff)  # validates it
+    if sqp is not None and not isinstance(sqp, SQPSettings):
+        raise ConfigError(f"sqp must be an SQPSettings, got {type(sqp).__name__}")
     rows: list[dict[str, Any]] = []
     for solver in solvers:
         for mode in modes:
@@ -291,7 +292,7 @@ def run_plan_bench(
                         runs.append(
                             time_closed_loop(
                                 int(N), int(M), steps, MODES[mode], preset, solver,
-                                density, prune, seed, multistart_backoff=multistart_backoff,
+                                density, prune, seed, sqp=sqp,
                             )
                         )  # fmt: skip
                         if progress is not None:
@@ -439,6 +440,13 @@ def register_plan(bench_subparsers: Any) -> Any:
         "(default 0: the planner's default, off)",
     )
     p.add_argument(
+        "--line-search",
+        choices=("on", "off"),
+        default="on",
+        help="SQPSettings.line_search: off takes full QP steps (plain RTI); default on, "
+        "the planner's default",
+    )
+    p.add_argument(
         "--json",
         dest="json_path",
         metavar="PATH",
@@ -508,7 +516,9 @@ def run_plan(args: Any) -> int:
         prune=not args.no_prune,
         sampling=args.sampling,
         seed=args.seed,
-        multistart_backoff=args.multistart_backoff,
+        sqp=SQPSettings(
+            multistart_backoff=args.multistart_backoff, line_search=args.line_search == "on"
+        ),
     )
     bar: Any = None
     if not args.no_progress and sys.stderr.isatty():
