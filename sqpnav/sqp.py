@@ -319,18 +319,31 @@ def run_sqp(
                 break
             continue
         pred = phi - (qp.objective(res.z))
-        # backtracking, all candidate step lengths evaluated in one batch
-        cand = U[None] + alphas[:, None, None] * dU[None]
-        phic, Jc, mc, Xc = merit(x0, cand, cons, reference, goal, previous_control, model, dt, w)
-        ok = phic <= phi - settings.armijo * alphas * max(pred, 0.0)
-        t_ls += time.perf_counter() - t3
-        if np.any(ok):
-            i = int(np.argmax(ok))
-            U, X = cand[i], Xc[i]
-            phi, J, margins = float(phic[i]), float(Jc[i]), mc[i]
-            step_max *= alphas[i]
+        decrease = settings.armijo * max(pred, 0.0)
+        # backtracking: the first step length alone (usually accepted), then the
+        # others in one batch; the first accepted one in the given order wins
+        U1 = U + alphas[0] * dU
+        phi1, J1, m1, X1 = merit(x0, U1, cons, reference, goal, previous_control, model, dt, w)
+        if float(phi1) <= phi - decrease * alphas[0]:
+            U, X, phi, J, margins = U1, X1, float(phi1), float(J1), m1
+            step_max *= alphas[0]
+        elif alphas.size > 1:
+            rest = alphas[1:]
+            cand = U[None] + rest[:, None, None] * dU[None]
+            phic, Jc, mc, Xc = merit(
+                x0, cand, cons, reference, goal, previous_control, model, dt, w
+            )
+            ok = phic <= phi - decrease * rest
+            if np.any(ok):
+                i = int(np.argmax(ok))
+                U, X = cand[i], Xc[i]
+                phi, J, margins = float(phic[i]), float(Jc[i]), mc[i]
+                step_max *= rest[i]
+            else:
+                step_max = 0.0
         else:
             step_max = 0.0
+        t_ls += time.perf_counter() - t3
         if pred <= settings.tolerance * (1.0 + abs(phi)) or step_max < settings.step_tolerance:
             converged = True
             break
