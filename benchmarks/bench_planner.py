@@ -9,7 +9,9 @@ All figures are medians over closed-loop steps of a seeded crossing crowd
 (``M`` people, the robot driving to a goal 7 m ahead). "solver" is the time
 the solver backend reports for the QP solves of the same planning step
 (value update + solve in the session), measured in the same run, so
-``plan / solver`` is the Python overhead factor.
+``plan / solver`` is the Python overhead factor. The RTI step is timed twice:
+with the planner's default backtracking line search and with full QP steps
+(``SQPSettings(line_search=False)``, plain RTI).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import json
 import numpy as np
 
 from sqpnav.bench.plan import BOX_DENSITY, fit_exponent, time_closed_loop, time_sampling
-from sqpnav.config import PlannerConfig
+from sqpnav.config import PlannerConfig, SQPSettings
 
 
 def closed_loop(
@@ -32,18 +34,28 @@ def closed_loop(
     solver: str = "piqp",
     density: float | None = None,
     prune: bool = True,
+    sqp: SQPSettings | None = None,
 ) -> dict:
     """:func:`sqpnav.bench.plan.time_closed_loop`, recording the QPs (``calls``)."""
     return time_closed_loop(
-        N, M, steps, max_iterations, preset, solver, density, prune, record=True
+        N, M, steps, max_iterations, preset, solver, density, prune, record=True, sqp=sqp
     )
 
 
 def median_run(
-    N: int, M: int, steps: int, max_iterations: int, preset: str, solver: str, repeats: int
+    N: int,
+    M: int,
+    steps: int,
+    max_iterations: int,
+    preset: str,
+    solver: str,
+    repeats: int,
+    sqp: SQPSettings | None = None,
 ) -> dict:
     """:func:`closed_loop` ``repeats`` times; the run with the median plan time (all kept)."""
-    runs = [closed_loop(N, M, steps, max_iterations, preset, solver) for _ in range(repeats)]
+    runs = [
+        closed_loop(N, M, steps, max_iterations, preset, solver, sqp=sqp) for _ in range(repeats)
+    ]
     runs.sort(key=lambda r: r["plan_ms"])
     out = runs[len(runs) // 2]
     out["plan_ms_runs"] = [r["plan_ms"] for r in runs]
@@ -120,6 +132,16 @@ def main() -> int:
     args = ap.parse_args()
 
     rti = median_run(25, 10, args.steps, 1, args.preset, args.solver, args.repeats)
+    full = median_run(
+        25,
+        10,
+        args.steps,
+        1,
+        args.preset,
+        args.solver,
+        args.repeats,
+        SQPSettings(line_search=False),
+    )
     sqp = median_run(25, 10, args.steps, 10, args.preset, args.solver, args.repeats)
     wc = warm_vs_cold(sqp["calls"], args.preset)
     samp_ms = time_sampling(25, 10, min(args.steps, 20))
@@ -137,6 +159,11 @@ def main() -> int:
         f"(runs: {', '.join(f'{v:.3f}' for v in rti['plan_ms_runs'])}), solver "
         f"{rti['solver_ms']:.3f} ms, plan/solver {rti['overhead_ratio']:.2f} "
         f"({rti['qps_per_step']:.0f} QP/step)"
+    )
+    print(
+        f"RTI step with full QP steps (line_search=False): plan {full['plan_ms']:.3f} ms median "
+        f"(runs: {', '.join(f'{v:.3f}' for v in full['plan_ms_runs'])}), solver "
+        f"{full['solver_ms']:.3f} ms, plan/solver {full['overhead_ratio']:.2f}"
     )
     print(
         f"converged SQP plan: {sqp['plan_ms']:.3f} ms median "
@@ -164,11 +191,13 @@ def main() -> int:
     )
     if args.json_path:
         rti.pop("calls")
+        full.pop("calls")
         sqp.pop("calls")
         doc = {
             "solver": args.solver,
             "preset": args.preset,
             "rti": rti,
+            "rti_full_steps": full,
             "sqp": sqp,
             "warm_vs_cold_iterations": wc,
             "sampling_ms": samp_ms,
