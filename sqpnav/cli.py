@@ -45,11 +45,13 @@ from sqpnav.errors import SqpnavError
 __all__ = [
     "CliParser",
     "ParagraphFormatter",
+    "ProgressBar",
     "build_parser",
     "input_file",
     "int_at_least",
     "int_list",
     "main",
+    "name_list",
     "nonnegative_float",
     "output_file",
     "positive_float",
@@ -125,6 +127,29 @@ def int_list(low: int) -> Callable[[str], list[int]]:
             ) from None
 
     parse.__name__ = "int_list"
+    return parse
+
+
+def name_list(known: Callable[[], Sequence[str]], what: str) -> Callable[[str], list[str]]:
+    """Option type: comma-separated names, each in ``known()`` (no empty items).
+
+    Errors: ``must be comma-separated <what>s, got '…'`` and ``unknown <what> '…';
+    available: …``.
+    """
+
+    def parse(text: str) -> list[str]:
+        names = [s.strip() for s in text.split(",")]
+        if any(not s for s in names):
+            raise argparse.ArgumentTypeError(f"must be comma-separated {what}s, got {text!r}")
+        avail = list(known())
+        bad = [s for s in names if s not in avail]
+        if bad:
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(map(repr, bad))}; available: {', '.join(avail)}"
+            )
+        return names
+
+    parse.__name__ = f"{what}_list"
     return parse
 
 
@@ -251,6 +276,60 @@ def write_json(doc: Any, path: str, indent: int = 2) -> None:
         sys.stdout.flush()
     else:
         Path(path).write_text(text, encoding="utf-8")
+
+
+class ProgressBar:
+    """A rich progress bar on stderr, or nothing when rich is missing or ``enabled`` is false.
+
+    Use as a context manager; :meth:`advance` moves it on (and may replace the
+    description). ``transient`` bars disappear when done.
+    """
+
+    def __init__(
+        self, total: int, enabled: bool, description: str = "", transient: bool = False
+    ) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+        if not enabled:
+            return
+        try:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+        except ImportError:
+            return
+        self._bar = Progress(
+            "[progress.description]{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=transient,
+        )
+        self._task = self._bar.add_task(description, total=total)
+
+    def __enter__(self) -> ProgressBar:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+    def advance(self, n: int = 1, description: str | None = None) -> None:
+        """Advance by ``n`` steps; ``description`` replaces the label when given."""
+        if self._bar is not None:
+            if description is None:
+                self._bar.advance(self._task, n)
+            else:
+                self._bar.update(self._task, advance=n, description=description)
 
 
 def fail(prog: str, message: str) -> int:

@@ -123,7 +123,7 @@ def test_command_line_json_to_stdout_is_pure_json(capsys) -> None:  # type: igno
         (["--horizon", "0"], "argument --horizon: must be comma-separated integers >= 1"),
         (
             ["--mode", "rti,fast"],
-            "argument --mode: must be a comma list of rti, sqp, got 'rti,fast'",
+            "argument --mode: unknown mode 'fast'; available: rti, sqp",
         ),
         (["--solver", "nosuch"], "argument --solver: unknown or not installed solver 'nosuch'"),
         (["--steps", "0"], "argument --steps: must be an integer >= 1, got '0'"),

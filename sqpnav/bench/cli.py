@@ -14,7 +14,6 @@ import shlex
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +22,10 @@ from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save
 from sqpnav.cli import (
     CliParser,
     ParagraphFormatter,
+    ProgressBar,
     fail,
     int_at_least,
+    name_list,
     output_file,
     positive_float,
 )
@@ -73,25 +74,6 @@ solver (one panel per preset).
 Exit code: 0 done, 2 bad option."""
 
 
-def _id_list(known: Callable[[], list[str]], what: str) -> Callable[[str], list[str]]:
-    """Option type: comma-separated names, each in ``known()``."""
-
-    def parse(text: str) -> list[str]:
-        names = [s.strip() for s in text.split(",")]
-        if any(not s for s in names):
-            raise argparse.ArgumentTypeError(f"must be comma-separated {what}s, got {text!r}")
-        avail = known()
-        bad = [s for s in names if s not in avail]
-        if bad:
-            raise argparse.ArgumentTypeError(
-                f"unknown {what} {', '.join(map(repr, bad))}; available: {', '.join(avail)}"
-            )
-        return names
-
-    parse.__name__ = f"{what}_list"
-    return parse
-
-
 def _name_filters(text: str) -> list[str]:
     names = [s.strip() for s in text.split(",")]
     if any(not s for s in names):
@@ -120,7 +102,7 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
         "--solver",
         action="extend",
         metavar="ID[,ID...]",
-        type=_id_list(bench_solvers, "solver"),
+        type=name_list(bench_solvers, "solver"),
         help="solver ids, comma-separated or repeated: a session backend (piqp, clarabel, "
         "osqp, proxqp), another qpsolvers solver (scs, highs, ...) or the one-shot path "
         "<name>-oneshot; default: every installed one",
@@ -129,7 +111,7 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
         "--preset",
         action="extend",
         metavar="NAME[,NAME...]",
-        type=_id_list(lambda: list(PRESETS), "preset"),
+        type=name_list(lambda: list(PRESETS), "preset"),
         help="tolerance presets, comma-separated or repeated: "
         + ", ".join(f"{k} ({v:g})" for k, v in PRESETS.items())
         + "; default: all, or 'default' with --quick",
@@ -298,11 +280,8 @@ def run_qp(args: argparse.Namespace) -> int:
     presets = list(dict.fromkeys(args.preset or (["default"] if args.quick else list(PRESETS))))
     total = len(solvers) * len(presets) * len(problems)
     t0 = time.perf_counter()
-    from rich.progress import Progress
-
     show = not args.no_progress and sys.stderr.isatty()
-    with Progress(console=Console(stderr=True), transient=True, disable=not show) as prog:
-        task = prog.add_task("solving", total=total)
+    with ProgressBar(total, show, "solving", transient=True) as bar:
         doc = run_benchmark(
             problems,
             solvers,
@@ -311,7 +290,7 @@ def run_qp(args: argparse.Namespace) -> int:
             rerun=args.rerun,
             time_limit=args.time_limit,
             cross_check=not args.no_cross_check,
-            progress=lambda msg: prog.update(task, advance=1, description=msg[:60]),
+            progress=lambda msg: bar.advance(description=msg[:60]),
         )
     from sqpnav.bench.report import (
         markdown_report,

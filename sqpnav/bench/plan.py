@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from sqpnav._validation import nonnegative_int, positive, positive_int
 from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig, SQPSettings
 from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
@@ -237,22 +238,18 @@ def _check_cases(
         if s not in known:
             raise ConfigError(f"solver must be one of {', '.join(known)}, got {s!r}")
     for n in horizons:
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise ConfigError(f"horizon must be an integer >= 1, got {n!r}")
+        positive_int("horizon", n)
     for m in obstacles:
-        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 0:
-            raise ConfigError(f"obstacles must be an integer >= 0, got {m!r}")
+        nonnegative_int("obstacles", m)
     for mode in modes:
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise ConfigError(f"steps must be an integer >= 1, got {steps!r}")
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise ConfigError(f"repeats must be an integer >= 1, got {repeats!r}")
+    positive_int("steps", steps)
+    positive_int("repeats", repeats)
     if preset not in TOLERANCE_PRESETS:
         raise ConfigError(f"preset must be one of {', '.join(TOLERANCE_PRESETS)}, got {preset!r}")
-    if density is not None and not (np.isfinite(density) and density > 0):
-        raise ConfigError(f"density must be a positive number [1/m²], got {density!r}")
+    if density is not None:
+        positive("density", density)
 
 
 def run_plan_bench(
@@ -328,23 +325,13 @@ def run_plan_bench(
 
 
 # ------------------------------------------------------------------ command line
-def _mode_list(text: str) -> list[str]:
-    import argparse
-
-    modes = [m.strip() for m in text.split(",")]
-    if not modes or any(m not in MODES for m in modes):
-        raise argparse.ArgumentTypeError(
-            f"must be a comma list of {', '.join(MODES)}, got {text!r}"
-        )
-    return modes
-
-
 def register_plan(bench_subparsers: Any) -> Any:
     """Add the ``plan`` subcommand to an argparse subparsers object (sets ``func``)."""
     from sqpnav.cli import (
         ParagraphFormatter,
         int_at_least,
         int_list,
+        name_list,
         output_file,
         positive_float,
         solver_name,
@@ -384,7 +371,7 @@ def register_plan(bench_subparsers: Any) -> Any:
     )
     p.add_argument(
         "--mode",
-        type=_mode_list,
+        type=name_list(lambda: list(MODES), "mode"),
         default=["rti", "sqp"],
         help="comma list of rti (real-time iteration: max_iterations = 1) and sqp (iterate "
         "to convergence: max_iterations = 10); default: rti,sqp",
@@ -499,7 +486,7 @@ def run_plan(args: Any) -> int:
     import shlex
     import sys
 
-    from sqpnav.cli import write_json
+    from sqpnav.cli import ProgressBar, write_json
 
     solvers = args.solver or [PlannerConfig().solver]
     total = len(solvers) * len(args.mode) * len(args.horizon) * len(args.obstacles)
@@ -520,23 +507,9 @@ def run_plan(args: Any) -> int:
             multistart_backoff=args.multistart_backoff, line_search=args.line_search == "on"
         ),
     )
-    bar: Any = None
-    if not args.no_progress and sys.stderr.isatty():
-        try:
-            from rich.console import Console
-            from rich.progress import Progress
-        except ImportError:
-            bar = None
-        else:
-            bar = Progress(console=Console(stderr=True), transient=True)
-    if bar is not None:
-        with bar:
-            task = bar.add_task("timing", total=total)
-            doc = run_plan_bench(
-                **kwargs, progress=lambda msg: bar.update(task, advance=1, description=msg)
-            )
-    else:
-        doc = run_plan_bench(**kwargs)
+    show = not args.no_progress and sys.stderr.isatty()
+    with ProgressBar(total, show, "timing", transient=True) as bar:
+        doc = run_plan_bench(**kwargs, progress=lambda msg: bar.advance(description=msg))
     out = sys.stderr if args.json_path == "-" else sys.stdout
     print("\n".join(_table(doc)), file=out)
     if args.json_path:

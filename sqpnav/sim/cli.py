@@ -23,6 +23,7 @@ from typing import IO, Any
 
 from sqpnav.cli import (
     ParagraphFormatter,
+    ProgressBar,
     fail,
     input_file,
     int_at_least,
@@ -377,49 +378,6 @@ def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> 
     Console(file=stream, width=width).print(table)
 
 
-class _Progress:
-    """A rich progress bar on stderr, or nothing when rich is missing or disabled."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self._bar: Any = None
-        self._task: Any = None
-        if not enabled:
-            return
-        try:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-        except ImportError:
-            return
-        self._bar = Progress(
-            "[progress.description]{task.description}",
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-        )
-        self._task = self._bar.add_task("episodes", total=total)
-
-    def __enter__(self) -> _Progress:
-        if self._bar is not None:
-            self._bar.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-
-    def advance(self, n: int) -> None:
-        if self._bar is not None:
-            self._bar.advance(self._task, n)
-
-
 def crowd_command(args: argparse.Namespace) -> int:
     """Handler of ``sqpnav bench crowd``: run, print the table, write the reports."""
     from sqpnav.sim.runner import dask_executor, make_tasks, public_rows, run_sweep, summarize
@@ -445,7 +403,7 @@ def crowd_command(args: argparse.Namespace) -> int:
                     ) from None
             workers = None if executor is not None else (args.workers or os.cpu_count() or 1)
             bar = stack.enter_context(
-                _Progress(len(tasks), not args.no_progress and sys.stderr.isatty())
+                ProgressBar(len(tasks), not args.no_progress and sys.stderr.isatty(), "episodes")
             )
             rows = run_sweep(tasks, executor=executor, workers=workers, progress=bar.advance)
     except SqpnavError as exc:
