@@ -69,8 +69,8 @@ class SparsePattern:
         return out
 
     def csc(self, values: np.ndarray) -> sp.csc_matrix:
-        """A CSC matrix with this pattern and triplet-ordered ``values``."""
-        return sp.csc_matrix((self.data(values), self.indices, self.indptr), shape=self.shape)
+        """A CSC matrix with this pattern and triplet-ordered ``values`` (see :meth:`with_data`)."""
+        return self.with_data(self.data(values))
 
     def upper_triangular(self) -> np.ndarray:
         """Mask (nnz,) over CSC data of entries with ``row <= col``."""
