@@ -1,7 +1,7 @@
 """Crowd navigation benchmark (CrowdNav-compatible protocol).
 
 Same options as ``sqpnav bench crowd`` (this script builds that sub-command
-from :func:`sqpnav.sim.cli.register_crowd`, so it works without the console
+from :func:`sqpnav.cli.sim.register_crowd`, so it works without the console
 script), plus ``--check-crowdnav``: after the run, compare the ``orca`` rows
 with CrowdNav's published ORCA baseline on circle crossing with 5 invisible
 humans (success 0.43, collision 0.57, navigation time 10.86 s; tolerance
@@ -28,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sqpnav.sim.cli import register_crowd
+from sqpnav.cli.sim import register_crowd
 
 CROWDNAV_ORCA = {"success": 0.43, "collision": 0.57, "nav_time": 10.86}
 RATE_TOL, TIME_TOL = 0.05, 0.5

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from sqpnav.bench import cli
 from sqpnav.bench.metrics import residuals, shifted_geometric_mean
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import load_results, run_benchmark, summarize
+from sqpnav.cli import bench_qp as cli
 from sqpnav.errors import ConfigError
 from sqpnav.qp import QPLayout, QuadraticProgram
 from sqpnav.solvers.status import QPResult, SolveStatus

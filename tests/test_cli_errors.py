@@ -298,7 +298,7 @@ def test_bench_guarantee_json_to_stdout_report_to_stderr(capsys):
 
 
 def test_bench_qp_module_entry_point_returns_2(capsys):
-    from sqpnav.bench import cli
+    from sqpnav.cli import bench_qp as cli
 
     assert cli.main(["qp", "--limit", "0"]) == 2
     assert "argument --limit" in capsys.readouterr().err

@@ -9,7 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from sqpnav.sim.cli import register_crowd, register_render
+from sqpnav.cli.sim import register_crowd, register_render
 from sqpnav.sim.runner import TIMING_FIELDS, make_tasks, public_rows, run_sweep, summarize
 from sqpnav.sim.scenarios import get_scenario
 from sqpnav.sim.world import run_episode

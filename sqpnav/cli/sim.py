@@ -1,11 +1,11 @@
 """Command-line pieces for ``sqpnav bench crowd``, ``sqpnav bench guarantee`` and ``sqpnav render``.
 
-``sqpnav/cli.py`` calls :func:`register_crowd` and :func:`register_guarantee`
+``sqpnav.cli.main`` calls :func:`register_crowd` and :func:`register_guarantee`
 on the ``bench`` sub-command's subparsers and :func:`register_render` on the
 top-level subparsers; each sets ``func`` to a handler that takes the parsed
 arguments and returns an exit code (0 ok, 1 a failed check, 2 bad arguments or
 configuration). Option values are checked while parsing (see the option types
-of :mod:`sqpnav.cli`); combinations that only the scenario can judge (e.g.
+of :mod:`sqpnav.cli.options`); combinations that only the scenario can judge (e.g.
 ``--scenario corridor --humans 5``) are checked before the first episode runs.
 """
 
@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import IO, Any
 
-from sqpnav.cli import (
+from sqpnav.cli.options import (
     ParagraphFormatter,
     ProgressBar,
     fail,

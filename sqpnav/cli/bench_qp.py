@@ -1,4 +1,4 @@
-"""Command line of ``sqpnav bench qp`` (also ``python -m sqpnav.bench.cli qp ...``).
+"""Command line of ``sqpnav bench qp`` (also ``python -m sqpnav.cli.bench_qp qp ...``).
 
 Every option value is checked while parsing (solver ids, presets, counts,
 time limit, output paths), so a bad value stops the command with a one-line
@@ -19,7 +19,7 @@ from typing import Any
 
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save_results
-from sqpnav.cli import (
+from sqpnav.cli.options import (
     CliParser,
     ParagraphFormatter,
     ProgressBar,
@@ -325,7 +325,7 @@ def run_qp(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sqpnav.bench.cli qp ...``; returns the exit status."""
+    """``python -m sqpnav.cli.bench_qp qp ...``; returns the exit status."""
     parser = CliParser(prog="sqpnav bench")
     sub = parser.add_subparsers(dest="bench", required=True)
     register_qp(sub)

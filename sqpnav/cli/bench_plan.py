@@ -1,0 +1,214 @@
+"""Command line of ``sqpnav bench plan`` (closed-loop planner timing, :mod:`sqpnav.bench.plan`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sqpnav.bench.plan import MODES, run_plan_bench
+from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig, SQPSettings
+
+__all__ = ["register_plan", "run_plan"]
+
+
+def register_plan(bench_subparsers: Any) -> Any:
+    """Add the ``plan`` subcommand to an argparse subparsers object (sets ``func``)."""
+    from sqpnav.cli.options import (
+        ParagraphFormatter,
+        int_at_least,
+        int_list,
+        name_list,
+        output_file,
+        positive_float,
+        solver_name,
+    )
+
+    p = bench_subparsers.add_parser(
+        "plan",
+        help="time Planner.plan in closed loop per solver, horizon and crowd size",
+        formatter_class=ParagraphFormatter,
+        description="Time the planner in closed loop. Each case runs --steps control steps "
+        "(dt = 0.1 s) of a robot driving from the origin to (7, 0) m through a seeded crowd "
+        "crossing its way, and reports per step the wall time of Planner.plan (constant-"
+        "velocity prediction to returned control) and the QP solver's own time for the same "
+        "step (value update + solve), medians over the steps; plan/solver is the Python "
+        "overhead factor. Cases: every --solver x --mode x --horizon x --obstacles. With "
+        "several N·M values the fitted exponent of time vs N·M is printed.\n"
+        "\n"
+        "stdout: one table row per case (solver, mode, N, M, plan ms median and p95, solver "
+        "ms, plan/solver, QPs per step, solver iterations per QP, distance to the goal "
+        "after the last step [m], smallest robot-person clearance [m], plan statuses).\n"
+        "\n"
+        "--json: {command, environment: {python, machine, cpus, numpy}, rows: one per case "
+        "with solver, mode, N, M, max_iterations, steps, plan_ms, plan_p95_ms, plan_max_ms, "
+        "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
+        "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_ms_runs (and "
+        "sampling_ratio with "
+        "--sampling); exponents: per (solver, mode) plan and solver_time (null for one N·M); "
+        "sampling: per (N, M) the sampling planner's plan_ms}.\n"
+        "\n"
+        "Exit code: 0 done, 2 bad option.",
+    )
+    p.add_argument(
+        "--solver",
+        action="append",
+        type=solver_name,
+        help="planner solver (repeatable; default: the planner's default, piqp)",
+    )
+    p.add_argument(
+        "--mode",
+        type=name_list(lambda: list(MODES), "mode"),
+        default=["rti", "sqp"],
+        help="comma list of rti (real-time iteration: max_iterations = 1) and sqp (iterate "
+        "to convergence: max_iterations = 10); default: rti,sqp",
+    )
+    p.add_argument(
+        "--horizon",
+        type=int_list(1),
+        default=[25],
+        help="comma list of horizons N [steps of 0.1 s]; default: 25",
+    )
+    p.add_argument(
+        "--obstacles",
+        type=int_list(0),
+        default=[10],
+        help="comma list of crowd sizes M [people]; default: 10",
+    )
+    p.add_argument(
+        "--steps", type=int_at_least(1), default=40, help="closed-loop steps per case (default 40)"
+    )
+    p.add_argument(
+        "--repeats",
+        type=int_at_least(1),
+        default=1,
+        help="runs per case; the run with the median plan time is reported (default 1)",
+    )
+    p.add_argument(
+        "--preset",
+        choices=TOLERANCE_PRESETS,
+        default="default",
+        help="solver tolerance preset (default: default)",
+    )
+    p.add_argument(
+        "--density",
+        type=positive_float,
+        help="people per m² in a crowd box that grows with M (default: a fixed "
+        "4.5 m x 5 m box, denser with M)",
+    )
+    p.add_argument(
+        "--no-prune", action="store_true", help="keep every person in the QP (no reach pruning)"
+    )
+    p.add_argument(
+        "--sampling",
+        action="store_true",
+        help="also time the seed's sampling planner on the same crowd and print the ratio",
+    )
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="crowd seed (default 0)")
+    p.add_argument(
+        "--multistart-backoff",
+        type=int_at_least(0),
+        default=0,
+        metavar="K",
+        help="SQPSettings.multistart_backoff: skip fruitless multistarts for up to K steps "
+        "(default 0: the planner's default, off)",
+    )
+    p.add_argument(
+        "--line-search",
+        choices=("on", "off"),
+        default="on",
+        help="SQPSettings.line_search: off takes full QP steps (plain RTI); default on, "
+        "the planner's default",
+    )
+    p.add_argument(
+        "--json",
+        dest="json_path",
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="write rows and exponents as JSON ('-' = stdout; the table then goes to stderr)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_plan)
+    return p
+
+
+def _table(doc: dict[str, Any]) -> list[str]:
+    head = (
+        f"{'solver':>9} {'mode':>4} {'N':>4} {'M':>3} {'plan ms':>8} {'p95':>7} "
+        f"{'solver ms':>9} {'plan/solver':>11} {'QPs/step':>8} {'iter/QP':>7} "
+        f"{'goal m':>6} {'clear m':>7}  statuses"
+    )
+    lines = [head, "-" * len(head)]
+    for r in doc["rows"]:
+        st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+        lines.append(
+            f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} {r['plan_ms']:8.3f} "
+            f"{r['plan_p95_ms']:7.2f} {r['solver_ms']:9.3f} {r['overhead_ratio']:11.2f} "
+            f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f} "
+            f"{r['goal_distance']:6.2f} {r['min_clearance']:7.2f}  {st}"
+        )
+    for e in doc["exponents"]:
+        if np.isfinite(e["plan"]):
+            lines.append(
+                f"{e['solver']} {e['mode']}: fitted exponent of plan time vs N·M "
+                f"{e['plan']:.2f} (solver time {e['solver_time']:.2f})"
+            )
+    for s in doc["sampling"]:
+        ratios = ", ".join(
+            f"{r['solver']} {r['mode']} {r['sampling_ratio']:.2f}×"
+            for r in doc["rows"]
+            if r["N"] == s["N"] and r["M"] == s["M"]
+        )
+        lines.append(
+            f"sampling planner N={s['N']} M={s['M']}: {s['plan_ms']:.3f} ms "
+            f"(sampling / planner: {ratios})"
+        )
+    return lines
+
+
+def run_plan(args: Any) -> int:
+    """Handler of ``sqpnav bench plan``; returns the exit status."""
+    import os
+    import platform
+    import shlex
+    import sys
+
+    from sqpnav.cli.options import ProgressBar, write_json
+
+    solvers = args.solver or [PlannerConfig().solver]
+    total = len(solvers) * len(args.mode) * len(args.horizon) * len(args.obstacles)
+    total = total * args.repeats + (len(args.horizon) * len(args.obstacles) if args.sampling else 0)
+    kwargs: dict[str, Any] = dict(
+        solvers=solvers,
+        horizons=args.horizon,
+        obstacles=args.obstacles,
+        modes=args.mode,
+        steps=args.steps,
+        repeats=args.repeats,
+        preset=args.preset,
+        density=args.density,
+        prune=not args.no_prune,
+        sampling=args.sampling,
+        seed=args.seed,
+        sqp=SQPSettings(
+            multistart_backoff=args.multistart_backoff, line_search=args.line_search == "on"
+        ),
+    )
+    show = not args.no_progress and sys.stderr.isatty()
+    with ProgressBar(total, show, "timing", transient=True) as bar:
+        doc = run_plan_bench(**kwargs, progress=lambda msg: bar.advance(description=msg))
+    out = sys.stderr if args.json_path == "-" else sys.stdout
+    print("\n".join(_table(doc)), file=out)
+    if args.json_path:
+        doc = {
+            "command": "sqpnav " + " ".join(shlex.quote(a) for a in getattr(args, "argv", [])),
+            "environment": {
+                "python": platform.python_version(),
+                "machine": platform.machine(),
+                "cpus": os.cpu_count(),
+                "numpy": np.__version__,
+            },
+            **doc,
+        }
+        write_json(doc, args.json_path, indent=1)
+    return 0

@@ -1,0 +1,154 @@
+"""``sqpnav demo``: the seed scenario in closed loop (see :mod:`sqpnav.demo`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, TextIO
+
+from sqpnav.cli.options import (
+    ParagraphFormatter,
+    fail,
+    int_at_least,
+    nonnegative_float,
+    output_file,
+    risk_level,
+    solver_name,
+    write_json,
+)
+
+__all__ = ["add_demo"]
+
+# ---------------------------------------------------------------- demo
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from sqpnav.config import PlannerConfig
+    from sqpnav.demo import plot_demo, run_demo
+
+    cfg = PlannerConfig(
+        solver=args.solver,
+        solver_mode=args.solver_mode,
+        delta=args.delta,
+        horizon=args.horizon,
+        max_iterations=args.max_iterations,
+    )
+    out: TextIO | None = None if args.quiet or args.json == "-" else sys.stdout
+    if out is not None:
+        out.write(
+            f"sqpnav demo: seed corridor, 2 crossing pedestrians, solver={cfg.solver}, "
+            f"N={cfg.horizon}, dt={cfg.dt}, delta={cfg.delta}\n"
+        )
+    result = run_demo(cfg, max_steps=args.max_steps, q_pos=args.q_pos, q_vel=args.q_vel, out=out)
+    summary = result.summary()
+    if out is not None:
+        out.write("\nsummary\n")
+        for key, val in summary.items():
+            out.write(f"  {key:>16}: {val}\n")
+    try:
+        if args.plot:
+            plot_demo(result, args.plot)
+            if out is not None:
+                out.write(f"  plot written to {args.plot}\n")
+        if args.json:
+            write_json(summary, args.json)
+    except (OSError, ImportError) as exc:
+        return fail("sqpnav demo", f"cannot write the output: {exc}")
+    return 0 if result.reached and result.collisions == 0 else 1
+
+
+def add_demo(sub: Any) -> None:
+    """Add the ``demo`` subcommand to the top-level subparsers (sets ``func``)."""
+    demo = sub.add_parser(
+        "demo",
+        help="run the seed's corridor scenario in closed loop",
+        formatter_class=ParagraphFormatter,
+        description=(
+            "Robot (unicycle, radius 0.25 m) at the origin facing +x, goal (6, 0); two\n"
+            "pedestrians (radius 0.35 m) cross its path at 0.6 and 0.7 m/s (the seed's demo).\n"
+            "Each 0.1 s step the planner gets their true positions and velocities with the\n"
+            "seed's track covariance, predicts them with a constant-velocity model, plans\n"
+            "one chance-constrained trajectory and applies its first control. The run ends\n"
+            "within 0.1 m of the goal or after --max-steps steps.\n"
+            "\n"
+            "stdout: one line per step (t [s], v [m/s], w [rad/s], clearance to the nearest\n"
+            "pedestrian [m], smallest chance-constraint margin [m], planning time [ms],\n"
+            "planner status), then a summary.\n\n"
+            "--json: {reached (bool), steps, time_s [s], collisions (steps with negative\n"
+            "clearance), min_clearance_m [m], median_plan_ms, max_plan_ms [ms], statuses\n"
+            "('status: count, ...')}.\n\n"
+            "--plot: PNG of the robot's and pedestrians' paths, the plan every 1 s and the\n"
+            "first prediction's 2-sigma ellipses.\n"
+            "\n"
+            "Exit code: 0 goal reached without collision, 1 not reached or a collision,\n"
+            "2 bad option."
+        ),
+    )
+    demo.add_argument(
+        "--solver",
+        default="piqp",
+        type=solver_name,
+        help="QP solver: piqp, clarabel, osqp, proxqp or another installed sparse "
+        "qpsolvers solver (default: %(default)s)",
+    )
+    demo.add_argument(
+        "--solver-mode",
+        default="auto",
+        choices=("auto", "session", "oneshot"),
+        help="session: a persistent, warm-started solver workspace; oneshot: a fresh "
+        "qpsolvers call per QP; auto: a session where the solver has one "
+        "(default: %(default)s)",
+    )
+    demo.add_argument(
+        "--delta",
+        type=risk_level,
+        default=0.01,
+        help="collision probability allowed per constraint (stage and pedestrian), "
+        "in (0, 0.5] (default: %(default)s)",
+    )
+    demo.add_argument(
+        "--horizon",
+        type=int_at_least(1),
+        default=25,
+        help="planning horizon N in steps of 0.1 s (default: %(default)s = 2.5 s)",
+    )
+    demo.add_argument(
+        "--max-iterations",
+        type=int_at_least(1),
+        default=10,
+        help="SQP iterations per step, 1 = real-time iteration (default: %(default)s)",
+    )
+    demo.add_argument(
+        "--max-steps",
+        type=int_at_least(1),
+        default=200,
+        help="closed-loop steps of 0.1 s at most (default: %(default)s = 20 s)",
+    )
+    demo.add_argument(
+        "--q-pos",
+        type=nonnegative_float,
+        default=0.05,
+        help="position process noise of the prediction [m per step] (default: %(default)s)",
+    )
+    demo.add_argument(
+        "--q-vel",
+        type=nonnegative_float,
+        default=0.05,
+        help="velocity process noise of the prediction [m/s per step] (default: "
+        "%(default)s; the seed's 0.2 makes far stages infeasible: the planner then "
+        "reports constraints_violated)",
+    )
+    demo.add_argument(
+        "--plot",
+        metavar="PATH",
+        type=output_file(needs="matplotlib"),
+        help="write a PNG of the run (needs matplotlib)",
+    )
+    demo.add_argument(
+        "--json",
+        metavar="PATH",
+        type=output_file(stdout_ok=True),
+        help="write the summary as JSON; '-' = stdout (implies --quiet)",
+    )
+    demo.add_argument("--quiet", action="store_true", help="no per-step lines and no summary")
+    demo.set_defaults(func=_demo)
