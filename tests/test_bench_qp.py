@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from sqpnav.bench.metrics import residuals, shifted_geometric_mean
+from sqpnav.bench.metrics import shifted_geometric_mean
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import load_results, run_benchmark, summarize
 from sqpnav.cli import bench_qp as cli
@@ -52,7 +52,7 @@ def test_residuals_on_a_known_qp():
     exact = QPResult(
         z, SolveStatus.SOLVED, "x", y_eq=np.array([0.0]), y_ineq=np.array([0.3]), y_box=np.zeros(2)
     )
-    r = residuals(qp, exact)
+    r = exact.residuals(qp)
     assert r.primal == pytest.approx(0.0, abs=1e-15)
     assert r.dual == pytest.approx(0.0, abs=1e-15)
     assert r.gap == pytest.approx(0.0, abs=1e-15)
@@ -64,7 +64,7 @@ def test_residuals_on_a_known_qp():
         y_ineq=np.array([0.3]),
         y_box=np.zeros(2),
     )
-    r2 = residuals(qp, off)
+    r2 = off.residuals(qp)
     assert r2.primal == pytest.approx(0.1)  # |z0 + z1 − 1| = 0.1 (and C z − 0.4 = 0.1)
     assert r2.dual == pytest.approx(0.1)  # stationarity off by 0.1 in z0
     # a multiplier on the infinite side (upper bound of z0) counts as dual infeasibility
@@ -76,8 +76,8 @@ def test_residuals_on_a_known_qp():
         y_ineq=np.array([0.3]),
         y_box=np.array([0.5, 0.0]),
     )
-    assert residuals(qp, bad).dual >= 0.5
-    assert math.isinf(residuals(qp, QPResult(None, SolveStatus.UNKNOWN, "x")).primal)
+    assert bad.residuals(qp).dual >= 0.5
+    assert math.isinf(QPResult(None, SolveStatus.UNKNOWN, "x").residuals(qp).primal)
 
 
 def test_problem_set_is_deterministic_and_exports(tmp_path):

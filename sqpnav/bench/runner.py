@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import qpsolvers
 
-from sqpnav.bench.metrics import percentile, residuals, shifted_geometric_mean
+from sqpnav.bench.metrics import percentile, shifted_geometric_mean
 from sqpnav.bench.problems import BenchProblem
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import SolverBackend
@@ -115,7 +115,7 @@ def _row(
     time_limit: float | None,
 ) -> dict[str, Any]:
     eps = PRESETS[preset]
-    r = residuals(problem.qp, res)
+    r = res.residuals(problem.qp)
     found = res.status is SolveStatus.SOLVED and res.z is not None
     runtime = res.setup_ms + res.solve_ms
     within_time = time_limit is None or runtime <= 1e3 * time_limit

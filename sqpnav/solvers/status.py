@@ -4,8 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from sqpnav.solvers.verification import Residuals, check_solution, solution_residuals
+
+if TYPE_CHECKING:
+    from sqpnav.qp.problem import QuadraticProgram
 
 __all__ = ["QPResult", "SolveStatus"]
 
@@ -21,6 +27,10 @@ class SolveStatus(Enum):
     TIME_LIMIT = "time_limit"
     NUMERICAL_ERROR = "numerical_error"
     UNKNOWN = "unknown"
+    #: the backend returned a solution that failed sqpnav's verification
+    #: (:meth:`QPResult.verify`): wrong type, size or dtype, non-finite, or primal
+    #: residuals beyond the tolerance, whatever status the backend reported
+    REJECTED = "rejected"
 
     @property
     def ok(self) -> bool:
@@ -46,6 +56,12 @@ class QPResult:
         sign convention ``∇f + Aᵀy_eq + Cᵀy_ineq + y_box = 0`` when available.
     raw_status : str
         The backend's own status text.
+    extras : dict
+        Backend-specific details.
+
+    The residual methods mirror qpsolvers' ``Solution`` (``primal_residual``,
+    ``dual_residual``, ``duality_gap``, ``is_optimal``); their definitions are
+    in :mod:`sqpnav.solvers.verification`.
     """
 
     z: np.ndarray | None
@@ -78,3 +94,40 @@ class QPResult:
     def usable(self) -> bool:
         """True when ``z`` is finite and the status is solved (possibly inaccurate)."""
         return self.status.ok and self.z is not None and bool(np.all(np.isfinite(self.z)))
+
+    def residuals(self, qp: QuadraticProgram) -> Residuals:
+        """Primal and dual residuals, duality gap and their scales on ``qp`` (max-norm)."""
+        return solution_residuals(qp, self.z, self.y_eq, self.y_ineq, self.y_box)
+
+    def primal_residual(self, qp: QuadraticProgram) -> float:
+        """``max(|Az − b|, (l − Cz)⁺, (Cz − u)⁺, (lb − z)⁺, (z − ub)⁺)`` (``inf`` without ``z``)."""
+        return self.residuals(qp).primal
+
+    def dual_residual(self, qp: QuadraticProgram) -> float:
+        """``‖Pz + q + Aᵀy_eq + Cᵀy_ineq + y_box‖∞`` (``inf`` without multipliers)."""
+        return self.residuals(qp).dual
+
+    def duality_gap(self, qp: QuadraticProgram) -> float:
+        """``|zᵀPz + qᵀz + bᵀy_eq + Σ (u·y⁺ − l·y⁻)|`` (``inf`` without multipliers)."""
+        return self.residuals(qp).gap
+
+    def is_optimal(self, qp: QuadraticProgram, eps: float) -> bool:
+        """Whether the status is ``SOLVED`` and all three residuals are within ``eps``.
+
+        Relative to the size of their terms (:meth:`Residuals.within`), where
+        qpsolvers' ``is_optimal`` uses an absolute ``eps``; ``SOLVED_INACCURATE``
+        does not count (as qpsolvers' ``found``).
+        """
+        return self.status is SolveStatus.SOLVED and self.residuals(qp).within(eps)
+
+    def verify(self, qp: QuadraticProgram, tolerance: float) -> str:
+        """Why this solution must not be used (``""`` when it may); see :func:`check_solution`.
+
+        Fails for a status that is not a :class:`SolveStatus` or not
+        :attr:`SolveStatus.ok`, and for a ``z`` that fails :func:`check_solution`.
+        """
+        if not isinstance(self.status, SolveStatus):
+            return f"a status of type {type(self.status).__name__}, not a SolveStatus"
+        if not self.status.ok:
+            return f"status {self.status.value}"
+        return check_solution(qp, self.z, tolerance)
