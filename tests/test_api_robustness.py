@@ -1177,7 +1177,7 @@ def test_copies_of_predictions_stay_frozen(how):
 
 def test_the_solution_check_is_entrywise_and_silent():
     """A huge finite solution passes as it is; NaN/inf entries fail, without warnings."""
-    from sqpnav.planner import _GuardedBackend
+    from sqpnav.planner.solve import GuardedBackend as _GuardedBackend
 
     class _QP:
         n = 4

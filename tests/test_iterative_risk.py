@@ -176,8 +176,8 @@ def test_ira_keeps_planner_memory_of_the_kept_plan():
     pred = _two_pedestrians()
     planner = Planner(_uniform_config())
     out = IterativeRiskAllocator(planner, DELTA_TOTAL, max_iterations=3).plan(START, GOAL, pred)
-    np.testing.assert_array_equal(planner._prev_controls, out.result.controls)
-    np.testing.assert_array_equal(planner._prev_u, out.result.control)
+    np.testing.assert_array_equal(planner.memory().previous_controls, out.result.controls)
+    np.testing.assert_array_equal(planner.memory().previous_control, out.result.control)
 
 
 def test_ira_input_errors():

@@ -271,7 +271,8 @@ def sampling_policy(
 
 def _import_planner() -> tuple[Any, Any]:
     try:
-        from sqpnav.planner import Planner, PlannerConfig
+        from sqpnav.config import PlannerConfig
+        from sqpnav.planner import Planner
     except ImportError as exc:
         raise PlannerUnavailable(
             "the SQP planner (sqpnav.planner.Planner) is not available in this installation"

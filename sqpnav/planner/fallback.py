@@ -1,0 +1,100 @@
+"""What the planner returns when no QP gave a usable plan.
+
+:func:`fallback_plan`: the previous plan shifted by one step when it still
+satisfies every chance constraint (``FALLBACK_SHIFTED``), else braking within
+the acceleration limits (``FALLBACK_BRAKE``). Both are rollouts of finite,
+bounded controls: a solver failure never reaches the robot as NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sqpnav.config import PlannerConfig
+from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner.limits import ControlLimits
+from sqpnav.planner.result import PlanResult, PlanStatus
+from sqpnav.sqp import ConstraintData, SQPOutcome, nonlinear_margins, plan_cost
+
+__all__ = ["fallback_plan"]
+
+
+def fallback_plan(
+    x0: np.ndarray,
+    obstacles: ConstraintData,
+    deltas: np.ndarray,
+    outcome: SQPOutcome,
+    previous_control: np.ndarray,
+    previous_controls: np.ndarray | None,
+    model: Unicycle,
+    config: PlannerConfig,
+    limits: ControlLimits,
+    solver: str,
+) -> PlanResult:
+    """The shifted previous plan if it still satisfies the constraints, else braking.
+
+    Parameters
+    ----------
+    x0 : (3,)
+        Current state.
+    obstacles : ConstraintData
+        Every obstacle of the request (``M``).
+    deltas : (N, M)
+        Risk levels used.
+    outcome : SQPOutcome
+        The failed run (its iterations, timings, QP and QP status are reported).
+    previous_control : (2,)
+        ``u_{−1}`` [m/s, rad/s].
+    previous_controls : (N, 2) or None
+        The last returned plan's controls.
+    model : Unicycle
+    config : PlannerConfig
+    limits : ControlLimits
+    solver : str
+        Backend name.
+    """
+    N, M = config.horizon, obstacles.num_obstacles
+    status = PlanStatus.FALLBACK_BRAKE
+    controls = None
+    if previous_controls is not None:
+        shifted = np.concatenate([previous_controls[1:], previous_controls[-1:]])
+        if np.all(np.isfinite(shifted)):
+            states = model.rollout(x0, shifted, config.dt)
+            marg = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
+            if marg.min(initial=0.0) >= -config.sqp.margin_tolerance:
+                controls, status = shifted, PlanStatus.FALLBACK_SHIFTED
+    if controls is None:
+        controls = limits.brake(N, previous_control)
+    states = model.rollout(x0, controls, config.dt)
+    marg = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
+    extras: dict = {}
+    raw = getattr(outcome.qp_result, "raw_status", "")
+    if raw:
+        extras["qp_error"] = str(raw)
+    return PlanResult(
+        control=controls[0].copy(),
+        states=states,
+        controls=controls,
+        status=status,
+        iterations=outcome.iterations,
+        solver=solver,
+        timings=dict(outcome.timings),
+        margins=marg,
+        deltas=deltas,
+        slacks=np.zeros((N, M)),
+        cost=float(
+            plan_cost(
+                states,
+                controls,
+                np.broadcast_to(x0[:2], (N, 2)),
+                x0[:2],
+                previous_control,
+                config.weights,
+            )
+        ),
+        converged=False,
+        start=status.value,
+        qp_status=outcome.qp_status,
+        qp=outcome.qp,
+        extras=extras,
+    )

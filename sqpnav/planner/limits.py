@@ -1,0 +1,71 @@
+"""The robot's control limits as the planner enforces them outside the QP.
+
+:class:`ControlLimits` holds the bounds and the per-step rate limits of the
+configuration and projects control sequences onto them (for initial nominals,
+the braking fallback and a measured previous control).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sqpnav.config import PlannerConfig
+
+__all__ = ["ControlLimits"]
+
+
+@dataclass(frozen=True)
+class ControlLimits:
+    """Control bounds and per-step rate limits.
+
+    Attributes
+    ----------
+    lower, upper : (2,)
+        ``[v, ω]`` bounds [m/s, rad/s].
+    rate : (2,)
+        Largest ``|u_k − u_{k−1}|`` per control step [m/s, rad/s] (``inf``: none).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    rate: np.ndarray
+
+    @classmethod
+    def from_config(cls, config: PlannerConfig) -> ControlLimits:
+        """The limits of ``config`` (``a_max``, ``alpha_max`` times ``dt`` per step)."""
+        rate = np.array(
+            [
+                config.a_max * config.dt if config.a_max is not None else np.inf,
+                config.alpha_max * config.dt if config.alpha_max is not None else np.inf,
+            ]
+        )
+        return cls(
+            np.array([config.v_bounds[0], config.w_bounds[0]]),
+            np.array([config.v_bounds[1], config.w_bounds[1]]),
+            rate,
+        )
+
+    @property
+    def has_rate_limit(self) -> bool:
+        """Whether any rate limit is finite (the QP then has rate rows)."""
+        return bool(np.any(np.isfinite(self.rate)))
+
+    def clip(self, control: np.ndarray) -> np.ndarray:
+        """``control`` (2,) clipped to the bounds."""
+        return np.clip(control, self.lower, self.upper)
+
+    def project(self, controls: np.ndarray, previous_control: np.ndarray) -> np.ndarray:
+        """Controls (N, 2) clipped to the rate limits and bounds, in order from ``u_{−1}``."""
+        out = np.empty_like(controls)
+        last = previous_control
+        for k in range(controls.shape[0]):
+            u = np.clip(controls[k], last - self.rate, last + self.rate)
+            last = out[k] = np.clip(u, self.lower, self.upper)
+        return out
+
+    def brake(self, horizon: int, previous_control: np.ndarray) -> np.ndarray:
+        """Controls (N, 2) that slow to the smallest non-negative speed and stop turning."""
+        target = np.zeros((horizon, 2)) + np.array([max(float(self.lower[0]), 0.0), 0.0])
+        return self.project(target, previous_control)

@@ -1,0 +1,116 @@
+"""What the planner carries from one call to the next: :class:`PlannerMemory`.
+
+A snapshot is immutable (read-only array copies); :func:`checked_memory`
+validates one built by hand before :meth:`~sqpnav.planner.Planner.restore`
+adopts it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
+
+from sqpnav._validation import as_array
+from sqpnav.errors import InputError
+from sqpnav.solvers.base import WarmStart
+
+__all__ = ["PlannerMemory", "checked_memory", "frozen_copy"]
+
+
+@dataclass(frozen=True)
+class PlannerMemory:
+    """A snapshot of :class:`~sqpnav.planner.Planner`'s between-call memory.
+
+    See :meth:`~sqpnav.planner.Planner.memory`.
+
+    Attributes
+    ----------
+    previous_controls : (N, 2) or None
+        The last returned plan's controls [m/s, rad/s] (``None``: no plan yet);
+        the next call starts from it shifted by one step.
+    previous_control : (2,)
+        The control assumed applied during the last step [m/s, rad/s].
+    warm_start : WarmStart or None
+        The QP solution kept for warm-starting the solver.
+    multistart_backoff : (int, int)
+        Current backoff length and steps still to skip before the next
+        multistart [control steps] (see :class:`~sqpnav.config.SQPSettings`);
+        ``(0, 0)``: none.
+
+    The arrays of a snapshot taken by :meth:`~sqpnav.planner.Planner.memory`
+    are read-only copies, so that a snapshot cannot change after it is taken.
+    """
+
+    previous_controls: np.ndarray | None
+    previous_control: np.ndarray
+    warm_start: WarmStart | None
+    multistart_backoff: tuple[int, int] = (0, 0)
+
+
+@overload
+def frozen_copy(arr: np.ndarray) -> np.ndarray: ...
+
+
+@overload
+def frozen_copy(arr: None) -> None: ...
+
+
+def frozen_copy(arr: np.ndarray | None) -> np.ndarray | None:
+    """A read-only copy of ``arr`` (``None`` stays ``None``)."""
+    if arr is None:
+        return None
+    out = np.array(arr, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+def frozen_warm_start(warm: WarmStart | None) -> WarmStart | None:
+    """A warm start whose arrays are read-only copies (``None`` stays ``None``)."""
+    if warm is None:
+        return None
+    return WarmStart(
+        frozen_copy(warm.z),
+        frozen_copy(warm.y_eq),
+        frozen_copy(warm.y_ineq),
+        frozen_copy(warm.y_box),
+    )
+
+
+def checked_memory(memory: object, horizon: int) -> PlannerMemory:
+    """``memory`` with its arrays copied and checked, for a planner of horizon ``N``.
+
+    Parameters
+    ----------
+    memory : PlannerMemory
+        ``previous_controls`` (N, 2) or ``None``, ``previous_control`` (2,), finite;
+        ``warm_start`` a :class:`~sqpnav.solvers.WarmStart` or ``None``;
+        ``multistart_backoff`` two integers ≥ 0.
+    horizon : int
+        ``N``.
+
+    Raises
+    ------
+    InputError
+        Naming the first bad field and its value.
+    """
+    if not isinstance(memory, PlannerMemory):
+        raise InputError(f"memory must be a PlannerMemory, got {type(memory).__name__}")
+    prev = memory.previous_controls
+    controls = None if prev is None else as_array("memory.previous_controls", prev, (horizon, 2))
+    control = as_array("memory.previous_control", memory.previous_control, (2,))
+    if memory.warm_start is not None and not isinstance(memory.warm_start, WarmStart):
+        raise InputError(
+            f"memory.warm_start must be a WarmStart or None, got {type(memory.warm_start).__name__}"
+        )
+    backoff = memory.multistart_backoff
+    if (
+        not isinstance(backoff, tuple)
+        or len(backoff) != 2
+        or not all(
+            isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0 for v in backoff
+        )
+    ):
+        raise InputError(f"memory.multistart_backoff must be two integers >= 0, got {backoff!r}")
+    return PlannerMemory(controls, control, memory.warm_start, (int(backoff[0]), int(backoff[1])))

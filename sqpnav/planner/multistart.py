@@ -1,0 +1,127 @@
+"""When a planning step tries other initial nominals, and the backoff after fruitless tries.
+
+:func:`needs_multistart` decides from the first SQP run whether the
+alternatives of :func:`~sqpnav.planner.starts.alternative_starts` are worth
+their cost; :class:`MultistartBackoff` spaces out multistarts that keep
+finding nothing better (``SQPSettings.multistart_backoff``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sqpnav.config import PlannerConfig, SQPSettings
+from sqpnav.sqp import SQPOutcome
+
+__all__ = [
+    "MultistartBackoff",
+    "needs_multistart",
+    "rest_or_failed",
+    "rollout_is_better",
+    "worst_margin",
+]
+
+
+def worst_margin(outcome: SQPOutcome) -> float:
+    """Smallest nonlinear margin [m] of ``outcome`` (0 without obstacles)."""
+    return float(outcome.margins.min(initial=0.0))
+
+
+def needs_multistart(outcome: SQPOutcome, config: PlannerConfig) -> bool:
+    """Whether the first run calls for other topologies (before any backoff).
+
+    A failed QP always does; a violated constraint does when SQP has stopped
+    on it. In real-time iteration (one QP per step) only a violation deeper
+    than ``multistart_margin`` counts, as the next steps' iterations may close a
+    small one.
+    """
+    sqp = config.sqp
+    worst = worst_margin(outcome)
+    rti = config.max_iterations == 1
+    stuck = not rti or outcome.converged or worst < -sqp.multistart_margin
+    violated = (not outcome.qp_ok) or (worst < -sqp.margin_tolerance and stuck)
+    return violated and sqp.multistart
+
+
+class MultistartBackoff:
+    """Exponential backoff of fruitless multistarts [control steps].
+
+    After a multistart in which no alternative beat the first run, the next
+    ``1, 2, 4, …`` (at most ``SQPSettings.multistart_backoff``) multistarts are
+    skipped while every violated stage lies at least
+    ``multistart_backoff_lead`` [s] ahead. A multistart that helps, or a plan
+    that meets its constraints, ends the backoff.
+
+    Attributes
+    ----------
+    length : int
+        Current backoff length [control steps] (0: none).
+    steps_to_skip : int
+        Multistarts still to skip.
+    """
+
+    def __init__(self, length: int = 0, steps_to_skip: int = 0) -> None:
+        self.length = length
+        self.steps_to_skip = steps_to_skip
+
+    def reset(self) -> None:
+        """No backoff."""
+        self.length = self.steps_to_skip = 0
+
+    def state(self) -> tuple[int, int]:
+        """``(length, steps_to_skip)``."""
+        return (self.length, self.steps_to_skip)
+
+    def skips(self, outcome: SQPOutcome, settings: SQPSettings, dt: float) -> bool:
+        """Whether to skip this multistart (consumes one skipped step when so).
+
+        Never skips while a violation is imminent (a violated stage sooner than
+        ``multistart_backoff_lead``) or when the first run's QP failed.
+        """
+        if not outcome.qp_ok or self.steps_to_skip <= 0:
+            return False
+        stages = np.flatnonzero((outcome.margins < -settings.margin_tolerance).any(axis=1))
+        if stages.size and (stages[0] + 1) * dt >= settings.multistart_backoff_lead:
+            self.steps_to_skip -= 1
+            return True
+        return False
+
+    def record(
+        self, tried: bool, improved: bool, outcome: SQPOutcome, settings: SQPSettings
+    ) -> None:
+        """Update after a step.
+
+        Parameters
+        ----------
+        tried : bool
+            Whether the alternatives were solved.
+        improved : bool
+            Whether one of them replaced the first run.
+        outcome : SQPOutcome
+            The first run.
+        settings : SQPSettings
+        """
+        if tried and not improved and outcome.qp_ok:
+            self.length = min(max(1, 2 * self.length), settings.multistart_backoff)
+            self.steps_to_skip = self.length
+        elif tried or worst_margin(outcome) >= -settings.margin_tolerance:
+            self.reset()
+
+
+def rest_or_failed(outcome: SQPOutcome, restart_speed: float) -> bool:
+    """Whether ``outcome`` plans no speed above ``restart_speed`` [m/s], or its QP failed.
+
+    A warm start at rest can stall (at ``v = 0`` turning has no first-order
+    effect): such a run is worth retrying from the goal rollout.
+    """
+    at_rest = float(np.abs(outcome.controls[:, 0]).max(initial=0.0)) < restart_speed
+    return at_rest or not outcome.qp_ok
+
+
+def rollout_is_better(outcome: SQPOutcome, rollout_merit: float) -> bool:
+    """Whether to retry a stalled warm start from the goal rollout of merit ``rollout_merit``.
+
+    Yes when the first run's QP failed, or when the rollout alone (not yet
+    optimized) has a lower merit than the run's result.
+    """
+    return not outcome.qp_ok or rollout_merit < outcome.merit - 1e-6 * (1.0 + abs(rollout_merit))

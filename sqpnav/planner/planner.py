@@ -1,0 +1,339 @@
+"""The receding-horizon planner: :class:`Planner`.
+
+Each :meth:`Planner.plan` call runs, in order:
+
+1. request validation (:mod:`sqpnav.planner.request`);
+2. obstacle selection and risk levels (:mod:`sqpnav.planner.obstacles`);
+3. SQP (:mod:`sqpnav.planner.solve`) from the previous plan shifted by one
+   step, or from a rollout toward the goal when there is none
+   (:mod:`sqpnav.planner.starts`);
+4. when that plan violates a chance constraint, SQP from topologically
+   different initial nominals — stop, pass left, pass right of the most
+   conflicting obstacle — keeping the best plan whose margins are all
+   non-negative (:mod:`sqpnav.planner.multistart`, with its backoff);
+5. a fallback when no QP gave a usable plan (:mod:`sqpnav.planner.fallback`):
+   the shifted previous plan when it still satisfies the constraints, else
+   braking within the acceleration limits;
+6. result assembly (:mod:`sqpnav.planner.result`).
+
+A failed QP solve never raises: the result carries a fallback status and a
+safe control.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sqpnav.config import PlannerConfig
+from sqpnav.errors import InputError
+from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner.fallback import fallback_plan
+from sqpnav.planner.limits import ControlLimits
+from sqpnav.planner.memory import (
+    PlannerMemory,
+    checked_memory,
+    frozen_copy,
+    frozen_warm_start,
+)
+from sqpnav.planner.multistart import (
+    MultistartBackoff,
+    needs_multistart,
+    rest_or_failed,
+    rollout_is_better,
+)
+from sqpnav.planner.obstacles import RiskTable, select_obstacles
+from sqpnav.planner.request import validate_request
+from sqpnav.planner.result import PlanResult, solved_result
+from sqpnav.planner.solve import GuardedBackend, better, solve_from
+from sqpnav.planner.starts import Start, alternative_starts, first_start, goal_rollout
+from sqpnav.prediction.gaussian import GaussianPrediction
+from sqpnav.prediction.mixture import MixturePrediction
+from sqpnav.qp.builder import QPBuilder
+from sqpnav.qp.layout import QPLayout
+from sqpnav.qp.warmstart import shift_warm_start
+from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.registry import make_backend
+from sqpnav.sqp import ConstraintData, SQPOutcome, merit
+
+__all__ = ["Planner"]
+
+
+class Planner:
+    """Chance-constrained SQP planner for a unicycle robot.
+
+    Parameters
+    ----------
+    config : PlannerConfig, optional
+        Frozen configuration; see its docstring for every field (default
+        ``PlannerConfig()``).
+
+    Raises
+    ------
+    InputError
+        ``config`` is not a :class:`~sqpnav.config.PlannerConfig`.
+    SolverNotFound
+        The configured solver is unknown or not installed.
+
+    Attributes
+    ----------
+    config : PlannerConfig
+    model : Unicycle
+    backend : SolverBackend
+        The QP backend; it may be replaced by any object with ``name``,
+        ``persistent``, ``solve(qp, warm)`` and ``reset()``.
+
+    Notes
+    -----
+    The planner keeps the previous plan and the last returned control
+    between calls: it assumes the returned control is applied for ``dt``
+    before the next call. Pass ``previous_control`` to :meth:`plan` when that
+    is not so, and call :meth:`reset` at the start of a new episode.
+    """
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        if not isinstance(self.config, PlannerConfig):
+            raise InputError(f"config must be a PlannerConfig, got {type(config).__name__}")
+        cfg = self.config
+        self.model = Unicycle()
+        self.backend = make_backend(cfg.solver, cfg.solver_mode, cfg.tolerance)
+        self._limits = ControlLimits.from_config(cfg)
+        self._capacity = 0
+        self._builder: QPBuilder | None = None
+        self._risk = RiskTable(cfg)
+        self._backoff = MultistartBackoff()
+        self._ensure_capacity(cfg.max_obstacles or 0)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Forget the previous plan and control (start of a new episode)."""
+        self._previous_controls: np.ndarray | None = None
+        self._previous_control = self._limits.clip(np.zeros(2))
+        self._warm: WarmStart | None = None
+        self._backoff.reset()
+        self.backend.reset()
+
+    def memory(self) -> PlannerMemory:
+        """What the planner carries between calls (plan, control, warm start, multistart backoff).
+
+        With :meth:`restore`, lets a caller plan several alternatives from the
+        same starting point (e.g. iterative risk allocation).
+        """
+        return PlannerMemory(
+            frozen_copy(self._previous_controls),
+            frozen_copy(self._previous_control),
+            frozen_warm_start(self._warm),
+            self._backoff.state(),
+        )
+
+    def restore(self, memory: PlannerMemory) -> None:
+        """Return to a state saved by :meth:`memory` (or built by hand).
+
+        The arrays are copied and checked: ``previous_controls`` (N, 2) or
+        ``None`` and ``previous_control`` (2,), finite. On a bad memory the
+        planner is left as it was.
+        """
+        mem = checked_memory(memory, self.config.horizon)
+        self._previous_controls = mem.previous_controls
+        self._previous_control = mem.previous_control
+        self._warm = mem.warm_start
+        self._backoff = MultistartBackoff(*mem.multistart_backoff)
+
+    @property
+    def capacity(self) -> int:
+        """Current obstacle capacity of the QP pattern."""
+        return self._capacity
+
+    def _ensure_capacity(self, m: int) -> None:
+        """Grow the obstacle capacity to ≥ ``m`` by doubling (rebuilds the pattern)."""
+        if self._builder is not None and m <= self._capacity:
+            return
+        new = max(m, 2 * self._capacity, 1) if self._builder is not None else max(m, 1)
+        cfg = self.config
+        lim = self._limits
+        layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
+        self._builder = QPBuilder(
+            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate
+        )
+        self._capacity = new
+        self._warm = None
+        self.backend.reset()
+
+    # ------------------------------------------------------------------- plan
+    def plan(
+        self,
+        state: ArrayLike,
+        goal: ArrayLike,
+        prediction: GaussianPrediction | MixturePrediction | None = None,
+        reference: ArrayLike | None = None,
+        previous_control: ArrayLike | None = None,
+        robot_covariance: ArrayLike | None = None,
+        deltas: ArrayLike | None = None,
+    ) -> PlanResult:
+        """Plan from ``state`` toward ``goal`` among the predicted obstacles.
+
+        Parameters
+        ----------
+        state : (3,)
+            Robot state ``[x, y, θ]`` [m, m, rad]; ``|θ| ≤``
+            :data:`~sqpnav.planner.request.MAX_HEADING` (unwrapped headings are
+            fine, the model does not wrap them).
+        goal : (2,)
+            Goal position [m] (terminal cost; also the reference when none is given).
+        prediction : GaussianPrediction or MixturePrediction, optional
+            Obstacles over at least ``N`` steps of ``dt`` (``None``: no obstacles).
+            A mixture is constrained by ``config.mixture_strategy``; the result's
+            ``extras["mixture"]`` then says which modes got which δ.
+        reference : (N, 2) or (N+1, 2), optional
+            Position reference for stages 1..N (a leading stage-0 row is dropped).
+        previous_control : (2,), optional
+            The control applied during the last step (default: the last returned one).
+        robot_covariance : (2, 2) or (N+1, 2, 2), optional
+            Robot position uncertainty [m²], added to every obstacle covariance.
+        deltas : (N, M), optional
+            Per-constraint risk levels in (0, 0.5], overriding the configured
+            allocation (used by iterative risk allocation).
+
+        Returns
+        -------
+        PlanResult
+            The plan, its status and diagnostics; ``control`` is always finite.
+            A QP that fails, or a backend that raises or returns no usable
+            solution, gives a fallback status (never an exception).
+
+        Raises
+        ------
+        InputError
+            Malformed input (wrong shape, non-finite values, non-PSD covariance,
+            risk levels outside (0, 0.5], a prediction shorter than the horizon),
+            checked before any QP is built; the planner's memory is unchanged.
+
+        Notes
+        -----
+        The inputs are copied, never modified; read-only arrays are accepted.
+        """
+        t_start = time.perf_counter()
+        cfg = self.config
+        N = cfg.horizon
+        req = validate_request(
+            cfg,
+            self._previous_control,
+            state,
+            goal,
+            prediction,
+            reference,
+            previous_control,
+            robot_covariance,
+            deltas,
+        )
+        x0, g, ref, u_prev = req.state, req.goal, req.reference, req.previous_control
+        obstacles = select_obstacles(req, cfg, self._risk)
+        cons = obstacles.constrained
+        self._ensure_capacity(cons.num_obstacles)
+        builder = self._builder
+        assert builder is not None
+        t_pred = time.perf_counter()
+
+        start = first_start(
+            self._previous_controls, req.control_from_memory, x0, g, u_prev, self._limits, N, cfg.dt
+        )
+        warm = (
+            shift_warm_start(self._warm, builder.layout)
+            if req.control_from_memory and getattr(self.backend, "uses_warm_start", True)
+            else None
+        )
+        outcome = solve_from(
+            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, self.backend, warm
+        )
+        timings = dict(outcome.timings)
+        best, best_start = outcome, start[0]
+        alternatives: list[Start] = []
+        if start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed):
+            rollout = goal_rollout(x0, g, u_prev, self._limits, N, cfg.dt)
+            phi_r = float(
+                merit(x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights)[0]
+            )
+            if rollout_is_better(outcome, phi_r):
+                alternatives.append(("rollout", rollout))
+        multistart = needs_multistart(outcome, cfg)
+        if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
+            multistart = False
+        if multistart:
+            alternatives += alternative_starts(
+                x0, g, u_prev, cons, outcome.margins, self._limits, cfg.dt
+            )
+        for name, controls in alternatives:
+            cand = solve_from(
+                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, self.backend, None
+            )
+            for key, val in cand.timings.items():
+                timings[key] = timings.get(key, 0.0) + val
+            if better(cand, best, cfg.sqp.margin_tolerance):
+                best, best_start = cand, name
+        self._backoff.record(multistart, best is not outcome, outcome, cfg.sqp)
+        timings["prediction"] = (t_pred - t_start) * 1e3
+
+        if not best.qp_ok:
+            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)
+        else:
+            result = solved_result(
+                best,
+                best_start,
+                x0,
+                obstacles.all,
+                obstacles.kept,
+                obstacles.deltas,
+                cfg.sqp.margin_tolerance,
+                self.backend.name,
+                timings,
+            )
+            if best is outcome and best.qp_result is not None and best.qp_result.z is not None:
+                self._warm = WarmStart(
+                    best.qp_result.z,
+                    best.qp_result.y_eq,
+                    best.qp_result.y_ineq,
+                    best.qp_result.y_box,
+                )
+            else:
+                self._warm = None
+        result.timings = timings
+        timings["total"] = (time.perf_counter() - t_start) * 1e3
+        if not np.all(np.isfinite(result.control)):  # never hand out a NaN command
+            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)
+            result.timings = timings
+        report = getattr(req.prediction, "mixture_report", None)  # mixtures: modes, with δ
+        if callable(report):
+            result.extras["mixture"] = report(result.deltas)
+        self._previous_controls = result.controls.copy()
+        self._previous_control = result.control.copy()
+        return result
+
+    # --------------------------------------------------------------- helpers
+    def _fallback(
+        self,
+        x0: np.ndarray,
+        obstacles: ConstraintData,
+        deltas: np.ndarray,
+        outcome: SQPOutcome,
+        previous_control: np.ndarray,
+    ) -> PlanResult:
+        """The fallback plan (:func:`fallback_plan`); drops the warm start, resets the solver."""
+        result = fallback_plan(
+            x0,
+            obstacles,
+            deltas,
+            outcome,
+            previous_control,
+            self._previous_controls,
+            self.model,
+            self.config,
+            self._limits,
+            self.backend.name,
+        )
+        self._warm = None
+        GuardedBackend(self.backend).reset()
+        return result

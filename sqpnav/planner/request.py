@@ -1,0 +1,191 @@
+"""Validation of one planning request, before anything is built or solved.
+
+:func:`validate_request` turns the arguments of
+:meth:`~sqpnav.planner.Planner.plan` into a :class:`PlanRequest` of fresh,
+finite, correctly shaped arrays, or raises :class:`~sqpnav.errors.InputError`
+naming the first bad argument. The checks run in the order of the arguments,
+so a request with several faults always reports the same one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sqpnav._validation import as_array, check_psd_2x2
+from sqpnav.config import PlannerConfig
+from sqpnav.errors import InputError
+from sqpnav.prediction.gaussian import GaussianPrediction
+from sqpnav.prediction.mixture import MixturePrediction
+
+__all__ = ["MAX_HEADING", "PlanRequest", "validate_request"]
+
+#: largest accepted ``|θ|`` [rad] of the robot state. The model does not wrap
+#: headings; beyond about 1e15 rad one float step exceeds a control step's turn
+#: (and the cost overflows near 1e154), so such a heading is rejected, not planned with.
+MAX_HEADING = 1e9
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """A validated planning request (every array the request's own).
+
+    Attributes
+    ----------
+    state : (3,)
+        Robot state ``[x, y, θ]`` [m, m, rad].
+    goal : (2,)
+        Goal position [m].
+    reference : (N, 2)
+        Position reference for stages ``1..N`` [m] (the goal when none was given).
+    previous_control : (2,)
+        ``u_{−1}`` [m/s, rad/s]: the given one, else the planner's last control.
+    control_from_memory : bool
+        ``True`` when ``previous_control`` is the planner's last returned control
+        (so the previous plan and the solver's warm start still apply as they are).
+    prediction : GaussianPrediction
+        The obstacles as Gaussians over at least ``N`` steps (empty without obstacles).
+    robot_covariance : (N, 2, 2) or None
+        Robot position covariance [m²] for stages ``1..N``.
+    deltas : (N, M) or None
+        Per-constraint risk levels in (0, 0.5] (the argument, else those the
+        prediction carries); ``None``: the configured allocation.
+    """
+
+    state: np.ndarray
+    goal: np.ndarray
+    reference: np.ndarray
+    previous_control: np.ndarray
+    control_from_memory: bool
+    prediction: GaussianPrediction
+    robot_covariance: np.ndarray | None
+    deltas: np.ndarray | None
+
+
+def validate_request(
+    config: PlannerConfig,
+    last_control: np.ndarray,
+    state: ArrayLike,
+    goal: ArrayLike,
+    prediction: GaussianPrediction | MixturePrediction | None,
+    reference: ArrayLike | None,
+    previous_control: ArrayLike | None,
+    robot_covariance: ArrayLike | None,
+    deltas: ArrayLike | None,
+) -> PlanRequest:
+    """Check the arguments of :meth:`~sqpnav.planner.Planner.plan` (see there).
+
+    Parameters
+    ----------
+    config : PlannerConfig
+    last_control : (2,)
+        The planner's last returned control [m/s, rad/s] (used when
+        ``previous_control`` is ``None``).
+
+    Raises
+    ------
+    InputError
+        Naming the first malformed argument and its value.
+    """
+    N = config.horizon
+    x0 = as_array("state", state, (3,))
+    if abs(x0[2]) > MAX_HEADING:
+        raise InputError(
+            f"state[2] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[2]:g}; "
+            "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
+        )
+    g = as_array("goal", goal, (2,))
+    if reference is None:
+        ref = np.broadcast_to(g, (N, 2))
+    else:
+        ref = as_array("reference", reference)
+        if ref.shape == (N + 1, 2):
+            ref = ref[1:]
+        elif ref.shape != (N, 2):
+            raise InputError(f"reference must have shape ({N}, 2) or ({N + 1}, 2), got {ref.shape}")
+    if previous_control is not None:
+        u_prev = as_array("previous_control", previous_control, (2,))
+        from_memory = False
+    else:
+        u_prev = last_control
+        from_memory = True
+    pred = constraint_prediction(prediction, config)
+    rc = None if robot_covariance is None else _robot_covariance(robot_covariance, N)
+    return PlanRequest(
+        state=x0,
+        goal=g,
+        reference=ref,
+        previous_control=u_prev,
+        control_from_memory=from_memory,
+        prediction=pred,
+        robot_covariance=rc,
+        deltas=_risk_levels(pred, deltas, N),
+    )
+
+
+def constraint_prediction(
+    prediction: GaussianPrediction | MixturePrediction | None, config: PlannerConfig
+) -> GaussianPrediction:
+    """The Gaussians to constrain: ``prediction`` itself, its ``as_constraints``, or none.
+
+    Raises
+    ------
+    InputError
+        Not a prediction, or one shorter than the horizon.
+    """
+    N = config.horizon
+    if prediction is None:
+        return GaussianPrediction.empty(N)
+    if not isinstance(prediction, GaussianPrediction):
+        to_gaussian = getattr(prediction, "as_constraints", None)
+        if to_gaussian is None:
+            raise InputError(
+                f"prediction must be a GaussianPrediction, got {type(prediction).__name__}"
+            )
+        prediction = to_gaussian(config)
+        assert isinstance(prediction, GaussianPrediction)
+    if prediction.horizon < N:
+        raise InputError(f"prediction covers {prediction.horizon} steps but the horizon is {N}")
+    return prediction
+
+
+def _robot_covariance(value: ArrayLike, N: int) -> np.ndarray:
+    """Robot position covariance (N, 2, 2) [m²] for stages 1..N, checked PSD."""
+    rc = as_array("robot_covariance", value)
+    if rc.shape == (2, 2):
+        rc = np.broadcast_to(rc, (N, 2, 2))
+    elif rc.shape == (N + 1, 2, 2):
+        rc = rc[1:]
+    else:
+        raise InputError(
+            f"robot_covariance must have shape (2, 2) or ({N + 1}, 2, 2), got {rc.shape}"
+        )
+    check_psd_2x2("robot_covariance", rc)
+    return rc
+
+
+def _risk_levels(pred: GaussianPrediction, argument: ArrayLike | None, N: int) -> np.ndarray | None:
+    """The per-constraint risk levels (N, M): the argument, else the prediction's own."""
+    M = pred.num_obstacles
+    carried = argument is None
+    value = getattr(pred, "deltas", None) if carried else argument
+    if value is None:
+        return None
+    name = "prediction.deltas" if carried else "deltas"
+    if carried and np.shape(value)[:1] != (N,):
+        raise InputError(
+            f"prediction.deltas must have shape ({N}, {M}) for the horizon {N}, got "
+            f"{np.shape(value)} (built for another horizon? call as_constraints "
+            "with this planner's config)"
+        )
+    deltas = as_array(name, value, (N, M))
+    bad = ~((deltas > 0.0) & (deltas <= 0.5))
+    if np.any(bad):
+        k, j = (int(i) for i in np.argwhere(bad)[0])
+        raise InputError(
+            f"{name}[{k}, {j}] (stage {k + 1}, obstacle {j}) must be in (0, 0.5], "
+            f"got {deltas[k, j]}"
+        )
+    return deltas

@@ -1,0 +1,176 @@
+"""What one planning step returns: :class:`PlanStatus` and :class:`PlanResult`.
+
+:func:`solved_result` assembles the result of a usable SQP outcome (margins
+over every obstacle, also those pruned from the QP; slacks scattered back to
+the obstacles' columns).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from sqpnav.qp.problem import QuadraticProgram
+from sqpnav.solvers.status import SolveStatus
+from sqpnav.sqp import ConstraintData, SQPOutcome, nonlinear_margins
+
+__all__ = ["PlanResult", "PlanStatus", "solved_result"]
+
+
+class PlanStatus(Enum):
+    """Outcome of :meth:`~sqpnav.planner.Planner.plan`."""
+
+    #: every chance constraint of the returned plan holds (all margins ≥ 0)
+    SOLVED = "solved"
+    #: the QPs solved, but no plan with all margins ≥ 0 was found (slack active)
+    CONSTRAINTS_VIOLATED = "constraints_violated"
+    #: the QP failed; the shifted previous plan still satisfies the constraints
+    FALLBACK_SHIFTED = "fallback_shifted"
+    #: the QP failed; braking within the acceleration limits
+    FALLBACK_BRAKE = "fallback_brake"
+
+    @property
+    def is_fallback(self) -> bool:
+        """True for the two fallback statuses."""
+        return self in (PlanStatus.FALLBACK_SHIFTED, PlanStatus.FALLBACK_BRAKE)
+
+
+@dataclass
+class PlanResult:
+    """The result of one planning step.
+
+    ``N`` is the horizon and ``M`` the number of constrained obstacles (for a
+    mixture prediction: the rows its strategy constrains). Every array is the
+    result's own: changing it changes neither the planner nor its next plan.
+
+    Attributes
+    ----------
+    control : (2,)
+        The control to apply now, ``[v, ω]`` [m/s, rad/s]; always finite.
+    states : (N+1, 3)
+        Planned states ``[x, y, θ]`` [m, m, rad] (``states[0]`` is the current state).
+    controls : (N, 2)
+        Planned controls ``[v, ω]`` [m/s, rad/s]; ``controls[0] == control``.
+    status : PlanStatus
+    iterations : int
+        SQP iterations of the kept plan.
+    solver : str
+        Name of the QP backend.
+    timings : dict[str, float]
+        Milliseconds per phase (``prediction``, ``linearize``, ``assemble``,
+        ``solve``, ``line_search``, ``total``).
+    margins : (N, M)
+        ``nᵀ(p_k − μ_kj) − R_j − z_kj·s_kj`` [m] at the returned states, with
+        ``n`` along ``p_k − μ_kj``: ≥ 0 means ``Pr(collision) ≤ δ_kj``.
+    deltas : (N, M)
+        The risk level used for every constraint, in (0, 0.5].
+    slacks : (N, M)
+        Slack values [m] of the last QP (zeros for fallbacks).
+    cost : float
+        Planner cost of the plan (without slack penalty, see
+        :class:`~sqpnav.config.CostWeights`).
+    converged : bool
+        Whether SQP met its stopping test (always ``False`` for fallbacks).
+    start : str
+        Which initial nominal produced the plan (``"warm"``, ``"rollout"``,
+        ``"stop"``, ``"left"``, ``"right"``, or the fallback status value).
+    qp_status : SolveStatus
+        Status of the last QP solve. A backend that raised, or returned a
+        non-finite or wrongly sized solution, shows as ``NUMERICAL_ERROR``.
+    qp : QuadraticProgram or None
+        The last QP, for inspection (``qp.to_qpsolvers()`` gives a
+        :class:`qpsolvers.Problem`).
+    extras : dict
+        ``"mixture"``: what a mixture prediction's strategy constrained (see
+        :meth:`~sqpnav.prediction.MixtureConstraints.mixture_report`);
+        ``"iterative_risk"``: set by :class:`~sqpnav.risk.IterativeRiskAllocator`;
+        ``"qp_error"``: the backend's message (exception text or raw status)
+        when a fallback was taken.
+    """
+
+    control: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    status: PlanStatus
+    iterations: int
+    solver: str
+    timings: dict[str, float]
+    margins: np.ndarray
+    deltas: np.ndarray
+    slacks: np.ndarray
+    cost: float
+    converged: bool
+    start: str
+    qp_status: SolveStatus
+    qp: QuadraticProgram | None = None
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def min_margin(self) -> float:
+        """Smallest chance-constraint margin [m] (``inf`` without obstacles)."""
+        return float(self.margins.min()) if self.margins.size else float("inf")
+
+
+def solved_result(
+    best: SQPOutcome,
+    start: str,
+    x0: np.ndarray,
+    obstacles: ConstraintData,
+    kept: np.ndarray | None,
+    deltas: np.ndarray,
+    margin_tolerance: float,
+    solver: str,
+    timings: dict[str, float],
+) -> PlanResult:
+    """The :class:`PlanResult` of a usable SQP outcome.
+
+    Parameters
+    ----------
+    best : SQPOutcome
+        The kept SQP run (``best.qp_ok``).
+    start : str
+        Name of the initial nominal it started from.
+    x0 : (3,)
+        Current state.
+    obstacles : ConstraintData
+        Every obstacle of the request (``M``), also those pruned from the QP.
+    kept : (M,) bool or None
+        The obstacles the QP constrained (``None``: all of them).
+    deltas : (N, M)
+        Risk levels used.
+    margin_tolerance : float
+        [m]; the plan is ``SOLVED`` when every margin is ≥ ``−margin_tolerance``.
+    solver : str
+        Backend name.
+    timings : dict[str, float]
+        [ms] per phase (kept as the result's own dictionary).
+    """
+    N = best.controls.shape[0]
+    feasible = best.margins.min(initial=0.0) >= -margin_tolerance
+    slacks = np.zeros((N, obstacles.num_obstacles))
+    if best.slacks is not None:
+        slacks[:, kept if kept is not None else slice(None)] = best.slacks
+    margins = (
+        best.margins if kept is None else nonlinear_margins(best.states[1:, :2], obstacles, x0[:2])
+    )
+    return PlanResult(
+        control=best.controls[0].copy(),
+        # copies: in real-time iteration the controls are a view of the QP
+        # solution kept as the next warm start
+        states=best.states.copy(),
+        controls=best.controls.copy(),
+        status=PlanStatus.SOLVED if feasible else PlanStatus.CONSTRAINTS_VIOLATED,
+        iterations=best.iterations,
+        solver=solver,
+        timings=timings,
+        margins=margins,
+        deltas=deltas,
+        slacks=slacks,
+        cost=best.cost,
+        converged=best.converged,
+        start=start,
+        qp_status=best.qp_status,
+        qp=best.qp,
+    )
