@@ -193,6 +193,7 @@ DEMO_KEYS = {
     "median_plan_ms",
     "max_plan_ms",
     "statuses",
+    "config",  # the configuration the run used (docs/config.md)
 }
 
 
@@ -219,7 +220,7 @@ def test_bench_qp_json_to_stdout_tables_to_stderr(capsys):
     assert main(argv) == 0
     out, err = capsys.readouterr()
     doc = _strict_json(out)
-    assert set(doc) == {"results", "summary", "warm_vs_cold", "references", "meta"}
+    assert set(doc) == {"results", "summary", "warm_vs_cold", "references", "meta", "config"}
     assert {(r["solver"], r["preset"]) for r in doc["results"]} == {
         ("piqp", "low"),
         ("piqp", "default"),

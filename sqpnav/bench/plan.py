@@ -101,6 +101,7 @@ def time_closed_loop(
     seed: int = 0,
     record: bool = False,
     sqp: SQPSettings | None = None,
+    base: PlannerConfig | None = None,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -115,17 +116,21 @@ def time_closed_loop(
     a person's disc over the steps, the people moving exactly at their
     predicted mean velocity). With ``record=True`` also ``calls``: every
     ``(qp, warm_start, iterations)`` the backend was given, in order.
-    ``sqp``: the planner's :class:`~sqpnav.config.SQPSettings` (default: its defaults).
+    ``sqp``: the planner's :class:`~sqpnav.config.SQPSettings` (default: the
+    base's). ``base``: the :class:`~sqpnav.config.PlannerConfig` the case's
+    settings (solver, N, dt, iterations, preset, capacity, pruning) replace
+    fields of (default: ``PlannerConfig()``).
     """
-    cfg = PlannerConfig(
-        solver=solver or PlannerConfig().solver,
+    start = base if base is not None else PlannerConfig()
+    cfg = start.replace(
+        solver=solver or start.solver,
         horizon=N,
         dt=DT,
         max_iterations=max_iterations,
         tolerance=preset,
         max_obstacles=M or None,
         prune_unreachable=prune,
-        sqp=sqp if sqp is not None else SQPSettings(),
+        sqp=sqp if sqp is not None else start.sqp,
     )
     planner = Planner(cfg)
     solve = planner.backend.solve
@@ -266,6 +271,7 @@ def run_plan_bench(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     sqp: SQPSettings | None = None,
+    base: PlannerConfig | None = None,
 ) -> dict[str, Any]:
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
@@ -274,11 +280,15 @@ def run_plan_bench(
     per (solver, mode) the fitted exponents of plan and solver time against
     ``N·M`` (``nan`` for a single ``N·M``); with ``sampling=True`` the seed
     sampling planner's median per (N, M) and its ratio to each row.
+    ``base``: the :class:`~sqpnav.config.PlannerConfig` every case starts from
+    (its weights, risk and SQP settings; see :func:`time_closed_loop`).
     Raises :class:`~sqpnav.errors.ConfigError` for bad arguments before any run.
     """
     _check_cases(solvers, horizons, obstacles, modes, steps, repeats, preset, density)
     if sqp is not None and not isinstance(sqp, SQPSettings):
         raise ConfigError(f"sqp must be an SQPSettings, got {type(sqp).__name__}")
+    if base is not None and not isinstance(base, PlannerConfig):
+        raise ConfigError(f"base must be a PlannerConfig, got {type(base).__name__}")
     rows: list[dict[str, Any]] = []
     for solver in solvers:
         for mode in modes:
@@ -289,7 +299,7 @@ def run_plan_bench(
                         runs.append(
                             time_closed_loop(
                                 int(N), int(M), steps, MODES[mode], preset, solver,
-                                density, prune, seed, sqp=sqp,
+                                density, prune, seed, sqp=sqp, base=base,
                             )
                         )  # fmt: skip
                         if progress is not None:

@@ -108,6 +108,19 @@ def markdown_report(doc: dict[str, Any], command: str = "") -> str:
         markdown_table(doc["summary"]),
         "",
     ]
+    if doc.get("config"):
+        import json
+
+        out += [
+            "## Configuration",
+            "",
+            "The options and parameters this run used (`--config` / `--set` included):",
+            "",
+            "```json",
+            json.dumps(doc["config"], indent=1, sort_keys=True, default=str),
+            "```",
+            "",
+        ]
     wc = doc.get("warm_vs_cold") or []
     if wc:
         out += [

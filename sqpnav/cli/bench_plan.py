@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from sqpnav.bench.plan import MODES, run_plan_bench
-from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig, SQPSettings
+from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig
 
 __all__ = ["register_plan", "run_plan"]
 
@@ -174,8 +174,22 @@ def run_plan(args: Any) -> int:
     import sys
 
     from sqpnav.cli.options import ProgressBar, write_json
+    from sqpnav.cli.parameters import config_section, recorded_config
 
-    solvers = args.solver or [PlannerConfig().solver]
+    base = config_section(
+        args,
+        "planner",
+        PlannerConfig,
+        {
+            "sqp.multistart_backoff": "multistart_backoff",
+            "sqp.line_search": ("line_search", lambda v: v == "on"),
+            "tolerance": "preset",
+            "prune_unreachable": ("no_prune", lambda v: not v),
+        },
+    )
+    args.line_search = "off" if base.sqp.line_search is False else "on"  # report what ran
+    args.no_prune = not base.prune_unreachable
+    solvers = args.solver or [base.solver]
     total = len(solvers) * len(args.mode) * len(args.horizon) * len(args.obstacles)
     total = total * args.repeats + (len(args.horizon) * len(args.obstacles) if args.sampling else 0)
     kwargs: dict[str, Any] = dict(
@@ -185,14 +199,12 @@ def run_plan(args: Any) -> int:
         modes=args.mode,
         steps=args.steps,
         repeats=args.repeats,
-        preset=args.preset,
+        preset=base.tolerance,
         density=args.density,
-        prune=not args.no_prune,
+        prune=base.prune_unreachable,
         sampling=args.sampling,
         seed=args.seed,
-        sqp=SQPSettings(
-            multistart_backoff=args.multistart_backoff, line_search=args.line_search == "on"
-        ),
+        base=base,
     )
     show = not args.no_progress and sys.stderr.isatty()
     with ProgressBar(total, show, "timing", transient=True) as bar:
@@ -209,6 +221,7 @@ def run_plan(args: Any) -> int:
                 "numpy": np.__version__,
             },
             **doc,
+            "config": recorded_config(args),
         }
         write_json(doc, args.json_path, indent=1)
     return 0

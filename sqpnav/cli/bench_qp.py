@@ -20,7 +20,6 @@ from typing import Any
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save_results
 from sqpnav.cli.options import (
-    CliParser,
     ParagraphFormatter,
     ProgressBar,
     fail,
@@ -63,7 +62,8 @@ solver, preset, start, n, m, found, status, raw_status, success, correct,
 runtime_ms, build_ms, solve_ms, iterations, primal_residual, dual_residual,
 duality_gap, objective, objective_error; summary: the table's rows; warm_vs_cold;
 references: {problem: {objective, status, cvxpy_objective, agree}}; meta:
-{shift_ms, time_limit_s, presets}}. Infinite numbers are written as "inf",
+{shift_ms, time_limit_s, presets}; config: the options and parameters of the
+run}. The --report ends with the same config. Infinite numbers are written as "inf",
 undefined ones as null. An existing --json file is read first and its rows are
 kept (resume), unless --rerun.
 
@@ -305,6 +305,9 @@ def run_qp(args: argparse.Namespace) -> int:
         console.print(warm_cold_rich_table(doc["warm_vs_cold"]))
     console.print(f"{len(doc['results'])} rows in {time.perf_counter() - t0:.1f} s")
     command = "sqpnav " + " ".join(shlex.quote(a) for a in getattr(args, "argv", ["bench", "qp"]))
+    from sqpnav.cli.parameters import recorded_config
+
+    doc["config"] = recorded_config(args)
     try:
         if args.json_path == "-":
             with tempfile.TemporaryDirectory() as tmp:
@@ -326,16 +329,10 @@ def run_qp(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m sqpnav.cli.bench_qp qp ...``; returns the exit status."""
-    parser = CliParser(prog="sqpnav bench")
-    sub = parser.add_subparsers(dest="bench", required=True)
-    register_qp(sub)
+    from sqpnav.cli.main import main as sqpnav_main
+
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    args.argv = ["bench", *argv]
-    return int(args.func(args))
+    return sqpnav_main(["bench", *argv])
 
 
 if __name__ == "__main__":

@@ -16,8 +16,18 @@ from sqpnav.cli.options import (
     solver_name,
     write_json,
 )
+from sqpnav.cli.parameters import config_section, recorded_config
 
 __all__ = ["add_demo"]
+
+#: PlannerConfig fields set by demo options (field -> option destination)
+_PLANNER_OPTIONS = {
+    "solver": "solver",
+    "solver_mode": "solver_mode",
+    "delta": "delta",
+    "horizon": "horizon",
+    "max_iterations": "max_iterations",
+}
 
 # ---------------------------------------------------------------- demo
 
@@ -26,13 +36,7 @@ def _demo(args: argparse.Namespace) -> int:
     from sqpnav.config import PlannerConfig
     from sqpnav.demo import plot_demo, run_demo
 
-    cfg = PlannerConfig(
-        solver=args.solver,
-        solver_mode=args.solver_mode,
-        delta=args.delta,
-        horizon=args.horizon,
-        max_iterations=args.max_iterations,
-    )
+    cfg = config_section(args, "planner", PlannerConfig, _PLANNER_OPTIONS)
     out: TextIO | None = None if args.quiet or args.json == "-" else sys.stdout
     if out is not None:
         out.write(
@@ -51,7 +55,7 @@ def _demo(args: argparse.Namespace) -> int:
             if out is not None:
                 out.write(f"  plot written to {args.plot}\n")
         if args.json:
-            write_json(summary, args.json)
+            write_json({**summary, "config": recorded_config(args)}, args.json)
     except (OSError, ImportError) as exc:
         return fail("sqpnav demo", f"cannot write the output: {exc}")
     return 0 if result.reached and result.collisions == 0 else 1
@@ -76,7 +80,8 @@ def add_demo(sub: Any) -> None:
             "planner status), then a summary.\n\n"
             "--json: {reached (bool), steps, time_s [s], collisions (steps with negative\n"
             "clearance), min_clearance_m [m], median_plan_ms, max_plan_ms [ms], statuses\n"
-            "('status: count, ...')}.\n\n"
+            "('status: count, ...'), config (options and planner: the configuration\n"
+            "the run used)}.\n\n"
             "--plot: PNG of the robot's and pedestrians' paths, the plan every 1 s and the\n"
             "first prediction's 2-sigma ellipses.\n"
             "\n"

@@ -35,6 +35,7 @@ from collections.abc import Sequence
 from sqpnav import __version__
 from sqpnav.cli.demo import add_demo
 from sqpnav.cli.options import CliParser, ParagraphFormatter, fail
+from sqpnav.cli.parameters import install_parameter_options, resolve_parameters
 from sqpnav.errors import SqpnavError
 
 __all__ = ["build_parser", "main"]
@@ -91,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
         register_crowd(bench_sub)
         register_guarantee(bench_sub)
         register_render(sub)
+    install_parameter_options(parser)
     return parser
 
 
@@ -114,6 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ["sqpnav", *(c for c in (args.command, getattr(args, "bench_command", None)) if c)]
     )
     try:
+        resolve_parameters(parser, args, argv)
         return int(args.func(args))
     except SqpnavError as exc:
         return fail(prog, str(exc))

@@ -34,6 +34,8 @@ from sqpnav.cli.options import (
     solver_name,
     write_json,
 )
+from sqpnav.cli.parameters import config_section, recorded_config
+from sqpnav.config_files import config_from_dict, config_to_dict
 from sqpnav.errors import ConfigError, SqpnavError
 from sqpnav.sim.planners import available_planners, parse_planners
 from sqpnav.sim.scenarios import HUMAN_MODELS, SCENARIOS, Scenario, get_scenario, scenario_names
@@ -210,7 +212,8 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
             "outcomes; nav_time over successes) and its <metric>_ci [low, high];\n"
             "episodes: one row per episode (planner, scenario, humans, episode, seed, steps,\n"
             "has_status and the metrics); config: {scenarios, planners, episodes,\n"
-            "seed_offset, sensing}}. Undefined numbers are null.\n\n"
+            "seed_offset, sensing, command, config_file, set, options, planner_configs\n"
+            "(the full PlannerConfig of each SQP policy)}}. Undefined numbers are null.\n\n"
             "--csv: the episode rows. --plot: bar charts of the rates and nav_time with CIs.\n\n"
             "Exit code: 0 done, 2 bad option."
         ),
@@ -304,19 +307,69 @@ def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
                 over["human_model"] = args.human_model
             if args.visible:
                 over["robot_visible"] = True
-            try:
-                out.append(get_scenario(name, **over))
+            try:  # the file's scenario section, then the options
+                data = {**_file_section(args, "scenario"), **over}
+                out.append(config_from_dict(get_scenario(name), data, "scenario"))
             except ConfigError as exc:
                 opts = f"--scenario {name}" + (f" --humans {h}" if h is not None else "")
                 raise SqpnavError(f"{opts}: {exc}") from None
     return out
 
 
+def _file_section(args: argparse.Namespace, name: str) -> dict[str, Any]:
+    """Section ``name`` of the ``--config`` file and ``--set`` items (empty when absent)."""
+    part = (getattr(args, "parameters", None) or {}).get(name)
+    if part is None:
+        return {}
+    if not isinstance(part, dict):
+        raise SqpnavError(f"{name}: must be a mapping of keys to values, got {part!r}")
+    return part
+
+
 def _sensing(args: argparse.Namespace) -> SensingConfig:
+    """The sensing settings: defaults < ``sensing`` section < --sensing/--q-pos/--q-vel."""
     try:
-        return SensingConfig(mode=args.sensing, q_pos=args.q_pos, q_vel=args.q_vel)
+        return config_section(
+            args, "sensing", SensingConfig, {"mode": "sensing", "q_pos": "q_pos", "q_vel": "q_vel"}
+        )
     except ConfigError as exc:
-        raise SqpnavError(f"--sensing/--q-pos/--q-vel: {exc}") from None
+        raise SqpnavError(str(exc)) from None
+
+
+def _planner_options(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """PlannerConfig overrides of the ``planner`` section for the sqp and deterministic policies.
+
+    Checked as a whole :class:`~sqpnav.config.PlannerConfig` first (one-line
+    error naming the key); only the fields the section sets are passed on, so
+    that the policies keep the values they derive from the scenario (horizon,
+    dt, radius, bounds). ``deterministic`` keeps its own ``delta``.
+    """
+    data = _file_section(args, "planner")
+    if not data:
+        return {}
+    from sqpnav.config import PlannerConfig
+
+    cfg = config_from_dict(PlannerConfig, data, "planner")
+    over = {k: getattr(cfg, k) for k in data}
+    return {"sqp": over, "deterministic": {k: v for k, v in over.items() if k != "delta"}}
+
+
+def _planner_configs(
+    planners: list[str], scenarios: list[Scenario], options: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
+    """The full PlannerConfig each SQP-based policy runs with, per ``planner/scenario``."""
+    from sqpnav.sim.planners import make_policy
+
+    out: dict[str, Any] = {}
+    for p in planners:
+        if p not in ("sqp", "deterministic"):
+            continue
+        for sc in scenarios:
+            policy = make_policy(p, sc, options.get(p))
+            cfg = getattr(getattr(policy, "planner", None), "config", None)
+            if cfg is not None:
+                out[f"{p}/{sc.name}/{sc.humans}"] = config_to_dict(cfg)
+    return out
 
 
 def _fmt(v: Any) -> str:
@@ -391,7 +444,11 @@ def crowd_command(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 1:
             raise SqpnavError(f"--workers must be >= 1, got {args.workers}")
         sensing = _sensing(args)
-        tasks = make_tasks(scenarios, planners, args.episodes, args.seed_offset, sensing)
+        planner_options = _planner_options(args)
+        tasks = make_tasks(
+            scenarios, planners, args.episodes, args.seed_offset, sensing, planner_options
+        )
+        planner_configs = _planner_configs(planners, scenarios, planner_options)
         with contextlib.ExitStack() as stack:
             executor = None
             if args.scheduler:
@@ -420,6 +477,8 @@ def crowd_command(args: argparse.Namespace) -> int:
             "episodes": args.episodes,
             "seed_offset": args.seed_offset,
             "sensing": sensing.to_dict(),
+            **recorded_config(args),
+            "planner_configs": planner_configs,
         },
     }
     try:
@@ -552,17 +611,13 @@ def guarantee_command(args: argparse.Namespace) -> int:
     from sqpnav.sim.guarantee import GuaranteeConfig, run_guarantee_check
 
     prog = "sqpnav bench guarantee"
-    try:
-        cfg = GuaranteeConfig(
-            episodes=args.episodes,
-            humans=args.humans,
-            delta=args.delta,
-            horizon=args.horizon,
-            q_pos=args.q_pos,
-            q_vel=args.q_vel,
-            samples=args.samples,
-            solver=args.solver,
-            seed_offset=args.seed_offset,
+    names = ("episodes", "humans", "delta", "horizon", "q_pos", "q_vel", "samples", "solver")
+    try:  # defaults < guarantee section < options
+        cfg = config_section(
+            args,
+            "guarantee",
+            GuaranteeConfig,
+            {**{n: n for n in names}, "seed_offset": "seed_offset"},
         )
     except SqpnavError as exc:
         return fail(prog, str(exc))
@@ -590,7 +645,9 @@ def guarantee_command(args: argparse.Namespace) -> int:
     (sys.stderr if args.json == "-" else sys.stdout).write(text)
     if args.json:
         try:
-            write_json(rep.to_dict(), args.json)
+            doc = rep.to_dict()
+            doc["config"] = {**doc.get("config", {}), **recorded_config(args)}
+            write_json(doc, args.json)
         except OSError as exc:
             return fail(prog, f"cannot write the output: {exc}")
     return 0 if rep.passed else 1
@@ -705,7 +762,7 @@ def render_command(args: argparse.Namespace) -> int:
     try:
         (planner,) = _planners(args, single=True)
         (scenario,) = _scenarios(args, multi=False)
-        policy = make_policy(planner, scenario)
+        policy = make_policy(planner, scenario, _planner_options(args).get(planner))
         log = run_episode(scenario, args.seed, policy, _sensing(args), record_decisions=True)
         render_episode(
             log,
