@@ -20,6 +20,7 @@ from typing import Any
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save_results
 from sqpnav.cli.options import (
+    CliParser,
     ParagraphFormatter,
     ProgressBar,
     fail,
@@ -329,10 +330,24 @@ def run_qp(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m sqpnav.cli.bench_qp qp ...``; returns the exit status."""
-    from sqpnav.cli.main import main as sqpnav_main
+    from sqpnav.cli.parameters import install_parameter_options, resolve_parameters
+    from sqpnav.errors import SqpnavError
 
-    argv = list(sys.argv[1:] if argv is None else argv)
-    return sqpnav_main(["bench", *argv])
+    parser = CliParser(prog="sqpnav")  # the `sqpnav bench qp` layout, so --set bench.qp.* works
+    bench = parser.add_subparsers(dest="command", required=True).add_parser("bench")
+    register_qp(bench.add_subparsers(dest="bench_command", required=True))
+    install_parameter_options(parser)
+    argv = ["bench", *(sys.argv[1:] if argv is None else argv)]
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    args.argv = argv
+    try:
+        resolve_parameters(parser, args, argv)
+        return int(args.func(args))
+    except SqpnavError as exc:
+        return fail(_PROG, str(exc))
 
 
 if __name__ == "__main__":
