@@ -278,6 +278,8 @@ class PlannerConfig:
         :meth:`sqpnav.sqp.ConstraintData.unreachable`); their margins are still
         reported.
 
+    Notes
+    -----
     Every field is validated on construction: a bad value raises
     :class:`~sqpnav.errors.ConfigError` naming the field and the value
     (``delta must be in (0, 0.5], got 0.7``). Numbers may be given as numpy

@@ -110,8 +110,10 @@ def run_demo(
     out : text stream, optional
         Receives one line per step when given.
 
-    Raises :class:`~sqpnav.errors.ConfigError` naming the argument when one is
-    out of range.
+    Raises
+    ------
+    ConfigError
+        Naming the argument when one is out of range.
     """
     positive_int("max_steps", max_steps)
     nonnegative("q_pos", q_pos)

@@ -234,7 +234,10 @@ def problem_set(
     limit : int, optional
         Keep at most this many problems (after filtering), ``>= 1``.
 
-    Raises :class:`~sqpnav.errors.ConfigError` for a ``limit`` below 1.
+    Raises
+    ------
+    ConfigError
+        For a ``limit`` below 1.
     """
     if limit is not None and (
         isinstance(limit, bool) or not isinstance(limit, int | np.integer) or limit < 1
