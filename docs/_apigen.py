@@ -90,7 +90,11 @@ def attribute_comments() -> dict[str, list[str]]:
             continue
         for (scope, attr), lines in docs.items():
             if scope == "" and attr not in out:
-                out[attr] = [line for line in lines if line.strip()]
+                while lines and not lines[-1].strip():
+                    lines = lines[:-1]
+                if any(line[:1].isspace() for line in lines):  # aligned text: keep as is
+                    lines = ["::", "", *(f"   {line}" for line in lines)]
+                out[attr] = list(lines)
     return out
 
 

@@ -358,7 +358,10 @@ def load_config(
     strict : bool
         With a ``section``, a file without it is an error (``False``: the defaults).
 
-    Raises :class:`ConfigError` naming the file and the key on bad input.
+    Raises
+    ------
+    ConfigError
+        Naming the file and the key on bad input.
     """
     doc = load_parameters(path)
     data: Any = doc
