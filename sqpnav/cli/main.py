@@ -4,7 +4,8 @@ Subcommands: ``demo`` (the seed scenario in closed loop), ``bench qp``
 (solver benchmark on the planner's QPs), ``bench plan`` (closed-loop planner
 timing per solver, horizon and crowd size), ``bench crowd`` (closed-loop crowd
 benchmark), ``bench guarantee`` (chance constraints vs humans that move as
-predicted), ``render`` (an episode as GIF/MP4). ``sqpnav <cmd> --help``
+predicted), ``render`` (an episode as GIF/MP4, also from an MCAP recording),
+``replay`` (a planner driven by a ROS 2 MCAP recording). ``sqpnav <cmd> --help``
 explains each.
 
 Conventions shared by every subcommand:
@@ -92,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
         register_crowd(bench_sub)
         register_guarantee(bench_sub)
         register_render(sub)
+    from sqpnav.cli.replay import register_replay
+
+    register_replay(sub)
     install_parameter_options(parser)
     return parser
 

@@ -104,6 +104,24 @@ def _scenario_list(text: str) -> list[str]:
     return names
 
 
+def _record_dir(text: str) -> str:
+    """A directory MCAP recordings can be written to (created if missing)."""
+    try:
+        import mcap  # noqa: F401
+    except ImportError:
+        raise argparse.ArgumentTypeError(
+            "needs the mcap package: pip install 'sqpnav[ros]'"
+        ) from None
+    path = Path(text)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot create directory {text!r}: {exc}") from None
+    if not path.is_dir() or not os.access(path, os.W_OK):
+        raise argparse.ArgumentTypeError(f"must be a writable directory, got {text!r}")
+    return str(path)
+
+
 def _scenario_name(text: str) -> str:
     if "," in text:
         raise argparse.ArgumentTypeError(f"must be one scenario name, got {text!r}")
@@ -280,6 +298,16 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
         type=output_file(needs="matplotlib"),
         help="write a metrics bar chart (format from the suffix, e.g. .png; needs matplotlib)",
     )
+    p.add_argument(
+        "--record",
+        dest="record_dir",
+        default=None,
+        metavar="DIR",
+        type=_record_dir,
+        help="also write every episode to DIR as a ROS 2 MCAP file "
+        "(<planner>_<scenario>_h<M>_ep<index>.mcap: /odom, /cmd_vel, /tf, /plan, /local_plan, "
+        "/tracked_people, /predicted_people, /map; see docs/ros2.md; needs sqpnav[ros])",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=crowd_command)
     return p
@@ -445,8 +473,15 @@ def crowd_command(args: argparse.Namespace) -> int:
             raise SqpnavError(f"--workers must be >= 1, got {args.workers}")
         sensing = _sensing(args)
         planner_options = _planner_options(args)
+        record_dir = getattr(args, "record_dir", None)
         tasks = make_tasks(
-            scenarios, planners, args.episodes, args.seed_offset, sensing, planner_options
+            scenarios,
+            planners,
+            args.episodes,
+            args.seed_offset,
+            sensing,
+            planner_options,
+            record_dir=record_dir,
         )
         planner_configs = _planner_configs(planners, scenarios, planner_options)
         with contextlib.ExitStack() as stack:
@@ -479,6 +514,7 @@ def crowd_command(args: argparse.Namespace) -> int:
             "sensing": sensing.to_dict(),
             **recorded_config(args),
             "planner_configs": planner_configs,
+            "record_dir": record_dir,
         },
     }
     try:

@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -45,13 +46,18 @@ TIMING_FIELDS = ("plan_ms_median", "plan_ms_p95", "plan_ms_max")
 
 @dataclass(frozen=True)
 class EpisodeTask:
-    """One episode to run: ``scenario`` episode ``index`` with ``planner``."""
+    """One episode to run: ``scenario`` episode ``index`` with ``planner``.
+
+    With ``record_dir``, the episode is also written there as a ROS 2 MCAP file
+    (:func:`sqpnav.ros.record.record_episode`; needs ``sqpnav[ros]``).
+    """
 
     scenario: Scenario
     planner: str
     index: int
     sensing: SensingConfig = field(default_factory=SensingConfig)
     planner_options: tuple[tuple[str, Any], ...] = ()
+    record_dir: str | None = None
 
     @property
     def group(self) -> tuple[Any, ...]:
@@ -66,14 +72,20 @@ def make_tasks(
     seed_offset: int = 0,
     sensing: SensingConfig | None = None,
     planner_options: dict[str, dict[str, Any]] | None = None,
+    record_dir: str | None = None,
 ) -> list[EpisodeTask]:
-    """Every (scenario, planner, episode) combination; episode indices start at ``seed_offset``."""
+    """Every (scenario, planner, episode) combination; episode indices start at ``seed_offset``.
+
+    ``record_dir``: write every episode there as a ROS 2 MCAP file (docs/ros2.md).
+    """
     if episodes < 1:
         raise ConfigError(f"episodes must be >= 1, got {episodes}")
     sens = sensing if sensing is not None else SensingConfig()
     opts = planner_options or {}
     return [
-        EpisodeTask(sc, p, seed_offset + i, sens, tuple(sorted(opts.get(p, {}).items())))
+        EpisodeTask(
+            sc, p, seed_offset + i, sens, tuple(sorted(opts.get(p, {}).items())), record_dir
+        )
         for sc in scenarios
         for p in planners
         for i in range(episodes)
@@ -89,7 +101,13 @@ def run_tasks_chunk(tasks: Sequence[EpisodeTask]) -> list[dict[str, Any]]:
         if policy is None or t.group != group:
             policy = make_policy(t.planner, t.scenario, dict(t.planner_options))
             group = t.group
-        log = run_episode(t.scenario, t.index, policy, t.sensing)
+        if t.record_dir is None:
+            log = run_episode(t.scenario, t.index, policy, t.sensing)
+        else:
+            from sqpnav.ros.record import record_episode, recording_name
+
+            path = Path(t.record_dir) / recording_name(t.planner, t.scenario, t.index)
+            log = record_episode(t.scenario, t.index, policy, path, t.sensing, planner=t.planner)
         row: dict[str, Any] = {
             "planner": t.planner,
             "scenario": t.scenario.name,
