@@ -99,11 +99,11 @@ def _decode(reader: _Reader, type_name: str) -> dict[str, Any]:
     for f in parse_fields(definition_text(type_name), pkg):
 
         def one(f: Any = f) -> Any:
-            if f.type == "string":
+            if f.type_name == "string":
                 return reader.string()
-            if f.type in PRIMITIVE_TYPES:
-                return reader.prim(f.type)
-            return _decode(reader, f.type)
+            if f.type_name in PRIMITIVE_TYPES:
+                return reader.prim(f.type_name)
+            return _decode(reader, f.type_name)
 
         if f.array is None:
             out[f.name] = one()
@@ -163,23 +163,23 @@ def test_shipped_definitions_are_the_files_and_concatenate_as_rosbag2() -> None:
         # every non-primitive field type of every section has its own section
         for name in names:
             for f in parse_fields(definition_text(name), name.split("/")[0]):
-                assert f.type in PRIMITIVE_TYPES or f.type in names, (type_name, f)
+                assert f.type_name in PRIMITIVE_TYPES or f.type_name in names, (type_name, f)
 
 
 def test_odometry_definition_fields() -> None:
     fields = parse_fields(definition_text("nav_msgs/msg/Odometry"), "nav_msgs")
-    assert [(f.name, f.type, f.array) for f in fields] == [
+    assert [(f.name, f.type_name, f.array) for f in fields] == [
         ("header", "std_msgs/Header", None),
         ("child_frame_id", "string", None),
         ("pose", "geometry_msgs/PoseWithCovariance", None),
         ("twist", "geometry_msgs/TwistWithCovariance", None),
     ]
     cov = parse_fields(definition_text("geometry_msgs/PoseWithCovariance"), "geometry_msgs")
-    assert (cov[1].name, cov[1].type, cov[1].array) == ("covariance", "float64", 36)
+    assert (cov[1].name, cov[1].type_name, cov[1].array) == ("covariance", "float64", 36)
     marker = parse_fields(definition_text("visualization_msgs/Marker"), "visualization_msgs")
     assert [f.name for f in marker][:3] == ["header", "ns", "id"]  # constants skipped
     assert ("uv_coordinates", "visualization_msgs/UVCoordinate", -1) in [
-        (f.name, f.type, f.array) for f in marker
+        (f.name, f.type_name, f.array) for f in marker
     ]
 
 

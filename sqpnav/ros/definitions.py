@@ -112,13 +112,13 @@ def full_definition(type_name: str) -> str:
 
 @dataclass(frozen=True)
 class MessageField:
-    """One field of a message definition.
+    """One field of a message definition (``type_name`` is the ROS field type).
 
     Attributes
     ----------
     name : str
         Field name.
-    type : str
+    type_name : str
         Element type: a primitive (``float64``) or ``pkg/Type``.
     array : int or None
         ``None`` for a scalar, ``-1`` for an unbounded sequence, ``n`` for a
@@ -126,7 +126,7 @@ class MessageField:
     """
 
     name: str
-    type: str
+    type_name: str
     array: int | None = None
 
 

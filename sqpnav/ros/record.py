@@ -9,20 +9,20 @@ navigation stack uses, stamped with the simulation clock;
 Topics (frames: ``map`` = ``odom`` = the simulator's world frame, ``base_link``
 on the robot):
 
-=====================  ===================================  =============================
-topic                  type                                 when
-=====================  ===================================  =============================
-``/tf_static``         ``tf2_msgs/msg/TFMessage``           once: ``map → odom`` identity
-``/map``               ``nav_msgs/msg/OccupancyGrid``       once, when the scenario has walls
-``/goal_pose``         ``geometry_msgs/msg/PoseStamped``    once, in ``map``
-``/plan``              ``nav_msgs/msg/Path``                once: straight start → goal
-``/odom``              ``nav_msgs/msg/Odometry``            every step and the final state
-``/tf``                ``tf2_msgs/msg/TFMessage``           with ``/odom``: ``odom → base_link``
+=====================  ======================================  ====================================
+topic                  type                                    when
+=====================  ======================================  ====================================
+``/tf_static``         ``tf2_msgs/msg/TFMessage``              once: ``map → odom`` identity
+``/map``               ``nav_msgs/msg/OccupancyGrid``          once, when the scenario has walls
+``/goal_pose``         ``geometry_msgs/msg/PoseStamped``       once, in ``map``
+``/plan``              ``nav_msgs/msg/Path``                   once: straight start → goal
+``/odom``              ``nav_msgs/msg/Odometry``               every step and the final state
+``/tf``                ``tf2_msgs/msg/TFMessage``              with ``/odom``: ``odom → base_link``
 ``/tracked_people``    ``visualization_msgs/msg/MarkerArray``  every step: what the policy saw
 ``/predicted_people``  ``visualization_msgs/msg/MarkerArray``  every step with a prediction
-``/local_plan``        ``nav_msgs/msg/Path``                every step with a planned trajectory
-``/cmd_vel``           ``geometry_msgs/msg/Twist``          every step: the policy's command
-=====================  ===================================  =============================
+``/local_plan``        ``nav_msgs/msg/Path``                   every step with a planned trajectory
+``/cmd_vel``           ``geometry_msgs/msg/Twist``             every step: the policy's command
+=====================  ======================================  ====================================
 """
 
 from __future__ import annotations
