@@ -110,11 +110,20 @@ class Planner:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Forget the previous plan and control (start of a new episode)."""
+        """Start a new episode: afterwards the planner plans exactly as a new one.
+
+        Forgets the previous plan and control, the warm start and the
+        multistart backoff, shrinks the QP pattern back to its initial obstacle
+        capacity and resets the solver session (so no episode depends on the
+        episodes planned before it).
+        """
         self._previous_controls: np.ndarray | None = None
         self._previous_control = self._limits.clip(np.zeros(2))
         self._warm: WarmStart | None = None
         self._backoff.reset()
+        if self._capacity != _initial_capacity(self.config):
+            self._builder = None
+            self._ensure_capacity(self.config.max_obstacles or 0)
         self.backend.reset()
 
     def memory(self) -> PlannerMemory:
@@ -152,7 +161,11 @@ class Planner:
         """Grow the obstacle capacity to ≥ ``m`` by doubling (rebuilds the pattern)."""
         if self._builder is not None and m <= self._capacity:
             return
-        new = max(m, 2 * self._capacity, 1) if self._builder is not None else max(m, 1)
+        new = (
+            max(m, 2 * self._capacity, 1)
+            if self._builder is not None
+            else max(m, _initial_capacity(self.config))
+        )
         cfg = self.config
         lim = self._limits
         layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
@@ -337,3 +350,8 @@ class Planner:
         self._warm = None
         GuardedBackend(self.backend).reset()
         return result
+
+
+def _initial_capacity(config: PlannerConfig) -> int:
+    """Obstacle slots of a new planner's QP pattern (``max_obstacles``, at least 1)."""
+    return max(config.max_obstacles or 0, 1)

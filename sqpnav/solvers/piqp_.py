@@ -105,9 +105,16 @@ class PiqpSession:
         self._constant: tuple[Any, ...] = ()
 
     def reset(self) -> None:
-        """Drop the workspace; the next solve builds it again."""
+        """Drop the workspace and its update count; the next solve builds it again.
+
+        After a reset the session solves exactly as a new one does (the
+        preconditioner refresh every ``refresh_every`` updates counts from the
+        setup).
+        """
         self._solver = None
         self._structure = None
+        self._updates = 0
+        self._constant = ()
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp``; solver failures become a status, never an exception."""
@@ -123,6 +130,7 @@ class PiqpSession:
                 solver.setup(*(writeable(v) for v in _data(qp)))
                 self._solver, self._structure = solver, QPStructure(qp)
                 self.setups += 1
+                self._updates = 0
             else:
                 self._updates += 1
                 reuse = bool(self.options.get("preconditioner_reuse_on_update", False))
