@@ -1,6 +1,6 @@
 """Plug your own robot policy into the crowd simulator and render an episode.
 
-    python examples/crowd_custom_policy.py [out.gif]
+    python examples/crowd_custom_policy.py [out.gif] [--no-plot]
 
 A policy is any object with ``name``, ``kinematics`` ("unicycle" or
 "holonomic"), ``reset()`` and ``act(observation) -> Decision``. This one
@@ -54,11 +54,15 @@ class CautiousStraight:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out", nargs="?", default="crowd_custom_policy.gif", help=".gif or .mp4")
-    out = ap.parse_args().out
+    ap.add_argument("--no-plot", action="store_true", help="print only, no animation")
+    args = ap.parse_args()
+    out = args.out
     scenario = get_scenario("circle_crossing")
     log = run_episode(scenario, 0, CautiousStraight(), record_decisions=True)
     m = episode_metrics(log)
     print(f"{m['outcome']} after {m['nav_time']:.2f} s, min distance {m['min_distance']:.2f} m")
+    if args.no_plot:
+        return
     render_episode(log, out)
     print("wrote", out)
 

@@ -13,7 +13,7 @@ strategy (executed robot path, true pedestrian path, detections).
 
 Run::
 
-    python examples/tracking_mixture.py --out tracking_mixture.png
+    python examples/tracking_mixture.py --out tracking_mixture.png [--no-plot]
 """
 
 from __future__ import annotations
@@ -103,12 +103,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--solver", default="clarabel")
     parser.add_argument("--steps", type=int, default=15, help="closed-loop steps")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-plot", action="store_true", help="print only, no figure")
     args = parser.parse_args(argv)
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
@@ -180,6 +176,11 @@ def main(argv: list[str] | None = None) -> None:
     )
 
     # ------------------------------------------------------------------- plot
+    if args.no_plot:
+        return
+    from sqpnav.viz import require_matplotlib
+
+    plt = require_matplotlib()
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), sharex=True, sharey=True)
     ax = axes[0]
     names = list(WEIGHTS)
