@@ -195,7 +195,7 @@ def write_reference(folder: Path) -> list[str]:
             stale.unlink()
     toc = "\n".join(f"   {m}" for m in order)
     index = (
-        _title("API reference")
+        _title("API reference: every public name")
         + "\nGenerated from the docstrings on every build: every name in a public module's\n"
         "``__all__``, documented once, on the page of the shallowest module that exports it.\n"
         "Shapes use ``N`` = horizon, ``M`` = obstacles, ``K`` = modes; units are SI\n"
