@@ -25,6 +25,7 @@ EXAMPLES = [
     ("crossing_crowd.py", []),
     ("inspect_qp.py", ["--preset", "default"]),
     ("tracking_mixture.py", ["--steps", "4"]),
+    ("custom_model.py", []),
     ("crowd_custom_policy.py", []),
     ("crowd_benchmark_api.py", ["--episodes", "2", "--workers", "1"]),
 ]
@@ -77,6 +78,13 @@ def test_example_runs_without_plot(script, args, tmp_path):
         assert re.search(r"closed loop \(budget\): 4 steps, last status solved", out)
         # centre distance above robot radius 0.25 + pedestrian radius 0.3: the discs never touch
         assert _number(r"min distance to pedestrian ([\d.]+) m", out) > 0.55
+    elif script == "custom_model.py":
+        assert "implements DynamicsModel: True" in out
+        assert _number(r"central differences: ([\d.e+-]+)", out) < 1e-6
+        assert _number(r"from the circle of radius [\d.]+ m: ([\d.e+-]+)", out) < 1e-12
+        assert _number(r"Euler end point after \d+ steps is ([\d.]+) m", out) > 0.05
+        if "plan with the arc model" in out:
+            assert re.search(r"plan with the arc model: solved", out)
     elif script == "crowd_custom_policy.py":
         assert re.match(r"(success|collision|timeout) after [\d.]+ s", out)
     elif script == "crowd_benchmark_api.py":
