@@ -53,7 +53,12 @@ def _number(pattern: str, text: str) -> float:
 
 def test_every_example_is_in_the_gallery_in_order():
     scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py"))
-    assert sorted(s for s, _ in EXAMPLES) == scripts, "add new examples to EXAMPLES"
+    missing = sorted(set(scripts) - {s for s, _ in EXAMPLES})
+    assert not missing, (
+        f"examples not in the gallery: {missing}; add each to EXAMPLES here (fast arguments, "
+        "and a check of what it prints) and to docs/gallery.md, with a --no-plot switch"
+    )
+    assert sorted(s for s, _ in EXAMPLES) == scripts, "EXAMPLES names a script that is gone"
     gallery = (ROOT / "docs" / "gallery.md").read_text(encoding="utf-8")
     positions = [gallery.find(f"examples/{s}") for s, _ in EXAMPLES]
     assert -1 not in positions and positions == sorted(positions)
