@@ -467,3 +467,37 @@ def test_record_episode_writes_the_same_episode(tmp_path: Path) -> None:
     log = record_episode(sc, 1, make_policy("straight", sc), tmp_path / "e.mcap")
     np.testing.assert_array_equal(plain.robot_states, log.robot_states)
     assert read_recording(tmp_path / "e.mcap").metadata["seed"] == sc.seed(1)
+
+
+def test_recording_to_log_rebuilds_states_people_and_predictions(
+    sqp_episode: dict[str, Any],
+) -> None:
+    from sqpnav.ros.read import recording_to_log
+
+    rec = read_recording(sqp_episode["path"])
+    log, steps = recording_to_log(rec), sqp_episode["steps"]
+    np.testing.assert_allclose(log.robot_states, sqp_episode["log"].robot_states, atol=1e-14)
+    np.testing.assert_array_equal(log.human_positions[:-1], [s.human_positions for s in steps])
+    assert log.steps == len(steps) and log.dt == sqp_episode["scenario"].dt
+    stages = rec.metadata["ellipse_stages"]
+    for dec, s in zip(log.decisions, steps, strict=True):
+        np.testing.assert_array_equal(dec.planned_states[:, :2], s.planned_states[:, :2])
+        assert dec.command.v == s.command.v and dec.command.w == s.command.w
+        got, want = dec.prediction, s.prediction
+        np.testing.assert_allclose(got.means[:, stages], want.means[:, stages], atol=1e-12)
+        np.testing.assert_allclose(
+            got.covariances[:, stages], want.covariances[:, stages], atol=1e-12
+        )
+
+
+def test_render_mcap_cli_writes_a_gif(tmp_path: Path, sqp_episode: dict[str, Any]) -> None:
+    pytest.importorskip("matplotlib")
+    short = tmp_path / "short.mcap"  # three steps keep the animation quick
+    write_recording(short, sqp_episode["steps"][:3], sqp_episode["log"], {"planner": "sqp"})
+    out = tmp_path / "ep.gif"
+    assert main(["render", "--mcap", str(short), "--out", str(out)]) == 0
+    from PIL import Image
+
+    with Image.open(out) as im:
+        assert im.n_frames == 4  # three steps + the final odometry
+    assert short.stat().st_mode & 0o044  # readable by others, as any file the user writes

@@ -744,6 +744,14 @@ def register_render(subparsers: Any) -> argparse.ArgumentParser:
         type=input_file,
         help="plot this bench crowd JSON report instead of running an episode",
     )
+    p.add_argument(
+        "--mcap",
+        default=None,
+        metavar="FILE",
+        type=input_file,
+        help="animate this ROS 2 MCAP recording (bench crowd --record) instead of running an "
+        "episode: /odom, /tracked_people, /local_plan, /predicted_people (needs sqpnav[ros])",
+    )
     p.set_defaults(func=render_command)
     return p
 
@@ -768,6 +776,40 @@ def _crowd_summary(path: str) -> list[dict[str, Any]] | str:
             "(no summary rows with planner, scenario, humans)"
         )
     return summary
+
+
+def _render_mcap(prog: str, args: argparse.Namespace) -> int:
+    """``render --mcap FILE``: animate a recording from its topics."""
+    from sqpnav.sim.render import render_episode
+
+    try:
+        from sqpnav.ros.read import read_recording, recording_to_log
+    except ImportError as exc:
+        return fail(
+            prog, f"argument --mcap: needs the mcap packages: pip install 'sqpnav[ros]' ({exc})"
+        )
+    try:
+        rec = read_recording(args.mcap)
+        log = recording_to_log(rec)
+        meta = rec.metadata
+        stages = [int(s) for s in meta.get("ellipse_stages", [])] or None
+        what = (
+            f"{meta.get('planner', '?')} on {meta.get('scenario', {}).get('name', '?')} "
+            f"#{meta.get('episode', '?')}"
+            if meta
+            else Path(args.mcap).name
+        )
+        render_episode(
+            log,
+            args.out,
+            fps=args.fps,
+            title=f"{what} (from MCAP): {log.outcome} at {log.time:.2f} s",
+            ellipse_stages=stages,
+        )
+    except (SqpnavError, OSError) as exc:
+        return fail(prog, str(exc))
+    print(f"wrote {args.out} from {args.mcap} ({log.steps} steps)")
+    return 0
 
 
 def render_command(args: argparse.Namespace) -> int:
@@ -795,6 +837,8 @@ def render_command(args: argparse.Namespace) -> int:
 
         if not animation.writers.is_available("ffmpeg"):
             return fail(prog, "argument --out: .mp4 needs ffmpeg on PATH; use a .gif file")
+    if getattr(args, "mcap", None):
+        return _render_mcap(prog, args)
     try:
         (planner,) = _planners(args, single=True)
         (scenario,) = _scenarios(args, multi=False)

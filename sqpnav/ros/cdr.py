@@ -197,13 +197,22 @@ def encode_path(
     poses = np.hstack([np.asarray(positions, np.float64), np.asarray(orientations, np.float64)])
     w = CdrWriter()
     w.header(stamp_ns, frame_id)
-    w.u32(poses.shape[0])
-    sec_nsec = _STAMP.pack(*split_stamp(stamp_ns))
-    for row in poses:
-        w.align(4)
-        w.buf += sec_nsec
-        w.string(frame_id)
-        w.float64_array(row)
+    k = int(poses.shape[0])
+    w.u32(k)
+    if k == 0:
+        return w.getvalue()
+    frame = frame_id.encode()
+    head = _STAMP.pack(*split_stamp(stamp_ns)) + _U32.pack(len(frame) + 1) + frame + b"\x00"
+    # the first pose starts 4-aligned; after its 7 doubles every later pose starts 8-aligned,
+    # so all later poses share one padded header
+    w.buf += head
+    w.float64_array(poses[0])
+    if k > 1:
+        prefix = head + bytes(-len(head) % 8)
+        rows = np.empty((k - 1, len(prefix) + 56), dtype=np.uint8)
+        rows[:, : len(prefix)] = np.frombuffer(prefix, dtype=np.uint8)
+        rows[:, len(prefix) :] = np.ascontiguousarray(poses[1:], dtype="<f8").view(np.uint8)
+        w.buf += rows.tobytes()
     return w.getvalue()
 
 
@@ -337,28 +346,41 @@ def encode_marker_array(stamp_ns: int, frame_id: str, markers: Sequence[MarkerSp
     Fields sqpnav does not set (``colors``, ``texture*``, ``uv_coordinates``,
     ``mesh_*``, ``frame_locked``) are written empty/false.
     """
-    w = CdrWriter()
-    w.u32(len(markers))
+    buf = bytearray(_HEADER)
+    buf += _U32.pack(len(markers))
     frame = frame_id.encode()
     head = _STAMP.pack(*split_stamp(stamp_ns)) + _U32.pack(len(frame) + 1) + frame + b"\x00"
-    buf = w.buf
+    ns_fields: dict[str, bytes] = {}
     for m in markers:
-        w.align(4)
+        buf += bytes(-(len(buf) - 4) % 4)
         buf += head
-        w.string(m.ns)
-        w.align(4)
+        ns = ns_fields.get(m.ns)
+        if ns is None:
+            raw = m.ns.encode()
+            ns = ns_fields[m.ns] = _U32.pack(len(raw) + 1) + raw + b"\x00"
+        buf += bytes(-(len(buf) - 4) % 4)
+        buf += ns
+        buf += bytes(-(len(buf) - 4) % 4)
         buf += _3I.pack(m.id, m.type, m.action)
-        w.align(8)
+        buf += bytes(-(len(buf) - 4) % 8)
         buf += _10D.pack(*m.position, *m.orientation, *m.scale)
         buf += _COLOR_LIFE.pack(*m.color, *split_stamp(m.lifetime_ns), False)
+        buf += bytes(-(len(buf) - 4) % 4)
         pts = m.points
         if pts is None or pts.shape[0] == 0:
-            w.u32(0)
+            buf += _U32.pack(0)
         else:
-            w.u32(int(pts.shape[0]))
-            w.float64_array(pts)
-        w.align(4)
+            buf += _U32.pack(int(pts.shape[0]))
+            buf += bytes(-(len(buf) - 4) % 8)
+            buf += np.ascontiguousarray(pts, dtype="<f8").tobytes()
+        buf += bytes(-(len(buf) - 4) % 4)
         buf += _MARKER_MID
-        w.string(m.text)
+        if m.text:
+            raw = m.text.encode()
+            buf += bytes(-(len(buf) - 4) % 4)
+            buf += _U32.pack(len(raw) + 1) + raw + b"\x00"
+        else:
+            buf += bytes(-(len(buf) - 4) % 4)
+            buf += b"\x01\x00\x00\x00\x00"
         buf += _MARKER_ENDS[(len(buf) - 4) % 4]
-    return w.getvalue()
+    return bytes(buf)

@@ -38,8 +38,16 @@ import numpy as np
 from sqpnav._validation import FloatArray
 from sqpnav.errors import InputError
 from sqpnav.ros.record import MARKER_NAMESPACES
+from sqpnav.sim.world import EpisodeLog
 
-__all__ = ["OccupancyGridData", "PeopleFrame", "Recording", "quaternion_yaw", "read_recording"]
+__all__ = [
+    "OccupancyGridData",
+    "PeopleFrame",
+    "Recording",
+    "quaternion_yaw",
+    "read_recording",
+    "recording_to_log",
+]
 
 _ADD = 0
 _ARROW, _CUBE, _SPHERE, _CYLINDER, _LINE_LIST = 0, 1, 2, 3, 5
@@ -350,3 +358,101 @@ def read_recording(
         goal=goal,
         map=grid,
     )
+
+
+def recording_to_log(recording: Recording) -> EpisodeLog:
+    """An :class:`~sqpnav.sim.world.EpisodeLog` of a recording, for :func:`render_episode`.
+
+    One frame per ``/odom`` message: robot states, the people of the latest
+    ``/tracked_people`` message (by id; a person missing from a message keeps its
+    nearest known position), and per step a :class:`~sqpnav.sim.policy.Decision`
+    with the ``/local_plan`` and the prediction rebuilt from the ``/predicted_people``
+    ellipses (mean and covariance of each ellipse's vertices; only the recorded
+    stages, ``metadata["ellipse_stages"]``, are meaningful). Commands are the
+    recorded ``/cmd_vel`` (``linear.x``, ``angular.z``).
+    """
+    from sqpnav.prediction import GaussianPrediction
+    from sqpnav.sim.policy import Decision, UnicycleCommand
+
+    t = recording.odom_times
+    n_frames = t.size
+    ids = sorted({int(i) for f in recording.people for i in f.ids})
+    col = {pid: j for j, pid in enumerate(ids)}
+    humans = np.full((n_frames, len(ids), 2), np.nan)
+    radii = np.full(len(ids), 0.3)
+    seen_radius = np.zeros(len(ids), dtype=bool)
+    for k, tk in enumerate(t):
+        frame = recording.people_at(float(tk))
+        if frame is None:
+            continue
+        for pid, p, r in zip(frame.ids, frame.positions, frame.radii, strict=True):
+            j = col[int(pid)]
+            humans[k, j] = p
+            if not seen_radius[j]:
+                radii[j], seen_radius[j] = r, True
+    for j in range(len(ids)):  # fill gaps with the nearest known position
+        known = np.flatnonzero(np.isfinite(humans[:, j, 0]))
+        if known.size == 0:
+            humans[:, j] = recording.robot_states[0, :2]
+            continue
+        nearest = known[np.argmin(np.abs(np.arange(n_frames)[:, None] - known[None]), axis=1)]
+        humans[:, j] = humans[nearest, j]
+    stages = [int(s) for s in recording.metadata.get("ellipse_stages", [])]
+    plans = dict(recording.local_plans)
+    preds = dict(recording.predictions)
+    decisions = []
+    for k in range(max(n_frames - 1, 0)):
+        tk = float(t[k])
+        j = int(np.argmin(np.abs(recording.cmd_times - tk))) if recording.cmd_times.size else -1
+        cmd = recording.commands[j] if j >= 0 else np.zeros(3)
+        decisions.append(
+            Decision(
+                UnicycleCommand(float(cmd[0]), float(cmd[2])),
+                planned_states=plans.get(tk),
+                prediction=_prediction(preds.get(tk), stages, GaussianPrediction),
+            )
+        )
+    dt = float(recording.metadata.get("dt", np.median(np.diff(t)) if n_frames > 1 else 0.25))
+    goal = recording.goal if recording.goal is not None else recording.robot_states[-1, :2]
+    walls: list[FloatArray] = []
+    return EpisodeLog(
+        outcome=str(recording.metadata.get("outcome", "recorded")),
+        time=float(t[-1] - t[0]),
+        steps=n_frames - 1,
+        robot_states=recording.robot_states.copy(),
+        robot_velocities=recording.robot_velocities[1:].copy(),
+        human_positions=humans,
+        human_radii=radii,
+        clearances=np.full(max(n_frames - 1, 0), np.inf),
+        plan_ms=np.zeros(max(n_frames - 1, 0)),
+        statuses=[None] * max(n_frames - 1, 0),
+        fallbacks=np.zeros(max(n_frames - 1, 0), dtype=bool),
+        goal=np.asarray(goal, dtype=np.float64),
+        start=recording.robot_states[0].copy(),
+        robot_radius=float(recording.metadata.get("robot_radius", 0.3)),
+        dt=dt,
+        walls=walls,
+        decisions=decisions,
+    )
+
+
+def _prediction(ellipses: dict[int, FloatArray] | None, stages: list[int], cls: Any) -> Any:
+    """A GaussianPrediction from LINE_LIST ellipse points at ``stages`` (None if unknown)."""
+    if not ellipses or not stages:
+        return None
+    n = max(stages)
+    m = len(ellipses)
+    means = np.zeros((m, n + 1, 2))
+    covs = np.zeros((m, n + 1, 2, 2))
+    for row, pid in enumerate(sorted(ellipses)):
+        pts = ellipses[pid]
+        starts = pts[0::2]  # LINE_LIST: (start, end) per segment
+        if starts.shape[0] % len(stages):
+            return None
+        verts = starts.reshape(len(stages), -1, 2)
+        c = verts.mean(axis=1)
+        d = verts - c[:, None]
+        cov = np.einsum("ksi,ksj->kij", d, d) / (2.0 * verts.shape[1])
+        idx = np.searchsorted(stages, np.arange(n + 1)).clip(0, len(stages) - 1)
+        means[row], covs[row] = c[idx], cov[idx]
+    return cls(means, covs, np.zeros(m))

@@ -31,7 +31,6 @@ import contextlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -136,7 +135,7 @@ class RecordOptions:
     map_resolution: float = 0.05
     plan_spacing: float = 0.1
     start_time_ns: int = 0
-    compression: str = "zstd"
+    compression: str = "lz4"
 
     def __post_init__(self) -> None:
         for name in ("map_frame", "odom_frame", "base_frame"):
@@ -262,14 +261,21 @@ def ellipse_points(mean: FloatArray, cov: FloatArray, segments: int) -> FloatArr
     Returns
     -------
     ndarray, shape (..., segments, 2)
-        ``mean + 2 L (cos a, sin a)`` with ``L Lᵀ = cov`` (``L = V √Λ``), so the
-        vertices' sample covariance about ``mean`` is exactly ``2·cov`` (docs/ros2.md).
+        ``mean + 2 L (cos a, sin a)`` with ``L Lᵀ = cov`` (``L`` the Cholesky factor), so
+        the vertices' sample covariance about ``mean`` is exactly ``2·cov`` and every vertex
+        is at Mahalanobis distance 2 (docs/ros2.md).
     """
-    w, v = np.linalg.eigh(0.5 * (cov + np.swapaxes(cov, -1, -2)))
-    root = v * np.sqrt(np.clip(w, 0.0, None))[..., None, :]  # (..., 2, 2): V √Λ
-    a = 2.0 * math.pi * np.arange(segments) / segments
-    circle = np.stack([np.cos(a), np.sin(a)], axis=-1)  # (S, 2)
-    return np.asarray(mean[..., None, :] + 2.0 * np.einsum("...ij,sj->...si", root, circle))
+    a = cov[..., 0, 0]
+    b = 0.5 * (cov[..., 0, 1] + cov[..., 1, 0])
+    c = cov[..., 1, 1]
+    l11 = np.sqrt(np.clip(a, 0.0, None))  # Cholesky factor of the 2×2 blocks, closed form
+    l21 = np.divide(b, l11, out=np.zeros_like(b), where=l11 > 0.0)
+    l22 = np.sqrt(np.clip(c - l21 * l21, 0.0, None))
+    ang = 2.0 * math.pi * np.arange(segments) / segments
+    cs, sn = np.cos(ang), np.sin(ang)
+    x = mean[..., 0, None] + 2.0 * l11[..., None] * cs
+    y = mean[..., 1, None] + 2.0 * (l21[..., None] * cs + l22[..., None] * sn)
+    return np.stack([x, y], axis=-1)
 
 
 def _stamp(t: float, options: RecordOptions) -> int:
@@ -448,9 +454,9 @@ def write_recording(
         "lz4": CompressionType.LZ4,
         "none": CompressionType.NONE,
     }[opt.compression]
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")  # same directory: atomic rename
     try:
-        with os.fdopen(fd, "wb") as f:
+        with open(tmp, "wb") as f:
             writer = Writer(f, compression=compression)
             writer.start(profile="ros2", library=f"sqpnav {__version__}")
             ch = _Channels(writer)
