@@ -748,7 +748,6 @@ def register_render(subparsers: Any) -> argparse.ArgumentParser:
         "--mcap",
         default=None,
         metavar="FILE",
-        type=input_file,
         help="animate this ROS 2 MCAP recording (bench crowd --record) instead of running an "
         "episode: /odom, /tracked_people, /local_plan, /predicted_people (needs sqpnav[ros])",
     )
@@ -788,6 +787,8 @@ def _render_mcap(prog: str, args: argparse.Namespace) -> int:
         return fail(
             prog, f"argument --mcap: needs the mcap packages: pip install 'sqpnav[ros]' ({exc})"
         )
+    if not Path(args.mcap).is_file():
+        return fail(prog, f"argument --mcap: no such file: {args.mcap!r}")
     try:
         rec = read_recording(args.mcap)
         log = recording_to_log(rec)
