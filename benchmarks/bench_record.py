@@ -3,6 +3,9 @@
 Each episode runs twice in this process, alternately plain (``run_episode``)
 and recorded (``record_episode`` to a temporary directory, written and
 closed), in an order that flips every episode, so both arms see the same load.
+Each run builds a fresh policy (timed in both arms alike): a planner after
+``reset()`` does not plan exactly like a fresh one, so reusing one would make the
+arms' episodes differ for a reason that is not the recording.
 Reports wall time and process CPU time per arm, the ratio, the bytes written,
 and the load average; the episodes of both arms must have identical outcomes
 and step counts (the recording only wraps the policy).
@@ -22,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from sqpnav.ros.record import record_episode, recording_name
 from sqpnav.sim import get_scenario, make_policy, run_episode
 
@@ -36,11 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None, help="write the result as JSON")
     args = p.parse_args(argv)
     sc = get_scenario(args.scenario, humans=args.humans)
-    policy = make_policy(args.planner, sc)
     wall = {"plain": 0.0, "record": 0.0}
     cpu = {"plain": 0.0, "record": 0.0}
     nbytes = 0
-    mismatched = 0
+    mismatched = 0  # episodes whose two arms differ in any robot state
     steps = 0
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.episodes):
@@ -48,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
             logs = {}
             for arm in order:
                 w0, c0 = time.perf_counter(), time.process_time()
+                policy = make_policy(args.planner, sc)  # fresh: a reset planner is not one
                 if arm == "plain":
                     logs[arm] = run_episode(sc, i, policy)
                 else:
@@ -58,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             nbytes += (Path(tmp) / recording_name(args.planner, sc, i)).stat().st_size
             a, b = logs["plain"], logs["record"]
             steps += a.steps
-            mismatched += int(a.outcome != b.outcome or a.steps != b.steps)
+            same = a.steps == b.steps and np.array_equal(a.robot_states, b.robot_states)
+            mismatched += int(not same)
     out = {
         "planner": args.planner,
         "scenario": sc.name,
