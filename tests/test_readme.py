@@ -123,6 +123,8 @@ def test_docs_sqpnav_commands_parse(tmp_path, monkeypatch):
         for i, tok in enumerate(argv[:-1]):  # input files (--metrics X) must exist
             if tok == "--metrics":
                 Path(argv[i + 1]).write_text('{"summary": []}', encoding="utf-8")
+            if tok == "--replay-file":
+                Path(argv[i + 1]).write_text("0 1 0.0 0.0\n", encoding="utf-8")
         try:
             build_parser().parse_args(argv)
         except SystemExit as exc:

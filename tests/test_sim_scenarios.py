@@ -132,5 +132,13 @@ def test_scenario_errors_name_the_field():
         get_scenario("circle_crossing", colour="red")
     with pytest.raises(ScenarioError, match="could not place"):
         get_scenario("circle_crossing", humans=12, circle_radius=0.6).generate(0)
-    assert set(SCENARIOS) == {"circle_crossing", "square_crossing", "corridor", "narrow_passage"}
+    assert set(SCENARIOS) == {
+        "circle_crossing",
+        "square_crossing",
+        "corridor",
+        "narrow_passage",
+        "eth",
+        "hotel",
+        "zara1",
+    }
     assert get_scenario("circle_crossing").max_steps == 97  # t = 0, 0.25, …, 24

@@ -38,7 +38,14 @@ from sqpnav.cli.parameters import config_section, recorded_config
 from sqpnav.config_files import config_from_dict, config_to_dict
 from sqpnav.errors import ConfigError, SqpnavError
 from sqpnav.sim.planners import available_planners, parse_planners
-from sqpnav.sim.scenarios import HUMAN_MODELS, SCENARIOS, Scenario, get_scenario, scenario_names
+from sqpnav.sim.scenarios import (
+    HUMAN_MODELS,
+    SCENARIOS,
+    Scenario,
+    get_scenario,
+    replay_scenario,
+    scenario_names,
+)
 from sqpnav.sim.sensing import SENSING_MODES, SensingConfig
 
 __all__ = [
@@ -56,6 +63,8 @@ SUMMARY_FIELDS = (
     "success",
     "collision",
     "timeout",
+    "unavoidable",
+    "avoidable_collision",
     "nav_time",
     "path_length",
     "spl",
@@ -156,12 +165,21 @@ def _scenarios_help() -> str:
 def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
     p.add_argument(
         "--scenario",
-        default=["circle_crossing"] if multi else "circle_crossing",
+        default=None,
         type=_scenario_list if multi else _scenario_name,
         metavar="NAME[,NAME...]" if multi else "NAME",
         help=("scenarios, comma-separated" if multi else "scenario")
-        + " (default: circle_crossing): "
+        + " (default: circle_crossing, or only the --replay-file): "
         + _scenarios_help(),
+    )
+    p.add_argument(
+        "--replay-file",
+        default=None,
+        metavar="FILE",
+        type=input_file,
+        help="also run a replay scenario over this ETH/UCY-format file (lines 'frame "
+        "pedestrian x y' in metres, 0.4 s per annotation step, frame ids per step inferred); "
+        "see docs/recorded_people.md",
     )
     p.add_argument(
         "--humans",
@@ -193,6 +211,25 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
         default="ground_truth",
         help="what the planners get: ground_truth (true human states) or tracker "
         "(noisy position detections through sqpnav.tracking's tracker) (default: %(default)s)",
+    )
+    p.add_argument(
+        "--detection-std",
+        type=nonnegative_float,
+        default=0.1,
+        help="tracker sensing: detection noise per axis [m], >= 0 (default: %(default)s)",
+    )
+    p.add_argument(
+        "--detection-range",
+        type=nonnegative_float,
+        default=None,
+        help="people farther than this from the robot are not sensed [m] (default: no limit)",
+    )
+    p.add_argument(
+        "--miss-probability",
+        type=nonnegative_float,
+        default=0.0,
+        help="tracker sensing: chance that a person in range is missed in a step, in [0, 1) "
+        "(default: %(default)s)",
     )
     p.add_argument(
         "--q-pos",
@@ -318,7 +355,11 @@ def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
 
     Raises :class:`SqpnavError` naming the options when a combination is invalid.
     """
-    names = args.scenario if isinstance(args.scenario, list) else [args.scenario]
+    replay_file = getattr(args, "replay_file", None)
+    if args.scenario is None:
+        names = [] if replay_file else ["circle_crossing"]
+    else:
+        names = args.scenario if isinstance(args.scenario, list) else [args.scenario]
     if isinstance(args.humans, str):  # a Namespace built by hand
         humans: list[int | None] = list(int_list(0)(args.humans))
     elif isinstance(args.humans, list):
@@ -341,6 +382,15 @@ def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
             except ConfigError as exc:
                 opts = f"--scenario {name}" + (f" --humans {h}" if h is not None else "")
                 raise SqpnavError(f"{opts}: {exc}") from None
+    if replay_file:
+        try:
+            sc = replay_scenario(replay_file)
+            sc.generate(0)  # reads the file: a bad file fails here, naming the line
+        except SqpnavError as exc:
+            raise SqpnavError(f"--replay-file {replay_file}: {exc}") from None
+        out.append(sc)
+    if not multi and len(out) != 1:
+        raise SqpnavError("give one of --scenario and --replay-file")
     return out
 
 
@@ -355,10 +405,21 @@ def _file_section(args: argparse.Namespace, name: str) -> dict[str, Any]:
 
 
 def _sensing(args: argparse.Namespace) -> SensingConfig:
-    """The sensing settings: defaults < ``sensing`` section < --sensing/--q-pos/--q-vel."""
+    """The sensing settings: defaults < ``sensing`` section < --sensing/--q-pos/--q-vel,
+    --detection-std/--detection-range/--miss-probability."""
     try:
         return config_section(
-            args, "sensing", SensingConfig, {"mode": "sensing", "q_pos": "q_pos", "q_vel": "q_vel"}
+            args,
+            "sensing",
+            SensingConfig,
+            {
+                "mode": "sensing",
+                "q_pos": "q_pos",
+                "q_vel": "q_vel",
+                "detection_std": "detection_std",
+                "detection_range": "detection_range",
+                "miss_probability": "miss_probability",
+            },
         )
     except ConfigError as exc:
         raise SqpnavError(str(exc)) from None
@@ -416,6 +477,7 @@ _TABLE_COLUMNS = (
     ("success", "success"),
     ("collision", "collision"),
     ("timeout", "timeout"),
+    ("unavoidable", "unavoid."),
     ("nav_time", "time (s)"),
     ("spl", "SPL"),
     ("min_distance", "dmin (m)"),

@@ -474,25 +474,49 @@ class ReplayCrowd(CrowdModel):
     ----------
     trajectories : array, shape (M, T+1, 2)
         Positions at times ``0, dt, …, T·dt`` [m]; after ``T`` steps the
-        humans stay at their last position.
+        humans stay at their last position. NaN marks a person absent at
+        that step (recorded people enter and leave the scene): the simulator
+        neither senses nor checks collisions with absent people.
+    velocities : array, shape (M, T+1, 2), optional
+        Velocities over each step [m/s] (default: forward differences of the
+        positions, the last one repeated).
     """
 
     name = "replay"
 
-    def __init__(self, trajectories: FloatArray) -> None:
-        traj = np.asarray(trajectories, dtype=np.float64)
+    def __init__(self, trajectories: FloatArray, velocities: FloatArray | None = None) -> None:
+        traj = np.array(trajectories, dtype=np.float64)
         if traj.ndim != 3 or traj.shape[2] != 2 or traj.shape[1] < 1:
             raise InputError(f"trajectories must have shape (M, T+1, 2), got {traj.shape}")
+        if np.any(np.isinf(traj)):
+            raise InputError("trajectories must be finite or NaN (absent), got inf")
+        if velocities is None:
+            vel = np.zeros_like(traj)
+            if traj.shape[1] > 1:
+                vel[:, :-1] = np.diff(traj, axis=1)
+                vel[:, -1] = vel[:, -2]
+            self._vel_per_step = True
+        else:
+            vel = np.array(velocities, dtype=np.float64)
+            if vel.shape != traj.shape:
+                raise InputError(
+                    f"velocities must have the shape of trajectories {traj.shape}, got {vel.shape}"
+                )
+            self._vel_per_step = False
         self.trajectories = traj
+        self.velocities = vel
 
     def propose(
         self, state: CrowdState, robot: RobotAgent | None, step: int
     ) -> tuple[FloatArray, FloatArray]:
         t_last = self.trajectories.shape[1] - 1
         k1 = min(step + 1, t_last)
-        k2 = min(step + 2, t_last)
         pos = self.trajectories[:, k1].copy()
-        vel = (self.trajectories[:, k2] - pos) / self.dt
+        if step + 1 > t_last:
+            return pos, np.zeros_like(pos)
+        vel = self.velocities[:, k1].copy()
+        if self._vel_per_step:
+            vel = vel / self.dt if k1 < t_last else np.zeros_like(pos)
         return pos, vel
 
 

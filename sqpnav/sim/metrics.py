@@ -3,6 +3,10 @@
 Per episode (:func:`episode_metrics`):
 
 - ``outcome``: ``success`` / ``collision`` / ``timeout``;
+- ``collision_kind``: ``at_rest`` / ``from_behind`` / ``avoidable`` for a
+  collision (see :func:`sqpnav.sim.world.collision_kind`), else ``None``;
+  ``unavoidable``: a collision of the first two kinds, ``avoidable_collision``:
+  of the third (``collision = unavoidable + avoidable_collision``);
 - ``nav_time`` [s]: episode time (reported over successes only when aggregated);
 - ``path_length`` [m]: sum of the robot's step lengths;
 - ``spl``: success weighted by path length, ``S · ℓ / max(p, ℓ)`` with ``ℓ``
@@ -105,10 +109,15 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         jerk = 0.0
     ms = log.plan_ms
     failures = sum(1 for s in log.statuses if s is not None and s != "solved")
+    collided = log.outcome == "collision"
+    unavoidable = collided and log.collision in ("at_rest", "from_behind")
     return {
         "outcome": log.outcome,
         "success": success,
-        "collision": log.outcome == "collision",
+        "collision": collided,
+        "collision_kind": log.collision if collided else None,
+        "unavoidable": unavoidable,
+        "avoidable_collision": collided and not unavoidable,
         "timeout": log.outcome == "timeout",
         "nav_time": float(log.time),
         "steps": int(log.steps),
@@ -147,8 +156,8 @@ def aggregate(
     rows = list(rows)
     n = len(rows)
     out: dict[str, Any] = {"episodes": n}
-    for key in ("success", "collision", "timeout"):
-        k = sum(1 for r in rows if r[key])
+    for key in ("success", "collision", "timeout", "unavoidable", "avoidable_collision"):
+        k = sum(1 for r in rows if r.get(key, False))
         lo, hi = wilson_interval(k, n)
         out[key] = k / n if n else None
         out[f"{key}_ci"] = [_clean(lo), _clean(hi)]

@@ -118,6 +118,14 @@ class Observation:
     predictor : callable ``(horizon, dt) -> GaussianPrediction``
         Prediction of the humans (then the static discs, zero velocity) over
         ``horizon`` steps of ``dt`` [s], from the sensing mode.
+    human_ids : ndarray of int, shape (M,), optional
+        Identity of each sensed human, stable across steps (track ids with
+        the tracker, person indices with ground truth).
+    human_covariances : ndarray, shape (M, 4, 4), optional
+        Covariance of each sensed state ``[x, y, vx, vy]`` [m², m²/s, m²/s²].
+    detections : ndarray, shape (D, 2), optional
+        This step's raw position detections [m] (the true positions with
+        ground truth), in no particular order.
     """
 
     time: float
@@ -135,6 +143,9 @@ class Observation:
     static_discs: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     walls: tuple[FloatArray, ...] = ()
     predictor: Callable[[int, float], GaussianPrediction] | None = None
+    human_ids: np.ndarray | None = None
+    human_covariances: FloatArray | None = None
+    detections: FloatArray | None = None
 
     def predict(self, horizon: int, dt: float) -> GaussianPrediction:
         """Prediction over ``horizon`` steps of ``dt`` [s] (see :attr:`predictor`)."""

@@ -77,6 +77,7 @@ def render_episode(
         raise ConfigError("mp4 output needs ffmpeg on PATH; use a .gif file instead")
     fps = fps or max(1, round(1.0 / log.dt))
     pts = np.vstack([log.robot_states[:, :2], log.human_positions.reshape(-1, 2), log.goal[None]])
+    pts = pts[np.isfinite(pts).all(axis=1)]  # recorded people are NaN while absent
     lo = pts.min(axis=0) - 1.0
     hi = pts.max(axis=0) + 1.0
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
@@ -96,7 +97,7 @@ def render_episode(
     m = log.human_positions.shape[1]
     humans = [
         Circle(
-            tuple(log.human_positions[0, j]),
+            tuple(np.nan_to_num(log.human_positions[0, j])),
             float(log.human_radii[j]),
             fill=False,
             color="tab:blue",
@@ -120,8 +121,12 @@ def render_episode(
         )
         trail.set_data(log.robot_states[: k + 1, 0], log.robot_states[: k + 1, 1])
         for j in range(m):
-            humans[j].center = tuple(log.human_positions[k, j])
-            labels[j].set_position(tuple(log.human_positions[k, j]))
+            here = bool(np.isfinite(log.human_positions[k, j]).all())
+            humans[j].set_visible(here)
+            labels[j].set_visible(here)
+            if here:
+                humans[j].center = tuple(log.human_positions[k, j])
+                labels[j].set_position(tuple(log.human_positions[k, j]))
         for e in ellipses:
             e.remove()
         ellipses.clear()

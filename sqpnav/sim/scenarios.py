@@ -39,6 +39,12 @@ Built-in scenarios (:data:`SCENARIOS`, :func:`get_scenario`):
     the wall's thickness) for the prediction-based planners: the sensing step
     hands the discs within ``static_range`` of the robot to the planner as
     zero-velocity obstacles with a fixed small covariance.
+``eth``, ``hotel``, ``zara1`` (layout ``replay``)
+    Recorded people of the ETH and UCY data sets, replayed (they do not react
+    to the robot); the robot crosses the busy part of the scene over 8 m
+    (seeded start/goal pairs, :mod:`sqpnav.sim.replay`); episode ``i`` uses
+    seed ``i``. :func:`replay_scenario` builds the same over any file in the
+    ETH/UCY format. See ``docs/recorded_people.md``.
 """
 
 from __future__ import annotations
@@ -58,11 +64,12 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "get_scenario",
+    "replay_scenario",
     "scenario_names",
 ]
 
 HUMAN_MODELS = ("orca", "social_force", "cv_noise", "replay")
-LAYOUTS = ("circle_crossing", "square_crossing", "corridor", "narrow_passage")
+LAYOUTS = ("circle_crossing", "square_crossing", "corridor", "narrow_passage", "replay")
 
 
 class ScenarioError(SqpnavError):
@@ -91,6 +98,9 @@ class EpisodeInit:
         Static obstacle polygons (counter-clockwise) [m].
     wall_discs : ndarray, shape (K, 3)
         The walls as discs ``[x, y, r]`` for prediction-based planners [m].
+    human_trajectories, human_trajectory_velocities : ndarray, shape (M, T, 2), optional
+        Replay layouts only: the recorded positions [m] and velocities [m/s]
+        at steps ``0 … T−1`` of the episode, NaN while a person is absent.
     """
 
     seed: int
@@ -103,6 +113,8 @@ class EpisodeInit:
     human_v_pref: FloatArray
     walls: list[FloatArray] = field(default_factory=list)
     wall_discs: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    human_trajectories: FloatArray | None = None
+    human_trajectory_velocities: FloatArray | None = None
 
     @property
     def human_goals(self) -> FloatArray:
@@ -149,6 +161,15 @@ class Scenario:
         (CrowdNav: 1 s).
     seed_base : int
         Episode ``i`` uses seed ``seed_base + i`` (CrowdNav test: 1000).
+    replay_scene : str
+        ``replay`` layout: a built-in recorded scene (``eth``, ``hotel``,
+        ``zara1``) or the path of an ETH/UCY-format file (see
+        :mod:`sqpnav.sim.replay`).
+    crossing_length : float
+        ``replay`` layout: start-to-goal distance of the robot [m].
+    busy_window : float
+        ``replay`` layout: start times are drawn in proportion to the
+        person-samples in this many seconds after them [s].
     """
 
     name: str
@@ -172,6 +193,9 @@ class Scenario:
     timeout_margin: float = 1.0
     seed_base: int = 1000
     description: str = ""
+    replay_scene: str = ""
+    crossing_length: float = 8.0
+    busy_window: float = 8.0
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -196,6 +220,19 @@ class Scenario:
             )
         if isinstance(self.seed_base, bool) or not isinstance(self.seed_base, int):
             raise ConfigError(f"seed_base must be an integer, got {self.seed_base!r}")
+        positive("crossing_length", self.crossing_length)
+        positive("busy_window", self.busy_window)
+        if self.layout == "replay" and self.human_model != "replay":
+            raise ConfigError(
+                f"the replay layout needs human_model 'replay', got {self.human_model!r}"
+            )
+        if self.layout == "replay" and self.humans != 0:
+            raise ConfigError(
+                "humans must be 0 for the replay layout (the recording sets them), "
+                f"got {self.humans}"
+            )
+        if self.layout == "replay" and not self.replay_scene:
+            raise ConfigError("replay_scene must name a scene or a file for the replay layout")
         if self.layout == "corridor" and self.humans != 2:
             raise ConfigError(f"humans must be 2 for the corridor layout, got {self.humans}")
 
@@ -223,6 +260,8 @@ class Scenario:
             return _crowdnav_layout(self, seed)
         if self.layout == "corridor":
             return _corridor_layout(self, seed)
+        if self.layout == "replay":
+            return _replay_layout(self, seed)
         return _narrow_passage_layout(self, seed)
 
     def to_dict(self) -> dict[str, Any]:
@@ -441,6 +480,43 @@ def _narrow_passage_layout(sc: Scenario, seed: int) -> EpisodeInit:
     )
 
 
+# ------------------------------------------------------------------ recorded people
+
+
+def _replay_layout(sc: Scenario, seed: int) -> EpisodeInit:
+    from sqpnav.sim.replay import draw_replay_crossing
+
+    draw = draw_replay_crossing(
+        sc.replay_scene,
+        sc.dt,
+        sc.max_steps + 2,
+        sc.robot_radius + sc.human_radius + sc.discomfort_dist,
+        sc.crossing_length,
+        sc.busy_window,
+        seed,
+    )
+    if draw is None:
+        raise ScenarioError(
+            f"replay scene {sc.replay_scene!r}: no start/goal pair found "
+            f"(crossing_length={sc.crossing_length} m may not fit the scene, or it has no people)"
+        )
+    pos, vel = draw.positions, draw.velocities
+    m = pos.shape[0]
+    last = [pos[i, np.flatnonzero(np.isfinite(pos[i, :, 0]))[-1]][None, :] for i in range(m)]
+    return EpisodeInit(
+        seed=seed,
+        robot_start=draw.start,
+        robot_goal=draw.goal,
+        human_positions=pos[:, 0].copy(),
+        human_velocities=vel[:, 0].copy(),
+        human_waypoints=[w.copy() for w in last],
+        human_radii=np.full(m, sc.human_radius),
+        human_v_pref=np.full(m, sc.human_v_pref),
+        human_trajectories=pos,
+        human_trajectory_velocities=vel,
+    )
+
+
 # ------------------------------------------------------------------ registry
 
 SCENARIOS: dict[str, Scenario] = {
@@ -478,6 +554,33 @@ SCENARIOS: dict[str, Scenario] = {
         description="1.4 m gap in a wall; ORCA humans routed through the gap",
     ),
 }
+for _scene in ("eth", "hotel", "zara1"):
+    SCENARIOS[_scene] = Scenario(
+        name=_scene,
+        layout="replay",
+        humans=0,
+        human_model="replay",
+        replay_scene=_scene,
+        seed_base=0,
+        description=f"recorded people of the {_scene} scene (ETH/UCY), robot crossing 8 m",
+    )
+
+
+def replay_scenario(path: str, **overrides: Any) -> Scenario:
+    """A replay scenario over any ETH/UCY-format file (``frame pedestrian x y``) [m]."""
+    from pathlib import Path
+
+    kw: dict[str, Any] = {
+        "name": Path(path).stem,
+        "layout": "replay",
+        "humans": 0,
+        "human_model": "replay",
+        "replay_scene": str(path),
+        "seed_base": 0,
+        "description": f"recorded people of {path}",
+    }
+    kw.update(overrides)
+    return Scenario(**kw)
 
 
 def scenario_names() -> list[str]:

@@ -10,6 +10,11 @@
     each step to ``sqpnav.tracking.Tracker``; the observation holds the
     confirmed tracks' estimates and the prediction is ``Tracker.predict``.
 
+Both modes see only the people within ``detection_range`` [m] of the robot
+(centre distance; default: everyone); the tracker mode also misses each of
+those independently with probability ``miss_probability`` per step. People
+with NaN positions (absent from a recording) are never seen.
+
 Static obstacle discs (walls) within ``static_range`` of the robot, nearest
 ``max_static`` first, are appended to every prediction as zero-velocity
 obstacles with covariance ``static_std² I`` at every stage.
@@ -60,6 +65,11 @@ class SensingConfig:
         At most this many (nearest) static discs are reported.
     static_std : float
         Position standard deviation given to static discs [m].
+    detection_range : float
+        People farther than this from the robot are not detected [m] (inf: no limit).
+    miss_probability : float
+        Tracker mode: probability, in [0, 1), that a person in range is not
+        detected in a step (independent per person and step).
     """
 
     mode: str = "ground_truth"
@@ -71,6 +81,8 @@ class SensingConfig:
     static_range: float = 3.0
     max_static: int = 8
     static_std: float = 0.02
+    detection_range: float = float("inf")
+    miss_probability: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in SENSING_MODES:
@@ -78,6 +90,11 @@ class SensingConfig:
         for name in ("pos_std", "vel_std", "q_pos", "q_vel", "detection_std", "static_std"):
             nonnegative(name, getattr(self, name))
         positive("static_range", self.static_range)
+        if not (isinstance(self.detection_range, (int, float)) and self.detection_range > 0):
+            raise ConfigError(f"detection_range must be > 0, got {self.detection_range!r}")
+        mp = self.miss_probability
+        if not (isinstance(mp, (int, float)) and 0.0 <= mp < 1.0):
+            raise ConfigError(f"miss_probability must be in [0, 1), got {mp!r}")
         if (
             isinstance(self.max_static, bool)
             or not isinstance(self.max_static, int)
@@ -93,13 +110,25 @@ class SensingConfig:
 @dataclass(frozen=True, eq=False)
 class Sensed:
     """One step's sensed crowd: positions (M, 2) [m], velocities (M, 2) [m/s],
-    radii (M,) [m], static discs (K, 3) and a predictor ``(horizon, dt) → prediction``."""
+    radii (M,) [m], static discs (K, 3), a predictor ``(horizon, dt) → prediction``,
+    identities (M,) (track ids; person indices in ground truth), state
+    covariances (M, 4, 4) or None, and this step's raw detections (D, 2) [m]
+    (the true positions in ground truth)."""
 
     positions: FloatArray
     velocities: FloatArray
     radii: FloatArray
     static_discs: FloatArray
     predictor: Callable[[int, float], GaussianPrediction]
+    ids: np.ndarray | None = None
+    covariances: FloatArray | None = None
+    detections: FloatArray | None = None
+
+
+def _visible(positions: FloatArray, robot_xy: FloatArray, cfg: SensingConfig) -> np.ndarray:
+    """Indices of the people present (finite) and within ``detection_range``."""
+    d = np.hypot(positions[:, 0] - robot_xy[0], positions[:, 1] - robot_xy[1])
+    return np.flatnonzero(np.isfinite(d) & (d <= cfg.detection_range))
 
 
 def _nearby_discs(discs: FloatArray, robot_xy: FloatArray, cfg: SensingConfig) -> FloatArray:
@@ -144,6 +173,8 @@ class GroundTruthSensor:
     ) -> Sensed:
         """Sense the crowd at the start of a step."""
         cfg = self.config
+        idx = _visible(positions, robot_xy, cfg)
+        positions, velocities, radii = positions[idx], velocities[idx], radii[idx]
         states = np.hstack([positions, velocities]).reshape(-1, 4)
         p0 = np.diag([cfg.pos_std**2, cfg.pos_std**2, cfg.vel_std**2, cfg.vel_std**2])
         covs = np.broadcast_to(p0, (states.shape[0], 4, 4)).copy()
@@ -159,7 +190,16 @@ class GroundTruthSensor:
                 )
             return _with_static(pred, discs, cfg.static_std)
 
-        return Sensed(positions.copy(), velocities.copy(), r, discs, predictor)
+        return Sensed(
+            positions.copy(),
+            velocities.copy(),
+            r,
+            discs,
+            predictor,
+            ids=idx.copy(),
+            covariances=covs,
+            detections=positions.copy(),
+        )
 
 
 class TrackerSensor:
@@ -205,11 +245,18 @@ class TrackerSensor:
             raise ConfigError("TrackerSensor.observe called before reset")
         cfg = self.config
         noise = self._rng.standard_normal(positions.shape) * cfg.detection_std
-        tracks = self._tracker.update(positions + noise, radii)
+        idx = _visible(positions, robot_xy, cfg)
+        if cfg.miss_probability > 0.0:  # no extra draw otherwise: same noise as without misses
+            hit = np.asarray(self._rng.random(positions.shape[0])) >= cfg.miss_probability
+            idx = idx[hit[idx]]
+        detections = positions[idx] + noise[idx]
+        tracks = self._tracker.update(detections, radii[idx])
         m = len(tracks)
         pos = np.array([t.mean[:2] for t in tracks]).reshape(m, 2)
         vel = np.array([t.mean[2:] for t in tracks]).reshape(m, 2)
         rad = np.array([t.radius for t in tracks], dtype=np.float64).reshape(m)
+        ids = np.array([t.id for t in tracks], dtype=np.int64).reshape(m)
+        covs = np.array([t.covariance for t in tracks], dtype=np.float64).reshape(m, 4, 4)
         discs = _nearby_discs(static_discs, robot_xy, cfg)
         tracker = self._tracker
         cache: dict[tuple[int, float], GaussianPrediction] = {}
@@ -220,7 +267,9 @@ class TrackerSensor:
                 cache[key] = _with_static(tracker.predict(horizon, dt), discs, cfg.static_std)
             return cache[key]
 
-        return Sensed(pos, vel, rad, discs, predictor)
+        return Sensed(
+            pos, vel, rad, discs, predictor, ids=ids, covariances=covs, detections=detections
+        )
 
 
 def make_sensor(config: SensingConfig) -> GroundTruthSensor | TrackerSensor:

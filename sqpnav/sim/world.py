@@ -16,6 +16,16 @@ One control step at time ``t = k·dt`` (CrowdNav's ``CrowdSim.step`` order):
    timeout_margin``), then collision, then success;
 6. robot and humans move; ``t ← t + dt``. The episode ends at the first
    outcome; its time is the time after that last move.
+
+Absent people (NaN positions, recorded people outside the scene) are not
+sensed and not checked. A collision is classified (:func:`collision_kind`):
+``at_rest`` when the robot's commanded speed is below ``REST_SPEED``;
+``from_behind`` when the person is behind the robot (relative position
+against the robot's heading ``≤ 0``) and closes in faster than the robot's
+top speed ``v_max`` (speed component towards the robot); else ``avoidable``.
+The first two are the collisions that a robot which cannot move backwards or
+sideways cannot avoid by itself against people who do not react to it; the
+benchmark counts them apart (``unavoidable``).
 """
 
 from __future__ import annotations
@@ -28,7 +38,14 @@ import numpy as np
 
 from sqpnav._validation import FloatArray
 from sqpnav.errors import ConfigError
-from sqpnav.sim.crowd import CrowdModel, CrowdState, OrcaParams, RobotAgent, make_crowd
+from sqpnav.sim.crowd import (
+    CrowdModel,
+    CrowdState,
+    OrcaParams,
+    ReplayCrowd,
+    RobotAgent,
+    make_crowd,
+)
 from sqpnav.sim.geometry import segment_segment_distance, swept_clearance
 from sqpnav.sim.policy import (
     Command,
@@ -41,9 +58,59 @@ from sqpnav.sim.policy import (
 from sqpnav.sim.scenarios import EpisodeInit, Scenario
 from sqpnav.sim.sensing import SensingConfig, make_sensor
 
-__all__ = ["EpisodeLog", "Outcome", "Simulation", "apply_command", "run_episode"]
+__all__ = [
+    "COLLISION_KINDS",
+    "REST_SPEED",
+    "EpisodeLog",
+    "Outcome",
+    "Simulation",
+    "apply_command",
+    "collision_kind",
+    "run_episode",
+]
 
 Outcome = str  # "success" | "collision" | "timeout"
+
+#: Robot speed below which a collision counts as ``at_rest`` [m/s].
+REST_SPEED = 0.05
+#: Classification of a collision (see the module docstring).
+COLLISION_KINDS = ("at_rest", "from_behind", "avoidable")
+
+
+def collision_kind(
+    robot_state: FloatArray,
+    robot_velocity: FloatArray,
+    human_position: FloatArray,
+    human_velocity: FloatArray,
+    v_max: float,
+) -> str:
+    """Classify a collision (see the module docstring).
+
+    Parameters
+    ----------
+    robot_state : ndarray, shape (3,)
+        ``[x, y, θ]`` [m, m, rad] before the step.
+    robot_velocity : ndarray, shape (2,)
+        Commanded world velocity [m/s].
+    human_position, human_velocity : ndarray, shape (2,)
+        The colliding person [m], [m/s].
+    v_max : float
+        Robot top speed [m/s].
+
+    Returns
+    -------
+    str
+        ``at_rest``, ``from_behind`` or ``avoidable``.
+    """
+    if math.hypot(*robot_velocity) < REST_SPEED:
+        return "at_rest"
+    rel = np.asarray(human_position, dtype=np.float64) - robot_state[:2]
+    dist = math.hypot(*rel)
+    heading = np.array([math.cos(robot_state[2]), math.sin(robot_state[2])])
+    closing = -float(np.dot(human_velocity, rel)) / dist if dist > 0 else 0.0
+    if float(np.dot(rel, heading)) <= 0.0 and closing > v_max:
+        return "from_behind"
+    return "avoidable"
 
 
 def apply_command(
@@ -121,6 +188,8 @@ class EpisodeLog:
         Robot goal (2,) and start (3,).
     decisions : list of Decision
         Per-step decisions (only with ``record_decisions=True``).
+    collision : str or None
+        Kind of the collision (:data:`COLLISION_KINDS`) when the outcome is one.
     """
 
     outcome: Outcome
@@ -140,6 +209,7 @@ class EpisodeLog:
     dt: float
     walls: list[FloatArray] = field(default_factory=list)
     decisions: list[Decision] = field(default_factory=list)
+    collision: str | None = None
 
 
 class Simulation:
@@ -177,6 +247,8 @@ class Simulation:
         self.collision_velocity = collision_velocity
         self.sensing = sensing if sensing is not None else SensingConfig()
         rng = np.random.default_rng(np.random.SeedSequence([init.seed, 7]))
+        if crowd is None and init.human_trajectories is not None:
+            crowd = ReplayCrowd(init.human_trajectories, init.human_trajectory_velocities)
         self.crowd = (
             crowd
             if crowd is not None
@@ -184,6 +256,7 @@ class Simulation:
                 scenario.human_model, orca=orca, q_pos=scenario.q_pos, q_vel=scenario.q_vel
             )
         )
+        self.collision: str | None = None
         self.state = CrowdState(
             positions=init.human_positions.copy(),
             velocities=init.human_velocities.copy(),
@@ -241,6 +314,9 @@ class Simulation:
             static_discs=sensed.static_discs,
             walls=tuple(self.init.walls),
             predictor=sensed.predictor,
+            human_ids=sensed.ids,
+            human_covariances=sensed.covariances,
+            detections=sensed.detections,
         )
 
     def step(self, command: Command) -> tuple[Outcome | None, float, bool]:
@@ -274,8 +350,18 @@ class Simulation:
             else:
                 rel_v = (next_pos - self.state.positions) / dt - vel[None, :]
             c = swept_clearance(rel, rel_v, dt, self.state.radii + sc.robot_radius)
+            c = np.where(np.isfinite(c), c, np.inf)  # absent people (NaN)
             clearance = float(np.min(c))
             collision = bool(np.any(c < 0.0))
+            if collision:
+                j = int(np.argmin(c))
+                self.collision = collision_kind(
+                    self.robot_state,
+                    vel,
+                    self.state.positions[j],
+                    self.state.velocities[j],
+                    sc.v_max,
+                )
         if self._wall_segments.shape[0]:
             dw = (
                 segment_segment_distance(
@@ -368,4 +454,5 @@ def run_episode(
         dt=scenario.dt,
         walls=list(init.walls),
         decisions=decisions,
+        collision=sim.collision if outcome == "collision" else None,
     )
