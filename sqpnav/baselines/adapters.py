@@ -84,10 +84,11 @@ class PlannerPolicy:
         self.predictor = predictor
 
     def reset(self) -> None:
-        """Reset the planner's warm start for a new episode."""
-        reset = getattr(self.planner, "reset", None)
-        if callable(reset):
-            reset()
+        """Reset the planner's warm start (and a stateful predictor) for a new episode."""
+        for part in (self.planner, self.predictor):
+            reset = getattr(part, "reset", None)
+            if callable(reset):
+                reset()
 
     def act(self, observation: Observation) -> Decision:
         """Plan and return the first control."""
@@ -299,8 +300,10 @@ def sqp_policy(
     ``motion_model``: the policy's prediction of the people.
     ``"default"``: :class:`CrowdMotionModel` for this robot (velocity random
     walk fitted to ORCA humans, swept-segment radius inflation); a
-    :class:`CrowdMotionModel`: that one; ``None`` or ``"sensing"``: the
-    observation's prediction unchanged (e.g. the tracker's).
+    :class:`CrowdMotionModel` or any callable ``(observation, horizon, dt) ->
+    GaussianPrediction`` (e.g. :class:`sqpnav.sim.calibrated.CalibratedCrowdModel`):
+    that one; ``None`` or ``"sensing"``: the observation's prediction unchanged
+    (e.g. the tracker's).
     """
     planner_cls, config_cls = _import_planner()
     kw: dict[str, Any] = {
@@ -318,11 +321,11 @@ def sqp_policy(
         predictor = CrowdMotionModel(robot_radius=robot_radius, robot_speed=v_max)
     elif motion_model is None or motion_model == "sensing":
         predictor = None
-    elif isinstance(motion_model, CrowdMotionModel):
+    elif isinstance(motion_model, CrowdMotionModel) or callable(motion_model):
         predictor = motion_model
     else:
         raise ConfigError(
-            "motion_model must be 'default', 'sensing', None or a CrowdMotionModel, "
+            "motion_model must be 'default', 'sensing', None, a CrowdMotionModel or a callable, "
             f"got {motion_model!r}"
         )
     return PlannerPolicy(planner_cls(cfg), name, cfg.horizon, cfg.dt, predictor)

@@ -25,16 +25,42 @@ __all__ = ["PLANNER_NAMES", "available_planners", "make_policy", "parse_planners
 PLANNER_NAMES = ("sqp", "deterministic", "sampling", "orca", "straight")
 
 
+def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
+    """Resolve ``motion_model="recorded"`` / ``"recorded_fit"`` (recorded-people models).
+
+    ``recorded``: :class:`~sqpnav.sim.calibrated.CalibratedCrowdModel` fitted on the
+    shipped recorded scenes except the scenario's own (leave-one-scene-out), with
+    online calibration; ``recorded_fit``: the same without the online part.
+    """
+    name = opts.get("motion_model")
+    if name not in ("recorded", "recorded_fit"):
+        return opts
+    from sqpnav.baselines.adapters import default_horizon
+    from sqpnav.sim.calibrated import CalibratedCrowdModel, recorded_step_noise
+
+    horizon = int(opts.get("horizon", default_horizon(sc.dt)))
+    noise = recorded_step_noise(sc.replay_scene if sc.layout == "replay" else "", sc.dt, horizon)
+    model = CalibratedCrowdModel(
+        noise,
+        online=name == "recorded",
+        robot_radius=sc.robot_radius,
+        robot_speed=sc.v_max,
+    )
+    return {**opts, "motion_model": model}
+
+
 def _sqp(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.baselines.adapters import sqp_policy
 
-    return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **opts)
+    return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts))
 
 
 def _deterministic(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.baselines.adapters import deterministic_policy
 
-    return deterministic_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **opts)
+    return deterministic_policy(
+        sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts)
+    )
 
 
 def _sampling(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
