@@ -1,0 +1,36 @@
+"""Maps: occupancy grids, the ROS map_server format, signed distance fields and routes.
+
+* :class:`OccupancyGrid` — cells (0 free, 100 occupied, −1 unknown), resolution
+  [m/cell], origin ``(x, y, yaw)``, frame; built from a mask, from polygons, or
+  loaded with :func:`load_map_server` (YAML + PGM/PNG, ``negate``, thresholds,
+  ``mode``) and written with :func:`save_map_server`.
+* :class:`SignedDistanceField` — Euclidean signed distance to the obstacles
+  [m] with bilinear values and gradients, computed once per map, cropped per
+  step (:meth:`SignedDistanceField.crop`).
+* :func:`plan_route` — shortest route on the map inflated by a clearance
+  (Dijkstra on the 8-connected grid graph, then line-of-sight shortcuts);
+  :class:`PathReference` — progress along it and a per-stage reference with a
+  carrot for the local planner.
+
+See ``docs/maps.md``.
+"""
+
+from sqpnav.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from sqpnav.maps.map_server import MAP_MODES, load_map_server, save_map_server
+from sqpnav.maps.route import NoRouteError, PathReference, plan_route, shortcut
+from sqpnav.maps.sdf import SignedDistanceField
+
+__all__ = [
+    "FREE",
+    "MAP_MODES",
+    "OCCUPIED",
+    "UNKNOWN",
+    "NoRouteError",
+    "OccupancyGrid",
+    "PathReference",
+    "SignedDistanceField",
+    "load_map_server",
+    "plan_route",
+    "save_map_server",
+    "shortcut",
+]
