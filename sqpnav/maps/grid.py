@@ -41,7 +41,7 @@ class OccupancyGrid:
 
     Parameters
     ----------
-    data : (H, W) array of int
+    data : (height, width) array of int
         Cell values: 0 free, 100 occupied, −1 unknown, 1..99 occupancy [%].
         Row 0 is the bottom row (smallest grid-frame y). Copied, read-only.
     resolution : float

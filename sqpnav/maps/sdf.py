@@ -46,7 +46,7 @@ class SignedDistanceField:
 
     Attributes
     ----------
-    values_grid : (H, W) array
+    values_grid : (height, width) array
         Field at the cell centres [m] (row 0 at the bottom), read-only.
     resolution : float
         Cell side [m].
