@@ -155,16 +155,14 @@ def test_a_backend_that_raises_on_the_first_call_brakes_within_the_rate_limit():
     ],
 )
 @pytest.mark.parametrize("max_iterations", [1, 10])
-def test_garbage_from_a_backend_is_a_numerical_error_and_a_finite_fallback(
-    make, why, max_iterations
-):
+def test_garbage_from_a_backend_is_rejected_and_a_finite_fallback(make, why, max_iterations):
     planner = _planner(max_iterations=max_iterations)
     pred = seed_prediction(horizon=N)
     first = planner.plan(np.zeros(3), GOAL, pred)
     planner.backend = _Returning(make)
     res = planner.plan(first.states[1], GOAL, pred)
     assert res.status.is_fallback
-    assert res.qp_status is SolveStatus.NUMERICAL_ERROR
+    assert res.qp_status is SolveStatus.REJECTED
     assert why in res.extras["qp_error"]
     assert np.all(np.isfinite(res.control)) and np.all(np.isfinite(res.controls))
     # a second failing step still has a plan to fall back on, never NaN
@@ -1175,20 +1173,31 @@ def test_copies_of_predictions_stay_frozen(how):
     np.testing.assert_array_equal(res.deltas, rows.deltas)
 
 
-def test_the_solution_check_is_entrywise_and_silent():
-    """A huge finite solution passes as it is; NaN/inf entries fail, without warnings."""
+def test_the_solution_check_is_entrywise_silent_and_passes_verified_results_as_they_are():
+    """A solution within the residual tolerance passes (same object); NaN/inf entries and a
+    huge finite vector (its residuals and objective overflow) fail, without warnings."""
+    import warnings
+
     from sqpnav.planner.solve import GuardedBackend as _GuardedBackend
 
-    class _QP:
-        n = 4
+    planner = _planner()
+    planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N))
+    qp = planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N)).qp
+    exact = planner.backend.solve(qp)
+    assert exact.status is SolveStatus.SOLVED
 
     def result(z):
         return QPResult(np.asarray(z, dtype=np.float64), SolveStatus.SOLVED, "fixed")
 
-    huge = result([1e308, 1e308, -1.0, 0.0])  # its sum overflows, every entry is finite
-    assert _GuardedBackend(_Returning(lambda qp: huge)).solve(_QP()) is huge
-    for z in ([1.0, np.nan, 0.0, 0.0], [np.inf, -np.inf, 0.0, 0.0], [1e308, 1e308, np.nan, 0.0]):
-        out = _GuardedBackend(_Returning(lambda qp, z=z: result(z))).solve(_QP())
-        assert out.status is SolveStatus.NUMERICAL_ERROR and out.z is None
-    failed = QPResult(np.full(4, np.nan), SolveStatus.PRIMAL_INFEASIBLE, "fixed")
-    assert _GuardedBackend(_Returning(lambda qp: failed)).solve(_QP()) is failed  # as it is
+    guard = _GuardedBackend(_Returning(lambda qp: exact), 1e-4)
+    assert guard.solve(qp) is exact and not guard.errors
+    huge = np.full(qp.n, 1e308)
+    for z in (huge, np.where(np.arange(qp.n) == 3, np.nan, exact.z), np.full(qp.n, np.inf)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            out = _GuardedBackend(_Returning(lambda qp, z=z: result(z)), 1e-4).solve(qp)
+        assert out.status is SolveStatus.REJECTED and out.z is None
+    failed = QPResult(np.full(qp.n, np.nan), SolveStatus.PRIMAL_INFEASIBLE, "fixed")
+    out = _GuardedBackend(_Returning(lambda qp: failed), 1e-4).solve(qp)
+    # a failure keeps its status; its non-finite vector is dropped (it could be a warm start)
+    assert out.status is SolveStatus.PRIMAL_INFEASIBLE and out.z is None

@@ -8,11 +8,12 @@ step, in the order they run:
 ``obstacles``   which obstacles the QP constrains, with which risk levels
 ``starts``      initial nominal controls (warm, goal rollout, stop / left / right)
 ``multistart``  when to try the alternatives, and the backoff after fruitless tries
-``solve``       the SQP solve, shielded from solver failures
+``solve``       the SQP solve, shielded from solver failures, every solution verified
 ``fallback``    the plan returned when no QP gave a usable one
 ``result``      :class:`PlanResult`, :class:`PlanStatus` and their assembly
 ``memory``      :class:`PlannerMemory`, what the planner carries between calls
 ``limits``      control bounds and rate limits as enforced outside the QP
+``commands``    every returned plan exactly within those limits
 ``planner``     :class:`Planner`, which runs them
 """
 

@@ -2,8 +2,9 @@
 
 :func:`fallback_plan`: the previous plan shifted by one step when it still
 satisfies every chance constraint (``FALLBACK_SHIFTED``), else braking within
-the acceleration limits (``FALLBACK_BRAKE``). Both are rollouts of finite,
-bounded controls: a solver failure never reaches the robot as NaN.
+the acceleration limits (``FALLBACK_BRAKE``). Both are rollouts of finite
+controls projected onto the bounds and rate limits from ``u_{−1}``: a solver
+failure never reaches the robot as NaN or outside its limits.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ def fallback_plan(
     controls = None
     if previous_controls is not None:
         shifted = np.concatenate([previous_controls[1:], previous_controls[-1:]])
+        shifted = limits.project(shifted, previous_control)  # within the limits from u_{−1}
         if np.all(np.isfinite(shifted)):
             states = model.rollout(x0, shifted, config.dt)
             marg = nonlinear_margins(states[1:, :2], obstacles, x0[:2])

@@ -2,7 +2,8 @@
 
 :class:`ControlLimits` holds the bounds and the per-step rate limits of the
 configuration and projects control sequences onto them (for initial nominals,
-the braking fallback and a measured previous control).
+the braking fallback, a measured previous control, and every returned plan:
+see :mod:`sqpnav.planner.commands`).
 """
 
 from __future__ import annotations
@@ -64,6 +65,25 @@ class ControlLimits:
             u = np.clip(controls[k], last - self.rate, last + self.rate)
             last = out[k] = np.clip(u, self.lower, self.upper)
         return out
+
+    def within(self, controls: np.ndarray, previous_control: np.ndarray) -> bool:
+        """Whether finite float64 controls (N, 2) already lie within the limits.
+
+        Within the bounds, and each ``u_k`` within ``[u_{k−1} − rate, u_{k−1} + rate]``
+        evaluated in float64 exactly as :meth:`project` clips (so a projected
+        plan passes). Where ``u_{−1}``'s window misses the bounds (a measured
+        control outside them), :meth:`project` gives the bound nearest to the
+        window, and ``u_0`` is checked against the bounds only.
+        """
+        if controls.dtype != np.float64 or not np.isfinite(controls).all():
+            return False
+        if not (np.all(controls >= self.lower) and np.all(controls <= self.upper)):
+            return False
+        prev = np.concatenate([previous_control[None], controls[:-1]])
+        low, high = prev - self.rate, prev + self.rate
+        ok = (controls >= low) & (controls <= high)
+        ok[0] |= (low[0] > self.upper) | (high[0] < self.lower)
+        return bool(ok.all())
 
     def brake(self, horizon: int, previous_control: np.ndarray) -> np.ndarray:
         """Controls (N, 2) that slow to the smallest non-negative speed and stop turning."""

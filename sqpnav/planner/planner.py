@@ -14,7 +14,12 @@ Each :meth:`Planner.plan` call runs, in order:
 5. a fallback when no QP gave a usable plan (:mod:`sqpnav.planner.fallback`):
    the shifted previous plan when it still satisfies the constraints, else
    braking within the acceleration limits;
-6. result assembly (:mod:`sqpnav.planner.result`).
+6. result assembly (:mod:`sqpnav.planner.result`), the plan made to lie
+   exactly within the control limits (:mod:`sqpnav.planner.commands`).
+
+Every QP solution is verified before SQP uses it (:class:`~sqpnav.planner.solve.GuardedBackend`):
+one that fails counts as a failed solve — next start, then fallback — whatever
+status the backend reported.
 
 A failed QP solve never raises: the result carries a fallback status and a
 safe control.
@@ -30,6 +35,7 @@ from numpy.typing import ArrayLike
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
 from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner.commands import enforce_limits
 from sqpnav.planner.fallback import fallback_plan
 from sqpnav.planner.limits import ControlLimits
 from sqpnav.planner.memory import (
@@ -47,7 +53,7 @@ from sqpnav.planner.multistart import (
 from sqpnav.planner.obstacles import RiskTable, select_obstacles
 from sqpnav.planner.request import validate_request
 from sqpnav.planner.result import PlanResult, solved_result
-from sqpnav.planner.solve import GuardedBackend, better, solve_from
+from sqpnav.planner.solve import GuardedBackend, better, solve_from, verification_tolerance
 from sqpnav.planner.starts import Start, alternative_starts, first_start, goal_rollout
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
@@ -259,8 +265,9 @@ class Planner:
             if req.control_from_memory and getattr(self.backend, "uses_warm_start", True)
             else None
         )
+        guard = GuardedBackend(self.backend, verification_tolerance(cfg))  # checks every solution
         outcome = solve_from(
-            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, self.backend, warm
+            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, warm
         )
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
@@ -281,7 +288,7 @@ class Planner:
             )
         for name, controls in alternatives:
             cand = solve_from(
-                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, self.backend, None
+                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None
             )
             for key, val in cand.timings.items():
                 timings[key] = timings.get(key, 0.0) + val
@@ -314,10 +321,16 @@ class Planner:
             else:
                 self._warm = None
         result.timings = timings
-        timings["total"] = (time.perf_counter() - t_start) * 1e3
-        if not np.all(np.isfinite(result.control)):  # never hand out a NaN command
+        if not np.all(np.isfinite(result.controls)):  # never hand out a NaN command
             result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)
             result.timings = timings
+        t_limits = time.perf_counter()
+        enforce_limits(result, x0, obstacles.all, ref, g, u_prev, self.model, cfg, self._limits)
+        if guard.errors and "qp_error" not in result.extras:
+            result.extras["qp_error"] = guard.errors[0]
+        timings["limits"] = (time.perf_counter() - t_limits) * 1e3
+        timings["verify"] = guard.verify_s * 1e3
+        timings["total"] = (time.perf_counter() - t_start) * 1e3
         report = getattr(req.prediction, "mixture_report", None)  # mixtures: modes, with δ
         if callable(report):
             result.extras["mixture"] = report(result.deltas)
@@ -348,7 +361,7 @@ class Planner:
             self.backend.name,
         )
         self._warm = None
-        GuardedBackend(self.backend).reset()
+        GuardedBackend(self.backend, 0.0).reset()
         return result
 
 

@@ -48,11 +48,14 @@ class PlanResult:
     Attributes
     ----------
     control : (2,)
-        The control to apply now, ``[v, ω]`` [m/s, rad/s]; always finite.
+        The control to apply now, ``[v, ω]`` [m/s, rad/s]; always a finite
+        float64 array, exactly within the bounds and the rate limits.
     states : (N+1, 3)
         Planned states ``[x, y, θ]`` [m, m, rad] (``states[0]`` is the current state).
     controls : (N, 2)
-        Planned controls ``[v, ω]`` [m/s, rad/s]; ``controls[0] == control``.
+        Planned controls ``[v, ω]`` [m/s, rad/s]; ``controls[0] == control``;
+        exactly within the bounds and each within the rate limit of the one
+        before (``u_{−1}``: the previous control), see :mod:`sqpnav.planner.commands`.
     status : PlanStatus
     iterations : int
         SQP iterations of the kept plan.
@@ -60,7 +63,9 @@ class PlanResult:
         Name of the QP backend.
     timings : dict[str, float]
         Milliseconds per phase (``prediction``, ``linearize``, ``assemble``,
-        ``solve``, ``line_search``, ``total``).
+        ``solve``, ``line_search``, ``verify`` (checking every QP solution),
+        ``limits`` (checking the returned plan against the limits, and
+        projecting it when needed), ``total``).
     margins : (N, M)
         ``nᵀ(p_k − μ_kj) − R_j − z_kj·s_kj`` [m] at the returned states, with
         ``n`` along ``p_k − μ_kj``: ≥ 0 means ``Pr(collision) ≤ δ_kj``.
@@ -77,8 +82,10 @@ class PlanResult:
         Which initial nominal produced the plan (``"warm"``, ``"rollout"``,
         ``"stop"``, ``"left"``, ``"right"``, or the fallback status value).
     qp_status : SolveStatus
-        Status of the last QP solve. A backend that raised, or returned a
-        non-finite or wrongly sized solution, shows as ``NUMERICAL_ERROR``.
+        Status of the last QP solve. A backend that raised shows as
+        ``NUMERICAL_ERROR``; a solution that failed the verification (wrong
+        type, dtype or size, non-finite, residuals beyond the tolerance, or a
+        status that is not a :class:`SolveStatus`) as ``REJECTED``.
     qp : QuadraticProgram or None
         The last QP, for inspection (``qp.to_qpsolvers()`` gives a
         :class:`qpsolvers.Problem`).
@@ -86,8 +93,10 @@ class PlanResult:
         ``"mixture"``: what a mixture prediction's strategy constrained (see
         :meth:`~sqpnav.prediction.MixtureConstraints.mixture_report`);
         ``"iterative_risk"``: set by :class:`~sqpnav.risk.IterativeRiskAllocator`;
-        ``"qp_error"``: the backend's message (exception text or raw status)
-        when a fallback was taken.
+        ``"qp_error"``: why the first failed QP solve of this step failed
+        (exception text, raw status, or the verification's reason, e.g.
+        ``"solved with dynamics residual 0.31 > 0.0001·(1 + 2.5)"``), present
+        whenever a solve failed, also when another start then gave the plan.
     """
 
     control: np.ndarray

@@ -1,6 +1,7 @@
 """The SQP solve of one planning step, shielded from solver failures.
 
-:class:`GuardedBackend` turns every backend failure into a status;
+:class:`GuardedBackend` turns every backend failure into a status and verifies
+every solution before SQP uses it;
 :func:`solve_from` runs SQP (:func:`~sqpnav.sqp.run_sqp`) from one initial
 nominal; :func:`better` ranks two runs.
 """
@@ -8,6 +9,9 @@ nominal; :func:`better` ranks two runs.
 from __future__ import annotations
 
 import contextlib
+import time
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -17,72 +21,129 @@ from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
+from sqpnav.solvers.tolerances import PRESETS
+from sqpnav.solvers.verification import VERIFICATION_FACTOR
 from sqpnav.sqp import ConstraintData, SQPOutcome, run_sqp
 
-__all__ = ["GuardedBackend", "better", "solve_from"]
+__all__ = ["GuardedBackend", "better", "solve_from", "verification_tolerance"]
 
 
 class GuardedBackend:
-    """Calls ``backend.solve`` so that no solver failure escapes a planning step.
+    """Calls ``backend.solve`` and verifies what it returns before anything uses it.
 
     An exception from the backend becomes a ``NUMERICAL_ERROR`` result (and the
-    backend is reset); so does a result that claims success with a missing,
-    wrongly sized or non-finite solution. Usable results pass through as they
-    are (same object), so the planner's numbers do not change.
+    backend is reset). A result that claims success (``SolveStatus.ok``) is
+    checked by :meth:`~sqpnav.solvers.status.QPResult.verify` — a finite float64
+    solution of the right size, primal residuals of every row group within
+    ``tolerance`` (relative), a finite objective —; one that fails, or that is
+    not a :class:`QPResult` with a :class:`SolveStatus`, becomes a ``REJECTED``
+    result without a solution, whatever status the backend reported. A failed
+    result keeps its status, and its arrays only where they are finite float64
+    vectors of the right size (they may serve as a warm start). Verified
+    results pass through as they are (same object), so the planner's numbers
+    do not change.
 
     Parameters
     ----------
     backend : SolverBackend
         Any object with ``solve(qp, warm)`` and ``reset()`` (``name`` and
         ``persistent`` optional).
+    tolerance : float
+        Relative primal tolerance of the check (see :func:`verification_tolerance`).
+
+    Attributes
+    ----------
+    errors : list of str
+        Why each failed solve failed (exception text, rejection, status), in order.
+    verify_s : float
+        Time spent in the checks [s].
     """
 
-    __slots__ = ("backend", "name", "persistent")
+    __slots__ = ("backend", "errors", "name", "persistent", "tolerance", "verify_s")
 
-    def __init__(self, backend: object) -> None:
+    def __init__(self, backend: object, tolerance: float) -> None:
         self.backend = backend
+        self.tolerance = float(tolerance)
         self.name: str = str(getattr(backend, "name", type(backend).__name__))
         self.persistent: bool = bool(getattr(backend, "persistent", False))
+        self.errors: list[str] = []
+        self.verify_s = 0.0
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
-        """``backend.solve(qp, warm)``, or a ``NUMERICAL_ERROR`` result saying what went wrong."""
+        """``backend.solve(qp, warm)`` when verified, else a failed result saying why."""
         try:
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
         except Exception as exc:  # a solver failure is a status, never a crash
             self.reset()
-            return QPResult.crashed(self.name, exc)
+            out = QPResult.crashed(self.name, exc)
+            self.errors.append(out.raw_status)
+            return out
         if not isinstance(res, QPResult):
-            return QPResult(
-                None,
-                SolveStatus.NUMERICAL_ERROR,
-                self.name,
-                raw_status=f"backend returned {type(res).__name__}, not a QPResult",
-            )
-        if res.status.ok:  # claims success: the solution must be there, sized and finite
-            z = res.z
-            why = ""
-            if z is None:
-                why = "no solution"
-            elif not isinstance(z, np.ndarray) or z.shape != (qp.n,):
-                why = f"a solution of shape {np.shape(z)}, expected ({qp.n},)"
-            elif not np.isfinite(z).all():
-                why = "a non-finite solution"
-            if why:
-                return QPResult(
-                    None,
-                    SolveStatus.NUMERICAL_ERROR,
-                    res.solver,
-                    iterations=res.iterations,
-                    setup_ms=res.setup_ms,
-                    solve_ms=res.solve_ms,
-                    raw_status=f"{res.raw_status or res.status.value} with {why}",
-                )
-        return res
+            return self._rejected(f"backend returned {type(res).__name__}, not a QPResult")
+        t0 = time.perf_counter()
+        why = res.verify(qp, self.tolerance)
+        self.verify_s += time.perf_counter() - t0
+        if not why:
+            return res if _well_formed_duals(res, qp) else replace(res, **_clean_duals(res, qp))
+        raw = res.raw_status if isinstance(res.raw_status, str) else ""
+        if isinstance(res.status, SolveStatus) and not res.status.ok:  # a failure, as it is
+            self.errors.append(raw or res.status.value)
+            z = res.z if _vector_or_none(res.z, qp.n) else None
+            if z is res.z and _well_formed_duals(res, qp):
+                return res
+            return replace(res, z=z, **_clean_duals(res, qp))
+        status = res.status.value if isinstance(res.status, SolveStatus) else repr(res.status)
+        return self._rejected(f"{raw or status} with {why}", res.iterations)
+
+    def _rejected(self, why: str, iterations: object = None) -> QPResult:
+        self.errors.append(why)
+        return QPResult(
+            None,
+            SolveStatus.REJECTED,
+            self.name,
+            iterations=iterations if isinstance(iterations, int) else None,
+            raw_status=why,
+        )
 
     def reset(self) -> None:
         """``backend.reset()``; a backend that raises there is left as it is."""
         with contextlib.suppress(Exception):  # a broken backend must not break the fallback
             self.backend.reset()  # type: ignore[attr-defined]
+
+
+def verification_tolerance(config: PlannerConfig) -> float:
+    """The relative primal tolerance every QP solution is checked against.
+
+    :data:`~sqpnav.solvers.verification.VERIFICATION_FACTOR` times the ε of
+    ``config.tolerance`` (see ``docs/solvers.md``, "Verification of every solution").
+    """
+    return VERIFICATION_FACTOR * PRESETS[config.tolerance]
+
+
+def _vector_or_none(v: object, n: int) -> bool:
+    """Whether ``v`` is ``None`` or a finite float64 vector of shape (n,)."""
+    return v is None or (
+        isinstance(v, np.ndarray)
+        and v.dtype == np.float64
+        and v.shape == (n,)
+        and bool(np.isfinite(v).all())
+    )
+
+
+def _dual_sizes(qp: QuadraticProgram) -> dict[str, int]:
+    return {"y_eq": qp.A.shape[0], "y_ineq": qp.C.shape[0], "y_box": qp.n}
+
+
+def _well_formed_duals(res: QPResult, qp: QuadraticProgram) -> bool:
+    return all(_vector_or_none(getattr(res, k), n) for k, n in _dual_sizes(qp).items())
+
+
+def _clean_duals(res: QPResult, qp: QuadraticProgram) -> dict[str, Any]:
+    """The multipliers of ``res`` that are well-formed (the others ``None``)."""
+    return {
+        k: (getattr(res, k) if _vector_or_none(getattr(res, k), n) else None)
+        for k, n in _dual_sizes(qp).items()
+    }
 
 
 def solve_from(
@@ -99,6 +160,9 @@ def solve_from(
     warm: WarmStart | None,
 ) -> SQPOutcome:
     """Run SQP from ``nominal_controls`` (N, 2) through the guarded ``backend``.
+
+    ``backend`` is used as it is when it is a :class:`GuardedBackend` (so one
+    planning step collects every failure), else wrapped in one.
 
     Parameters
     ----------
@@ -117,7 +181,7 @@ def solve_from(
     model : Unicycle
     config : PlannerConfig
     builder : QPBuilder
-    backend : SolverBackend
+    backend : GuardedBackend or SolverBackend
     warm : WarmStart or None
         Warm start for the first QP.
     """
@@ -131,7 +195,11 @@ def solve_from(
         model,
         config.dt,
         builder,
-        GuardedBackend(backend),
+        (
+            backend
+            if isinstance(backend, GuardedBackend)
+            else GuardedBackend(backend, verification_tolerance(config))
+        ),
         config.sqp,
         config.max_iterations,
         warm,
