@@ -75,14 +75,17 @@ class ControlLimits:
         control outside them), :meth:`project` gives the bound nearest to the
         window, and ``u_0`` is checked against the bounds only.
         """
-        if controls.dtype != np.float64 or not np.isfinite(controls).all():
+        if controls.dtype != np.float64:
             return False
-        if not (np.all(controls >= self.lower) and np.all(controls <= self.upper)):
+        # NaN fails every comparison; the bounds are finite
+        if not ((controls >= self.lower) & (controls <= self.upper)).all():
             return False
         prev = np.concatenate([previous_control[None], controls[:-1]])
-        low, high = prev - self.rate, prev + self.rate
-        ok = (controls >= low) & (controls <= high)
-        ok[0] |= (low[0] > self.upper) | (high[0] < self.lower)
+        ok = (controls >= prev - self.rate) & (controls <= prev + self.rate)
+        if ok.all():
+            return True
+        low, high = previous_control - self.rate, previous_control + self.rate
+        ok[0] |= (low > self.upper) | (high < self.lower)  # u_{−1}'s window misses the bounds
         return bool(ok.all())
 
     def brake(self, horizon: int, previous_control: np.ndarray) -> np.ndarray:

@@ -189,6 +189,11 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
     :func:`group_residuals`) is within ``tolerance·(1 + scale)``. The reason
     names the first failed test, e.g. ``"dynamics residual 0.31 > 1e-4·(1 + 2.5)"``.
     Never raises, never warns.
+
+    Every solution of a planning step runs through this, so the common case is
+    fast: when the largest violation of all rows is within ``tolerance`` (which
+    implies every group's test, the scales being ≥ 0), the groups are not
+    computed one by one.
     """
     if z is None:
         return "no solution"
@@ -200,10 +205,17 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
         return f"a solution of shape {z.shape}, expected ({qp.n},)"
     if not np.isfinite(z).all():
         return "a non-finite solution"
-    for name, (r, scale) in group_residuals(qp, z).items():
-        if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
-            return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
     with np.errstate(all="ignore"):
+        Cz = qp.C @ z
+        worst = max(
+            float(np.abs(qp.A @ z - qp.b).max(initial=0.0)),
+            float(np.maximum(qp.c_lower - Cz, Cz - qp.c_upper).max(initial=0.0)),
+            float(np.maximum(qp.lb - z, z - qp.ub).max(initial=0.0)),
+        )
+        if not worst <= tolerance:  # some group may fail: test each against its scale
+            for name, (r, scale) in group_residuals(qp, z).items():
+                if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
+                    return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
         obj = qp.objective(z)
     if not math.isfinite(obj):
         return f"a non-finite objective ({obj})"
