@@ -22,7 +22,7 @@ from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.tolerances import PRESETS
-from sqpnav.solvers.verification import VERIFICATION_FACTOR
+from sqpnav.solvers.verification import VERIFICATION_FACTOR, finite_vector
 from sqpnav.sqp import ConstraintData, SQPOutcome, run_sqp
 
 __all__ = ["GuardedBackend", "better", "solve_from", "verification_tolerance"]
@@ -122,12 +122,7 @@ def verification_tolerance(config: PlannerConfig) -> float:
 
 def _vector_or_none(v: object, n: int) -> bool:
     """Whether ``v`` is ``None`` or a finite float64 vector of shape (n,)."""
-    return v is None or (
-        isinstance(v, np.ndarray)
-        and v.dtype == np.float64
-        and v.shape == (n,)
-        and bool(np.isfinite(v).all())
-    )
+    return v is None or finite_vector(v, n)
 
 
 def _dual_sizes(qp: QuadraticProgram) -> dict[str, int]:

@@ -49,6 +49,7 @@ __all__ = [
     "VERIFICATION_FACTOR",
     "Residuals",
     "check_solution",
+    "finite_vector",
     "group_residuals",
     "solution_residuals",
 ]
@@ -116,6 +117,11 @@ def _support(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, floa
 
 def _is_vector(v: object, n: int) -> bool:
     return isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (n,)
+
+
+def finite_vector(v: object, n: int) -> bool:
+    """Whether ``v`` is a finite float64 ``numpy`` vector of shape ``(n,)``."""
+    return _is_vector(v, n) and bool(np.isfinite(v).all())  # type: ignore[call-overload]
 
 
 def solution_residuals(
