@@ -62,6 +62,7 @@ __all__ = [
     "RecordOptions",
     "RecordingPolicy",
     "StepRecord",
+    "command_twist",
     "ellipse_points",
     "occupancy_from_walls",
     "record_episode",
@@ -413,14 +414,19 @@ class _Channels:
         self.writer.add_message(ch, log_time=stamp, data=data, publish_time=stamp)
 
 
-def _command_twist(
+def command_twist(
     command: UnicycleCommand | HolonomicCommand, yaw: float
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+) -> tuple[float, float, float]:
+    """``/cmd_vel`` of a command at heading ``yaw`` [rad]: ``(linear.x, linear.y, angular.z)``.
+
+    Unicycle: ``(v, 0, ω)``. Holonomic: the world-frame ``(vx, vy)`` rotated into
+    ``base_link`` (by ``−yaw``), no turn rate [m/s, m/s, rad/s].
+    """
     if isinstance(command, UnicycleCommand):
-        return (float(command.v), 0.0, 0.0), (0.0, 0.0, float(command.w))
+        return float(command.v), 0.0, float(command.w)
     c, s = math.cos(yaw), math.sin(yaw)  # world → base_link
     vx, vy = float(command.vx), float(command.vy)
-    return (c * vx + s * vy, -s * vx + c * vy, 0.0), (0.0, 0.0, 0.0)
+    return c * vx + s * vy, -s * vx + c * vy, 0.0
 
 
 def write_recording(
@@ -545,8 +551,8 @@ def _write_messages(
         if step.planned_states is not None:
             plan_msg = _path_message(stamp, opt.odom_frame, step.planned_states)
             ch.write("/local_plan", plan_msg, stamp)
-        lin, ang = _command_twist(step.command, float(step.robot_state[2]))
-        ch.write("/cmd_vel", cdr.encode_twist(lin, ang), stamp)
+        vx, vy, wz = command_twist(step.command, float(step.robot_state[2]))
+        ch.write("/cmd_vel", cdr.encode_twist((vx, vy, 0.0), (0.0, 0.0, wz)), stamp)
     final = np.asarray(log.robot_states[-1], dtype=np.float64)
     vel = np.asarray(log.robot_velocities[-1] if len(log.robot_velocities) else np.zeros(2))
     _write_odom(ch, _stamp(log.time, opt), final, vel, prev_yaw, dt, opt)

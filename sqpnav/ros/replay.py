@@ -28,7 +28,8 @@ import numpy as np
 from sqpnav._validation import FloatArray
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.ros.read import Recording
-from sqpnav.sim.policy import HolonomicCommand, Observation, RobotPolicy, UnicycleCommand
+from sqpnav.ros.record import command_twist
+from sqpnav.sim.policy import Observation, RobotPolicy
 from sqpnav.sim.scenarios import Scenario, get_scenario
 from sqpnav.sim.sensing import GroundTruthSensor, SensingConfig
 
@@ -131,14 +132,6 @@ def recording_sensing(recording: Recording) -> SensingConfig:
     return SensingConfig(**{k: v for k, v in kw.items() if k in fields})
 
 
-def _twist(command: UnicycleCommand | HolonomicCommand, yaw: float) -> tuple[float, float, float]:
-    if isinstance(command, UnicycleCommand):
-        return float(command.v), 0.0, float(command.w)
-    c, s = math.cos(yaw), math.sin(yaw)
-    vx, vy = float(command.vx), float(command.vy)
-    return c * vx + s * vy, -s * vx + c * vy, 0.0
-
-
 def replay_recording(
     recording: Recording,
     policy: RobotPolicy,
@@ -211,7 +204,7 @@ def replay_recording(
             predictor=sensed.predictor,
         )
         decision = policy.act(obs)
-        out[k] = _twist(decision.command, float(state[2]))
+        out[k] = command_twist(decision.command, float(state[2]))
         statuses.append(decision.status)
         if recording.cmd_times.size:
             j = int(np.argmin(np.abs(recording.cmd_times - t)))
