@@ -29,7 +29,7 @@ def test_jacobians_match_central_differences(seed):
         np.testing.assert_allclose(B[:, :, i], fd, atol=1e-8)
 
 
-def test_jacobians_equal_seed_problem6_closed_form():
+def test_jacobians_equal_the_closed_form():
     m = Unicycle()
     dt, th, v = 0.1, 0.7, 1.3
     A, B = m.jacobians(np.array([1.0, 2.0, th]), np.array([v, 0.4]), dt)

@@ -1,6 +1,6 @@
 """Each solver's QP solution against an independent cvxpy formulation.
 
-The cvxpy problem is written here from the unicycle model (seed Problem 6),
+The cvxpy problem is written here from the unicycle model (docs/theory.md),
 the obstacle prediction, the risk levels and the cost of the config — not
 from the assembled sparse matrices — so it checks the assembly itself.
 """

@@ -1,4 +1,4 @@
-"""The vectorized seed sampling MPC reproduces the seed's demo (seed §8).
+"""The vectorized seed sampling MPC reproduces the seed's demo (docs/references.md).
 
 The reference below is an independent, deliberately plain loop
 implementation of the seed's algorithm (loops and the math module only):

@@ -256,8 +256,11 @@ class CrowdMotionModel:
 def sampling_policy(
     dt: float, robot_radius: float, v_max: float, w_max: float, **overrides: Any
 ) -> PlannerPolicy:
-    """The seed's sampling MPC on the simulator's step: grid 13 × 31 over
-    ``[0, v_max] × [−w_max, w_max]``, horizon 2.5 s, δ 0.01, seed weights."""
+    """The seed's sampling MPC on the simulator's step.
+
+    Grid 13 × 31 over ``[0, v_max] × [−w_max, w_max]``, horizon 2.5 s, δ 0.01, the
+    seed's weights.
+    """
     kw: dict[str, Any] = {
         "dt": dt,
         "horizon": default_horizon(dt),

@@ -1,4 +1,4 @@
-"""The seed's prediction-aware sampling MPC (seed §8), vectorized with numpy.
+"""The seed's prediction-aware sampling MPC (docs/references.md), vectorized with numpy.
 
 The seed scores every control pair ``u = (v, ω)`` of a regular grid by rolling
 the unicycle forward for ``N`` steps with that constant control and summing,
@@ -116,7 +116,7 @@ def rollout_constant_controls(
     """Unicycle rollouts under constant controls, all candidates at once.
 
     ``x_{k+1} = x_k + dt·v·cos θ_k``, ``y_{k+1} = y_k + dt·v·sin θ_k``,
-    ``θ_{k+1} = wrap(θ_k + dt·ω)`` (seed §3 with the seed's wrap).
+    ``θ_{k+1} = wrap(θ_k + dt·ω)`` (forward Euler with the seed's angle wrap).
 
     Parameters
     ----------

@@ -405,8 +405,11 @@ def _file_section(args: argparse.Namespace, name: str) -> dict[str, Any]:
 
 
 def _sensing(args: argparse.Namespace) -> SensingConfig:
-    """The sensing settings: defaults < ``sensing`` section < --sensing/--q-pos/--q-vel,
-    --detection-std/--detection-range/--miss-probability."""
+    """The sensing settings.
+
+    Defaults < ``sensing`` section < --sensing/--q-pos/--q-vel,
+    --detection-std/--detection-range/--miss-probability.
+    """
     try:
         return config_section(
             args,

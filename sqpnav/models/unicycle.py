@@ -1,4 +1,4 @@
-"""Unicycle kinematics (seed §3) with exact Jacobians (seed Problem 6)."""
+"""Unicycle kinematics (forward Euler) with exact Jacobians (derived in docs/theory.md)."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ class Unicycle:
         return out
 
     def jacobians(self, x: FloatArray, u: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-        """Exact ``A`` (..., 3, 3) and ``B`` (..., 3, 2) at ``(x, u)`` (seed Problem 6)."""
+        """Exact ``A`` (..., 3, 3) and ``B`` (..., 3, 2) at ``(x, u)`` (docs/theory.md)."""
         x = np.asarray(x, dtype=np.float64)
         u = np.asarray(u, dtype=np.float64)
         lead = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])

@@ -113,7 +113,7 @@ class GaussianPrediction:
         q_vel: float = 0.2,
         process_noise: ArrayLike | None = None,
     ) -> GaussianPrediction:
-        """Closed-form constant-velocity prediction (seed §2), vectorized.
+        """Closed-form constant-velocity prediction (docs/theory.md), vectorized.
 
         ``μ_ℓ = F^ℓ μ_0`` and ``P_ℓ = F^ℓ P_0 F^ℓᵀ + Σ_{i<ℓ} F^i Q F^iᵀ`` for
         ``ℓ = 0..N``, equal to ``ℓ`` steps of the one-step recursion.

@@ -1,4 +1,4 @@
-"""Gaussian-mixture predictions and the three ways to constrain them (seed §2).
+"""Gaussian-mixture predictions and the three ways to constrain them (docs/prediction.md).
 
 An obstacle ``j`` whose future position is a mixture
 ``o ~ Σ_m π_jm N(μ_jm, Σ_jm)`` is turned into ordinary Gaussian chance

@@ -16,7 +16,9 @@ __all__ = ["QuadraticProgram", "read_only", "writeable"]
 
 @dataclass(frozen=True, eq=False)
 class QuadraticProgram:
-    """``min ½ zᵀ P z + qᵀ z + constant`` subject to::
+    """A convex QP in the planner's variable layout.
+
+    ``min ½ zᵀ P z + qᵀ z + constant`` subject to::
 
         A z = b                    (dynamics, n_eq rows)
         c_lower ≤ C z ≤ c_upper    (chance + rate rows; ±inf where one-sided)
@@ -72,7 +74,7 @@ class QuadraticProgram:
         return K, lo, hi
 
     def to_qpsolvers(self) -> qpsolvers.Problem:
-        """This QP as a :class:`qpsolvers.Problem` (``G z ≤ h`` from the finite sides of ``C``).
+        """The QP as a :class:`qpsolvers.Problem` (``G z ≤ h`` from the finite sides of ``C``).
 
         The constant term is dropped (qpsolvers has none); infinite bounds are
         passed as ``±inf`` in ``lb``/``ub``.

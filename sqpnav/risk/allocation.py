@@ -1,4 +1,4 @@
-"""Risk allocation: per-constraint budgets ``δ_kj`` (seed Problem 4)."""
+"""Risk allocation: per-constraint budgets ``δ_kj`` (union bound, docs/theory.md)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ class RiskConfig:
     Parameters
     ----------
     allocation : {"per_constraint", "uniform", "geometric"}
-        ``"per_constraint"`` (the seed's semantics, default): every stage and
+        ``"per_constraint"`` (default): every stage and
         obstacle gets ``delta``. ``"uniform"``: ``δ_k = delta_total / N``.
         ``"geometric"``: ``δ_k ∝ γ^(k−1)`` normalized so ``Σ_k δ_k = delta_total``
         (``γ < 1`` is stricter near-term, ``γ > 1`` stricter far out).

@@ -1,4 +1,4 @@
-"""Chance constraint → linear half-space (seed §4, Problems 2–3).
+"""Chance constraint → linear half-space (docs/theory.md; Blackmore et al. 2011).
 
 For a robot position ``p`` and an obstacle ``o ~ N(μ, Σ)``, any unit vector
 ``n`` gives ``{‖p − o‖ ≤ R} ⊆ {nᵀ(p − o) ≤ R}``, and

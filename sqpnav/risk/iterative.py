@@ -1,8 +1,8 @@
-"""Iterative risk allocation (Ono & Williams 2008, seed reference 7).
+"""Iterative risk allocation (Ono & Williams 2008; docs/theory.md).
 
 A total budget ``δ_total`` bounds the probability of any collision over the
 horizon through the union bound, ``Pr(∪_kj A_kj) ≤ Σ_kj δ_kj ≤ δ_total``
-(seed Problem 4). A uniform split wastes most of it on constraints that are
+(docs/theory.md, "Risk allocation"). A uniform split wastes most of it on constraints that are
 far from binding. IRA alternates
 
 1. plan with the current ``δ_kj`` (one full SQP :meth:`Planner.plan` call);

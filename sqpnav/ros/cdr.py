@@ -313,8 +313,11 @@ class MarkerSpec:
 
 
 def _marker_tails() -> tuple[bytes, tuple[bytes, ...]]:
-    """Constant encoded runs of a Marker: ``colors`` .. ``uv_coordinates`` (from a 4-aligned
-    offset) and ``mesh_resource`` .. ``mesh_use_embedded_materials`` per offset mod 4."""
+    """Constant encoded runs of a Marker.
+
+    ``colors`` .. ``uv_coordinates`` (from a 4-aligned offset) and ``mesh_resource`` ..
+    ``mesh_use_embedded_materials`` per offset mod 4.
+    """
     w = CdrWriter()
     w.u32(0)  # colors
     w.string("")  # texture_resource

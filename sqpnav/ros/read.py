@@ -85,8 +85,11 @@ class PeopleFrame:
 
 @dataclass(frozen=True, eq=False)
 class OccupancyGridData:
-    """A decoded ``nav_msgs/OccupancyGrid``: ``cells`` (H, W) int8, ``resolution`` [m],
-    ``origin`` ``[x, y, yaw]`` of cell (0, 0)'s corner, ``frame_id``."""
+    """A decoded ``nav_msgs/OccupancyGrid``.
+
+    ``cells`` (H, W) int8, ``resolution`` [m], ``origin`` ``[x, y, yaw]`` of cell
+    (0, 0)'s corner, ``frame_id``.
+    """
 
     cells: np.ndarray
     resolution: float

@@ -97,8 +97,10 @@ class ReplayResult:
 
 
 def recording_scenario(recording: Recording, **overrides: Any) -> Scenario:
-    """The scenario of an sqpnav recording (its metadata), else ``circle_crossing``'s robot
-    with the recording's step; ``overrides`` (``robot_radius``, ``v_max``, ``w_max``, ``dt``) win.
+    """The scenario of an sqpnav recording.
+
+    From its metadata, else ``circle_crossing``'s robot with the recording's step;
+    ``overrides`` (``robot_radius``, ``v_max``, ``w_max``, ``dt``) win.
     """
     meta = recording.metadata.get("scenario")
     over = {k: v for k, v in overrides.items() if v is not None}
@@ -123,8 +125,11 @@ def recording_scenario(recording: Recording, **overrides: Any) -> Scenario:
 
 
 def recording_sensing(recording: Recording) -> SensingConfig:
-    """The sensing settings of an sqpnav recording (``ground_truth`` defaults otherwise),
-    as ground truth: the replay predicts from the recorded people."""
+    """The sensing settings of an sqpnav recording, as ground truth.
+
+    ``ground_truth`` defaults when the recording has none: the replay predicts from the
+    recorded people.
+    """
     meta = recording.metadata.get("sensing")
     kw = dict(meta) if isinstance(meta, dict) else {}
     kw["mode"] = "ground_truth"

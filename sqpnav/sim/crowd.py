@@ -222,6 +222,7 @@ class OrcaCrowd(CrowdModel):
         self._robot_id: int | None = None
 
     def reset(self, state: CrowdState, dt: float, rng: np.random.Generator) -> None:
+        """Prepare a new episode (:meth:`CrowdModel.reset`)."""
         super().reset(state, dt, rng)
         p = self.params
         sim = new_orca_simulator(dt, p, state.walls)
@@ -242,6 +243,7 @@ class OrcaCrowd(CrowdModel):
     def propose(
         self, state: CrowdState, robot: RobotAgent | None, step: int
     ) -> tuple[FloatArray, FloatArray]:
+        """Next positions (M, 2) [m] and velocities (M, 2) [m/s] (:meth:`CrowdModel.propose`)."""
         sim = self._sim
         if sim is None:
             raise InputError("OrcaCrowd.propose called before reset")
@@ -404,6 +406,7 @@ class SocialForceCrowd(CrowdModel):
     def propose(
         self, state: CrowdState, robot: RobotAgent | None, step: int
     ) -> tuple[FloatArray, FloatArray]:
+        """Next positions (M, 2) [m] and velocities (M, 2) [m/s] (:meth:`CrowdModel.propose`)."""
         p = self.params
         m = state.num
         pos = state.positions.copy()
@@ -460,6 +463,7 @@ class ConstantVelocityCrowd(CrowdModel):
     def propose(
         self, state: CrowdState, robot: RobotAgent | None, step: int
     ) -> tuple[FloatArray, FloatArray]:
+        """Next positions (M, 2) [m] and velocities (M, 2) [m/s] (:meth:`CrowdModel.propose`)."""
         m = state.num
         noise = self.rng.standard_normal((m, 4))
         pos = state.positions + self.dt * state.velocities + self.q_pos * noise[:, :2]
@@ -509,6 +513,7 @@ class ReplayCrowd(CrowdModel):
     def propose(
         self, state: CrowdState, robot: RobotAgent | None, step: int
     ) -> tuple[FloatArray, FloatArray]:
+        """Next positions (M, 2) [m] and velocities (M, 2) [m/s] (:meth:`CrowdModel.propose`)."""
         t_last = self.trajectories.shape[1] - 1
         k1 = min(step + 1, t_last)
         pos = self.trajectories[:, k1].copy()

@@ -41,9 +41,11 @@ _CROSS_T = (2.0, 6.0)
 
 @dataclass(frozen=True, eq=False)
 class ReplayCrossing:
-    """One drawn replay episode: robot ``start`` (3,) ``[x, y, θ]``, ``goal`` (2,) [m],
-    and the people present in the window: ``positions``, ``velocities`` (M, T, 2)
-    [m], [m/s], NaN while absent."""
+    """One drawn replay episode.
+
+    Robot ``start`` (3,) ``[x, y, θ]``, ``goal`` (2,) [m], and the people present in the
+    window: ``positions``, ``velocities`` (M, T, 2) [m], [m/s], NaN while absent.
+    """
 
     start: FloatArray
     goal: FloatArray

@@ -20,7 +20,7 @@ Built-in scenarios (:data:`SCENARIOS`, :func:`get_scenario`):
     existing goals). Same robot, timing and seeds. Use ``humans`` 5, 10, 20
     for the density sweep.
 ``corridor``
-    The seed's demo (§8): robot at the origin facing +x, goal (6, 0), radius
+    The demo scenario (``sqpnav demo``): robot at the origin facing +x, goal (6, 0), radius
     0.25 m, two pedestrians (radius 0.35 m) crossing the corridor from
     (3, 1) at (0, −0.6) m/s and (4, −1.2) at (0, 0.7) m/s. Episode ``i``
     draws the pedestrians' true initial states from the seed's track

@@ -109,11 +109,13 @@ class SensingConfig:
 
 @dataclass(frozen=True, eq=False)
 class Sensed:
-    """One step's sensed crowd: positions (M, 2) [m], velocities (M, 2) [m/s],
-    radii (M,) [m], static discs (K, 3), a predictor ``(horizon, dt) → prediction``,
-    identities (M,) (track ids; person indices in ground truth), state
-    covariances (M, 4, 4) or None, and this step's raw detections (D, 2) [m]
-    (the true positions in ground truth)."""
+    """One step's sensed crowd.
+
+    Positions (M, 2) [m], velocities (M, 2) [m/s], radii (M,) [m], static discs (K, 3),
+    a predictor ``(horizon, dt) → prediction``, identities (M,) (track ids; person
+    indices in ground truth), state covariances (M, 4, 4) or None, and this step's raw
+    detections (D, 2) [m] (the true positions in ground truth).
+    """
 
     positions: FloatArray
     velocities: FloatArray

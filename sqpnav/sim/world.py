@@ -118,7 +118,7 @@ def apply_command(
 ) -> tuple[FloatArray, FloatArray, bool]:
     """Move the robot one step.
 
-    Unicycle (seed §3): ``x += dt·v·cos θ``, ``y += dt·v·sin θ``,
+    Unicycle (forward Euler, docs/theory.md): ``x += dt·v·cos θ``, ``y += dt·v·sin θ``,
     ``θ ← wrap(θ + dt·ω)`` with ``v`` clipped to ``[−v_max, v_max]`` and ``ω``
     to ``[−w_max, w_max]``. Holonomic: ``p += dt·(vx, vy)`` with the speed
     clipped to ``v_max`` (beyond a relative 1e-6 slack, so ORCA's float32
