@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -9,6 +10,7 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
+from sqpnav.errors import InputError
 from sqpnav.qp.layout import QPLayout
 
 __all__ = ["QuadraticProgram", "read_only", "writeable"]
@@ -35,6 +37,10 @@ class QuadraticProgram:
     matrix before changing its structure).
     ``constant`` makes ``objective(z)`` equal the planner cost of
     :class:`~sqpnav.config.CostWeights`.
+
+    Construction (``dataclasses.replace`` included) validates the fields (see
+    :meth:`validate`), so that no backend is handed a malformed QP: a wrongly
+    sized vector reaching a solver's C++ code can crash the process.
     """
 
     P: sp.csc_matrix
@@ -48,6 +54,88 @@ class QuadraticProgram:
     ub: np.ndarray
     layout: QPLayout
     constant: float = 0.0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in ("P", "A", "C"):
+            set_(self, name, _csc(name, getattr(self, name)))
+        for name in _VECTORS:
+            set_(self, name, _float_vector(name, getattr(self, name)))
+        if isinstance(self.constant, bool) or not isinstance(
+            self.constant, int | float | np.number
+        ):
+            raise InputError(f"QuadraticProgram.constant must be a number, got {self.constant!r}")
+        if not np.isfinite(self.constant):
+            raise InputError(f"QuadraticProgram.constant must be finite, got {self.constant!r}")
+        set_(self, "constant", float(self.constant))
+        self.validate()
+
+    def validate(self) -> None:
+        """Check shapes, dtypes and values; raise :class:`~sqpnav.errors.InputError` if malformed.
+
+        ``P`` (n, n), ``A`` (n_eq, n), ``C`` (m, n) CSC float64 with finite
+        data; ``q`` (n,), ``b`` (n_eq,), ``c_lower`` / ``c_upper`` (m,),
+        ``lb`` / ``ub`` (n,) float64; ``q`` and ``b`` finite; bounds without
+        NaN and without a lower side of ``+inf`` or an upper side of ``−inf``;
+        ``n`` equal to ``layout.n_variables``; ``P`` symmetric with a
+        non-negative diagonal (a necessary condition for convexity). Called on
+        construction and by every backend before a solve (values written into
+        the arrays in place are checked again; O(nnz), a few µs at N = 25).
+        """
+        for name in ("P", "A", "C", *_VECTORS):
+            value = getattr(self, name)
+            check = _csc if name in ("P", "A", "C") else _float_vector
+            if check(name, value) is not value:
+                raise InputError(f"QuadraticProgram.{name} must be float64, got {value.dtype}")
+        if not isinstance(self.layout, QPLayout):
+            raise InputError(
+                f"QuadraticProgram.layout must be a QPLayout, got {type(self.layout).__name__}"
+            )
+        n = self.q.shape[0]
+        if n != self.layout.n_variables:
+            raise InputError(
+                f"QuadraticProgram.q must have shape ({self.layout.n_variables},) for its "
+                f"layout, got {self.q.shape}"
+            )
+        n_eq, m = self.A.shape[0], self.C.shape[0]
+        want = {
+            "P": (n, n),
+            "A": (n_eq, n),
+            "C": (m, n),
+            "b": (n_eq,),
+            "c_lower": (m,),
+            "c_upper": (m,),
+            "lb": (n,),
+            "ub": (n,),
+        }
+        for name, shape in want.items():
+            have = getattr(self, name).shape
+            if have != shape:
+                raise InputError(f"QuadraticProgram.{name} must have shape {shape}, got {have}")
+        for name in ("P", "A", "C"):
+            mat = getattr(self, name)
+            if not _known(mat) and not np.isfinite(mat.data).all():
+                raise InputError(f"QuadraticProgram.{name} must have finite entries")
+        for name in ("q", "b"):
+            v = getattr(self, name)
+            if not _known(v) and not np.isfinite(v).all():
+                i = int(np.flatnonzero(~np.isfinite(v))[0])
+                raise InputError(f"QuadraticProgram.{name}[{i}] must be finite, got {v[i]}")
+        # a lower side must be < +inf and an upper side > −inf (NaN fails both)
+        for name, lower in (("c_lower", True), ("c_upper", False), ("lb", True), ("ub", False)):
+            v = getattr(self, name)
+            if _known(v):
+                continue
+            ok = v < np.inf if lower else v > -np.inf
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
+                raise InputError(
+                    f"QuadraticProgram.{name}[{i}] must be a number or "
+                    f"{'-' if lower else '+'}inf, got {v[i]}"
+                )
+        for v in (self.lb, self.ub):
+            _remember(v)
+        _check_P(self.P)
 
     @property
     def n(self) -> int:
@@ -111,3 +199,70 @@ def writeable(value: Any) -> Any:
     Some bindings (PIQP, ProxSuite) refuse read-only arrays.
     """
     return value.copy() if read_only(value) else value
+
+
+_VECTORS = ("q", "b", "c_lower", "c_upper", "lb", "ub")
+
+#: read-only arrays and matrices already checked (their values cannot change): the
+#: builder shares its constant ``P``, ``lb`` and ``ub`` between QPs
+_CHECKED: dict[int, weakref.ref[Any]] = {}
+
+
+def _known(value: Any) -> bool:
+    """Whether ``value`` is a read-only array or matrix that passed its checks already."""
+    ref = _CHECKED.get(id(value))
+    return ref is not None and ref() is value
+
+
+def _remember(value: Any) -> None:
+    """Remember a checked ``value`` when it is read-only."""
+    if read_only(value) and not _known(value):
+        key = id(value)
+        _CHECKED[key] = weakref.ref(value, lambda _ref: _CHECKED.pop(key, None))
+
+
+def _csc(name: str, value: Any) -> Any:
+    """``value`` as a float64 CSC matrix (itself when it already is one)."""
+    if not sp.issparse(value) or value.format != "csc":
+        raise InputError(
+            f"QuadraticProgram.{name} must be a scipy.sparse CSC matrix, got {type(value).__name__}"
+        )
+    if value.dtype != np.float64:
+        if value.dtype.kind not in "iuf":
+            raise InputError(f"QuadraticProgram.{name} must be real, got dtype {value.dtype}")
+        value = value.astype(np.float64)
+    if value.ndim != 2:
+        raise InputError(f"QuadraticProgram.{name} must be 2-D, got shape {value.shape}")
+    return value
+
+
+def _float_vector(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float64 numpy vector (itself when it already is one)."""
+    if not isinstance(value, np.ndarray):
+        raise InputError(
+            f"QuadraticProgram.{name} must be a numpy array, got {type(value).__name__}"
+        )
+    if value.dtype != np.float64:
+        if value.dtype.kind not in "iuf":
+            raise InputError(f"QuadraticProgram.{name} must be real, got dtype {value.dtype}")
+        value = value.astype(np.float64)
+    if value.ndim != 1:
+        raise InputError(f"QuadraticProgram.{name} must be 1-D, got shape {value.shape}")
+    return value
+
+
+def _check_P(P: Any) -> None:
+    """``P`` symmetric with a non-negative diagonal (read-only ones checked once)."""
+    if _known(P):
+        return
+    d = P.diagonal()
+    if (d < 0).any():
+        i = int(np.flatnonzero(d < 0)[0])
+        raise InputError(
+            f"QuadraticProgram.P must be positive semidefinite, got P[{i}, {i}] = {d[i]}"
+        )
+    asym = abs(P - P.T)
+    scale = max(1.0, float(abs(P).max()))
+    if asym.nnz and float(asym.max()) > 1e-9 * scale:
+        raise InputError("QuadraticProgram.P must be symmetric (it is stored in full)")
+    _remember(P)

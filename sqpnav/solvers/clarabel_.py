@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.base import WarmStart, check_qp
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
@@ -155,6 +155,7 @@ class ClarabelSession:
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp`` (``warm`` is ignored: interior-point methods start from their own point)."""
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
         t0 = time.perf_counter()
         try:
             pat = self._pattern

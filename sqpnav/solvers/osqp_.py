@@ -28,28 +28,41 @@ import osqp
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.base import WarmStart, check_qp, usable_warm_start
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
 
-__all__ = ["OsqpSession"]
+__all__ = ["OsqpSession", "osqp_status"]
 
-#: OSQP's own status text → SolveStatus
-_STATUS = {
-    "solved": SolveStatus.SOLVED,
-    "solved (polished)": SolveStatus.SOLVED,
-    "solved inaccurate": SolveStatus.SOLVED_INACCURATE,
-    "primal infeasible": SolveStatus.PRIMAL_INFEASIBLE,
-    "primal infeasible inaccurate": SolveStatus.PRIMAL_INFEASIBLE,
-    "dual infeasible": SolveStatus.DUAL_INFEASIBLE,
-    "dual infeasible inaccurate": SolveStatus.DUAL_INFEASIBLE,
-    "maximum iterations reached": SolveStatus.MAX_ITERATIONS,
-    "run time limit reached": SolveStatus.TIME_LIMIT,
-    "problem non convex": SolveStatus.NUMERICAL_ERROR,
-    "interrupted": SolveStatus.UNKNOWN,
-    "unsolved": SolveStatus.UNKNOWN,
+#: OSQP's status values (``osqp.SolverStatus``, documented at
+#: osqp.org/docs/interfaces/status_values.html) → SolveStatus; the inaccurate
+#: infeasibility certificates are failures, not inaccurate solutions
+_STATUS_VAL = {
+    1: SolveStatus.SOLVED,  # OSQP_SOLVED
+    2: SolveStatus.SOLVED_INACCURATE,  # OSQP_SOLVED_INACCURATE
+    3: SolveStatus.PRIMAL_INFEASIBLE,  # OSQP_PRIMAL_INFEASIBLE
+    4: SolveStatus.PRIMAL_INFEASIBLE,  # OSQP_PRIMAL_INFEASIBLE_INACCURATE
+    5: SolveStatus.DUAL_INFEASIBLE,  # OSQP_DUAL_INFEASIBLE
+    6: SolveStatus.DUAL_INFEASIBLE,  # OSQP_DUAL_INFEASIBLE_INACCURATE
+    7: SolveStatus.MAX_ITERATIONS,  # OSQP_MAX_ITER_REACHED
+    8: SolveStatus.TIME_LIMIT,  # OSQP_TIME_LIMIT_REACHED
+    9: SolveStatus.NUMERICAL_ERROR,  # OSQP_NON_CVX
+    10: SolveStatus.UNKNOWN,  # OSQP_SIGINT
+    11: SolveStatus.UNKNOWN,  # OSQP_UNSOLVED
 }
+
+
+def osqp_status(status_val: int) -> SolveStatus:
+    """Map OSQP's integer status value (``info.status_val``) to :class:`SolveStatus`.
+
+    Unknown values are ``UNKNOWN`` (never a success).
+    """
+    try:
+        return _STATUS_VAL.get(int(status_val), SolveStatus.UNKNOWN)
+    except (TypeError, ValueError):
+        return SolveStatus.UNKNOWN
+
 
 #: option names that OSQP 1.x renamed (qpsolvers-style names are accepted)
 _RENAMED = {"polish": "polishing", "warm_start": "warm_starting"}
@@ -210,6 +223,8 @@ class OsqpSession:
 
         Never raises for solver failures: they are returned as a status.
         """
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
+        warm = usable_warm_start(warm, qp)  # non-finite or huge guesses: cold start
         t0 = time.perf_counter()
         try:
             pat = self._pattern
@@ -240,7 +255,7 @@ class OsqpSession:
         raw = str(info.status)
         if info.status_polish == 1:
             raw = "solved (polished)" if raw == "solved" else raw
-        status = _STATUS.get(raw, SolveStatus.UNKNOWN)
+        status = osqp_status(info.status_val)
         x, y = res.x, res.y
         z = np.array(x, dtype=np.float64)
         finite = bool(np.all(np.isfinite(z)))

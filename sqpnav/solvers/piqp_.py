@@ -23,7 +23,7 @@ import piqp
 
 from sqpnav.errors import ConfigError
 from sqpnav.qp.problem import QuadraticProgram, read_only, writeable
-from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.base import WarmStart, check_qp
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options
@@ -118,6 +118,7 @@ class PiqpSession:
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp``; solver failures become a status, never an exception."""
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
         t0 = time.perf_counter()
         try:
             if self._solver is None or self._structure is None or not self._structure.matches(qp):

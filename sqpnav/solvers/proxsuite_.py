@@ -32,12 +32,32 @@ import proxsuite
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram, writeable
-from sqpnav.solvers.base import WarmStart, map_status_text
+from sqpnav.solvers.base import WarmStart, check_qp, usable_warm_start
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked
 from sqpnav.solvers.tolerances import solver_options
 
-__all__ = ["ProxsuiteBackend", "ProxsuiteSession", "proxsuite_form"]
+__all__ = ["ProxsuiteBackend", "ProxsuiteSession", "proxqp_status", "proxsuite_form"]
+
+#: ProxQP's ``QPSolverOutput`` names → SolveStatus. ``SOLVED_CLOSEST_PRIMAL_FEASIBLE``
+#: means the QP is infeasible and the closest feasible one was solved: not a solution.
+_STATUS = {
+    "PROXQP_SOLVED": SolveStatus.SOLVED,
+    "PROXQP_MAX_ITER_REACHED": SolveStatus.MAX_ITERATIONS,
+    "PROXQP_PRIMAL_INFEASIBLE": SolveStatus.PRIMAL_INFEASIBLE,
+    "PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE": SolveStatus.PRIMAL_INFEASIBLE,
+    "PROXQP_DUAL_INFEASIBLE": SolveStatus.DUAL_INFEASIBLE,
+    "PROXQP_NOT_RUN": SolveStatus.UNKNOWN,
+}
+
+
+def proxqp_status(raw: str) -> SolveStatus:
+    """Map ProxQP's status (e.g. ``"QPSolverOutput.PROXQP_SOLVED"``) to :class:`SolveStatus`.
+
+    Unknown names are ``UNKNOWN`` (never a success).
+    """
+    return _STATUS.get(str(raw).split(".")[-1], SolveStatus.UNKNOWN)
+
 
 #: ProxQP's stand-in for an infinite bound
 BIG = 1e20
@@ -78,6 +98,8 @@ class ProxsuiteBackend:
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp`` with ProxQP's sparse backend."""
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
+        warm = usable_warm_start(warm, qp)  # non-finite or huge guesses: cold start
         t0 = time.perf_counter()
         C, lo, hi, box = proxsuite_form(qp)
         solver = proxsuite.proxqp.sparse.QP(qp.n, qp.A.shape[0], C.shape[0])
@@ -191,6 +213,8 @@ class ProxsuiteSession:
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp``, updating the kept workspace when the pattern is unchanged."""
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
+        warm = usable_warm_start(warm, qp)  # non-finite or huge guesses: cold start
         t0 = time.perf_counter()
         PI = proxsuite.proxqp.InitialGuess
         use_warm = warm is not None and warm.z is not None and warm.z.size == qp.n
@@ -279,7 +303,7 @@ def _proxqp_result(
     numerical error and is not returned.
     """
     raw = str(res.info.status)
-    status = map_status_text(raw.replace("QPSolverOutput.PROXQP_", ""), False)
+    status = proxqp_status(raw)
     z = np.array(res.x, dtype=np.float64)
     if not np.all(np.isfinite(z)):
         status = SolveStatus.NUMERICAL_ERROR

@@ -9,11 +9,35 @@ import numpy as np
 import qpsolvers
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, map_status_text
+from sqpnav.solvers.base import WarmStart, check_qp, map_status_text, usable_warm_start
+from sqpnav.solvers.osqp_ import osqp_status
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.tolerances import solver_options
 
-__all__ = ["QpsolversBackend"]
+__all__ = ["QpsolversBackend", "scs_status"]
+
+#: SCS's exit flags (``info["status_val"]``, documented in SCS's "exit flags" table) →
+#: SolveStatus; the inaccurate certificates of infeasibility are failures
+_SCS_STATUS_VAL = {
+    1: SolveStatus.SOLVED,  # SOLVED
+    2: SolveStatus.SOLVED_INACCURATE,  # SOLVED_INACCURATE
+    0: SolveStatus.UNKNOWN,  # UNFINISHED
+    -1: SolveStatus.DUAL_INFEASIBLE,  # UNBOUNDED
+    -2: SolveStatus.PRIMAL_INFEASIBLE,  # INFEASIBLE
+    -3: SolveStatus.UNKNOWN,  # INDETERMINATE
+    -4: SolveStatus.NUMERICAL_ERROR,  # FAILED
+    -5: SolveStatus.UNKNOWN,  # SIGINT
+    -6: SolveStatus.DUAL_INFEASIBLE,  # UNBOUNDED_INACCURATE
+    -7: SolveStatus.PRIMAL_INFEASIBLE,  # INFEASIBLE_INACCURATE
+}
+
+
+def scs_status(status_val: int) -> SolveStatus:
+    """Map SCS's integer exit flag to :class:`SolveStatus` (unknown flags: ``UNKNOWN``)."""
+    try:
+        return _SCS_STATUS_VAL.get(int(status_val), SolveStatus.UNKNOWN)
+    except (TypeError, ValueError):
+        return SolveStatus.UNKNOWN
 
 
 class QpsolversBackend:
@@ -40,6 +64,8 @@ class QpsolversBackend:
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Convert ``qp`` to a :class:`qpsolvers.Problem` and solve it."""
+        check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
+        warm = usable_warm_start(warm, qp)  # non-finite or huge guesses: cold start
         t0 = time.perf_counter()
         problem = qp.to_qpsolvers()
         initvals = warm.z if warm is not None else None
@@ -71,11 +97,7 @@ class QpsolversBackend:
                 sol = sol2
         t2 = time.perf_counter()
         raw = _raw_status(sol.extras)
-        status = (
-            map_status_text(raw, bool(sol.found))
-            if raw
-            else (SolveStatus.SOLVED if sol.found else SolveStatus.UNKNOWN)
-        )
+        status = _status(self.name, sol.extras, raw, bool(sol.found))
         z = None if sol.x is None else np.asarray(sol.x, dtype=np.float64)
         if z is not None and not np.all(np.isfinite(z)):
             status = SolveStatus.NUMERICAL_ERROR
@@ -96,6 +118,19 @@ class QpsolversBackend:
 def _polish_failed(extras: dict) -> bool:
     info = extras.get("info")
     return info is not None and getattr(info, "status_polish", 1) != 1
+
+
+def _status(solver: str, extras: dict, raw: str, found: bool) -> SolveStatus:
+    """The status from the solver's integer status value where its table is known, else its text."""
+    info = extras.get("info")
+    val = getattr(info, "status_val", None)
+    if val is None and isinstance(info, dict):
+        val = info.get("status_val")
+    if val is not None and solver == "osqp":
+        return osqp_status(val)
+    if val is not None and solver == "scs":
+        return scs_status(val)
+    return map_status_text(raw, found)
 
 
 def _raw_status(extras: dict) -> str:

@@ -10,10 +10,57 @@ from typing import Any
 
 from sqpnav.errors import ConfigError
 
-__all__ = ["PRESETS", "solver_options"]
+__all__ = [
+    "ITERATION_CAPS",
+    "PRESETS",
+    "limit_options",
+    "solver_options",
+    "time_limit_options",
+]
 
 #: absolute/relative tolerance per preset
 PRESETS: dict[str, float] = {"low": 1e-3, "default": 1e-5, "high": 1e-7}
+
+
+#: iteration cap per solver, set by the planner (keyword names as the backends take
+#: them). Measured on the planner's QPs (N = 25, M = 10): PIQP and Clarabel need
+#: 13-23 interior-point iterations, ProxQP ~55 cold and ~11 warm, OSQP hundreds to
+#: thousands of ADMM iterations. ProxQP has no time limit: without a cap a QP it
+#: cannot solve ran 58 000 iterations (40 s); 500 is ~10x a cold solve
+#: (about 0.3 s at N = 25, M = 10).
+ITERATION_CAPS: dict[str, dict[str, int]] = {
+    "piqp": {"max_iter": 250},
+    "clarabel": {"max_iter": 200},
+    "osqp": {"max_iter": 20000},
+    "proxqp": {"max_iter": 500},
+    "scs": {"max_iters": 20000},
+    "qpalm": {"max_iter": 10000},
+}
+
+#: the option each solver takes as its time limit [s]
+_TIME_LIMIT_KEYS = {
+    "osqp": "time_limit",
+    "clarabel": "time_limit",
+    "scs": "time_limit_secs",
+    "highs": "time_limit",
+}
+
+
+def time_limit_options(solver: str, seconds: float | None) -> dict[str, Any]:
+    """The time-limit option of ``solver`` for ``seconds`` [s] (``{}``: none, or no such option).
+
+    OSQP, Clarabel, SCS and HiGHS take one; PIQP and ProxQP do not (their
+    iteration caps in :data:`ITERATION_CAPS` bound them instead).
+    """
+    if seconds is None:
+        return {}
+    key = _TIME_LIMIT_KEYS.get(solver)
+    return {key: float(seconds)} if key else {}
+
+
+def limit_options(solver: str, time_limit: float | None) -> dict[str, Any]:
+    """Iteration cap and time limit [s] of ``solver``, as the planner passes them to backends."""
+    return {**ITERATION_CAPS.get(solver, {}), **time_limit_options(solver, time_limit)}
 
 
 def solver_options(solver: str, preset: str = "default") -> dict[str, Any]:
