@@ -13,27 +13,43 @@ from sqpnav.errors import ConfigError, InputError
 FloatArray = NDArray[np.float64]
 
 
+#: largest magnitude of a coordinate, velocity or standard deviation an input may have
+#: [m], [m/s]: far beyond any map, and far from where squares and covariance
+#: propagation overflow (1e18 squared is 1e36)
+MAX_COORDINATE = 1e9
+#: largest magnitude of a covariance entry [m²] (``MAX_COORDINATE`` squared)
+MAX_VARIANCE = MAX_COORDINATE**2
+#: largest step length [s] (an hour: ``dt³`` terms of the process noise stay finite)
+MAX_DT = 3600.0
+
 #: array kinds :func:`as_array` converts (signed/unsigned integers, floats, objects such
 #: as Python numbers); booleans, complex numbers, strings and dates are rejected
 _NUMERIC_KINDS = frozenset("iufO")
 
 
-def as_array(name: str, value: ArrayLike, shape: Sequence[int | None] | None = None) -> FloatArray:
-    """Return ``value`` as a new finite float64 array, checking its shape.
+def as_array(
+    name: str,
+    value: ArrayLike,
+    shape: Sequence[int | None] | None = None,
+    bound: float | None = None,
+) -> FloatArray:
+    """Return ``value`` as a new finite float64 array, checking its shape (and magnitude).
 
     ``shape`` entries that are ``None`` match any size. Raises :class:`InputError`
     naming ``name`` when the value is not numeric (booleans, complex numbers and
-    strings are not), has the wrong shape, or is not finite. The result is
-    always a writable copy, so callers' arrays (read-only ones included) are
-    never aliased or mutated.
+    strings are not), has the wrong shape, is not finite, or (with ``bound``)
+    has an entry beyond ``±bound``. The result is always a writable copy, so
+    callers' arrays (read-only ones included) are never aliased or mutated.
     """
     try:
         raw = value if isinstance(value, np.ndarray) else np.asarray(value)
         if raw.dtype.kind not in _NUMERIC_KINDS:
             raise TypeError(f"dtype {raw.dtype}")
         arr = np.array(raw, dtype=np.float64, copy=True)
+    except OverflowError:  # a Python integer beyond the float range, e.g. 10**400
+        raise InputError(f"{name} must be finite, got a number too large for a float") from None
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be numeric, got {value!r}") from exc
+        raise InputError(f"{name} must be numeric, got {_short(value)}") from exc
     if shape is not None:
         ok = arr.ndim == len(shape) and all(
             want is None or have == want for have, want in zip(arr.shape, shape, strict=False)
@@ -45,6 +61,9 @@ def as_array(name: str, value: ArrayLike, shape: Sequence[int | None] | None = N
     if not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise InputError(f"{name} must be finite, got {arr[bad]} at index {bad}")
+    if bound is not None and arr.size and np.abs(arr).max() > bound:
+        big = tuple(int(i) for i in np.argwhere(np.abs(arr) > bound)[0])
+        raise InputError(f"{name} must be within ±{bound:g}, got {arr[big]:g} at index {big}")
     return arr
 
 
@@ -70,14 +89,19 @@ def check_psd_2x2(name: str, covs: FloatArray, tol: float = 1e-9) -> None:
     Raises :class:`InputError` naming the first offending index.
     """
     asym = np.abs(covs[..., 0, 1] - covs[..., 1, 0])
-    scale = np.maximum(1.0, np.abs(covs).max(axis=(-1, -2)))
+    big = np.abs(covs).max(axis=(-1, -2))
+    scale = np.maximum(1.0, big)
     bad = asym > tol * scale
     if np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         raise InputError(f"{name}{list(idx)} must be symmetric, got {covs[idx].tolist()}")
-    a, b, d = covs[..., 0, 0], covs[..., 0, 1], covs[..., 1, 1]
+    # the determinant of the matrix divided by its largest entry: a·d − b² of 1e200
+    # entries overflows to inf − inf = NaN, which no comparison catches
+    unit = covs / np.where(big > 0, big, 1.0)[..., None, None]
+    a, b, d = unit[..., 0, 0], unit[..., 0, 1], unit[..., 1, 1]
     det = a * d - b * b
-    bad = (a < -tol * scale) | (d < -tol * scale) | (det < -tol * scale**2)
+    rel = tol * scale / np.where(big > 0, big, 1.0)  # the same tolerance, relative to big
+    bad = (a < -rel) | (d < -rel) | (det < -rel * np.maximum(1.0, rel))
     if np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         raise InputError(
@@ -106,7 +130,13 @@ def check_psd(name: str, mats: FloatArray, tol: float = 1e-9) -> None:
     if bad.any():
         idx = np.unravel_index(int(np.argmax(bad)), lead)
         raise InputError(f"{name}{[int(i) for i in idx]} must be symmetric")
-    low = np.linalg.eigvalsh(0.5 * (mats + sym)).reshape(-1, n)[:, 0]  # ascending order
+    # eigenvalues of the matrices divided by their largest entry (no overflow near
+    # 1.8e308), scaled back for the check and the message
+    big = np.abs(flat).max(axis=1, initial=0.0)
+    div = np.where(big > 0, big, 1.0)
+    unit = mats.reshape(-1, n, n) / div[:, None, None]
+    unit = 0.5 * (unit + np.swapaxes(unit, -1, -2))
+    low = np.linalg.eigvalsh(unit)[:, 0] * div  # ascending order
     bad = low < -tol * scale
     if bad.any():
         k = int(np.argmax(bad))
@@ -117,19 +147,23 @@ def check_psd(name: str, mats: FloatArray, tol: float = 1e-9) -> None:
         )
 
 
-def positive(name: str, value: float) -> float:
-    """Return ``value`` as float, raising :class:`ConfigError` unless it is finite and > 0."""
+def positive(name: str, value: float, high: float = float("inf")) -> float:
+    """``value`` as float; :class:`ConfigError` unless finite, > 0 and <= ``high``."""
     v = _finite(name, value)
     if not v > 0:
         raise ConfigError(f"{name} must be > 0, got {value!r}")
+    if v > high:
+        raise ConfigError(f"{name} must be <= {high:g}, got {value!r}")
     return v
 
 
-def nonnegative(name: str, value: float) -> float:
-    """Return ``value`` as float, raising :class:`ConfigError` unless finite and >= 0."""
+def nonnegative(name: str, value: float, high: float = float("inf")) -> float:
+    """``value`` as float; :class:`ConfigError` unless finite, >= 0 and <= ``high``."""
     v = _finite(name, value)
     if v < 0:
         raise ConfigError(f"{name} must be >= 0, got {value!r}")
+    if v > high:
+        raise ConfigError(f"{name} must be <= {high:g}, got {value!r}")
     return v
 
 
@@ -147,10 +181,19 @@ def _finite(name: str, value: float) -> float:
         value = value.item()
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
         raise ConfigError(f"{name} must be a number, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the float range, e.g. 10**400
+        raise ConfigError(f"{name} must be finite, got {_short(value)}") from None
     if not np.isfinite(v):
         raise ConfigError(f"{name} must be finite, got {value!r}")
     return v
+
+
+def _short(value: object) -> str:
+    """``repr(value)``, cut to 60 characters (a 400-digit integer stays readable)."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:28]}...{text[-28:]} ({len(text)} characters)"
 
 
 def in_range(
@@ -178,8 +221,10 @@ def flag(name: str, value: bool) -> bool:
     return bool(value)
 
 
-def bounds_pair(name: str, value: Sequence[float]) -> tuple[float, float]:
-    """Validate a ``(low, high)`` pair with ``low <= high``, both finite; returns floats."""
+def bounds_pair(
+    name: str, value: Sequence[float], limit: float = float("inf")
+) -> tuple[float, float]:
+    """Validate a ``(low, high)`` pair, ``low <= high``, both within ``±limit``; returns floats."""
     try:
         lo_v, hi_v = value
     except (TypeError, ValueError) as exc:
@@ -192,18 +237,29 @@ def bounds_pair(name: str, value: Sequence[float]) -> tuple[float, float]:
         raise ConfigError(f"{name} must be a (low, high) pair of numbers, got {value!r}") from None
     if lo > hi:
         raise ConfigError(f"{name} must have low <= high, got {value!r}")
+    if max(abs(lo), abs(hi)) > limit:
+        raise ConfigError(f"{name} must be within ±{limit:g}, got {value!r}")
     return lo, hi
 
 
-def positive_int(name: str, value: int) -> int:
-    """Validate a positive integer (booleans are not integers here); returns an ``int``."""
+#: largest integer a count field accepts unless it sets its own bound: beyond it an
+#: array of that many elements cannot be allocated on any machine
+MAX_INT = 2**53
+
+
+def positive_int(name: str, value: int, high: int = MAX_INT) -> int:
+    """Validate an integer in ``[1, high]`` (booleans are not integers here); returns an ``int``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+        raise ConfigError(f"{name} must be a positive integer, got {_short(value)}")
+    if value > high:
+        raise ConfigError(f"{name} must be <= {high}, got {_short(value)}")
     return int(value)
 
 
-def nonnegative_int(name: str, value: int) -> int:
-    """Validate an integer >= 0 (booleans are not integers here); returns an ``int``."""
+def nonnegative_int(name: str, value: int, high: int = MAX_INT) -> int:
+    """Validate an integer in ``[0, high]`` (booleans are not integers here); returns an ``int``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
-        raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
+        raise ConfigError(f"{name} must be an integer >= 0, got {_short(value)}")
+    if value > high:
+        raise ConfigError(f"{name} must be <= {high}, got {_short(value)}")
     return int(value)

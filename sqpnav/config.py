@@ -14,6 +14,7 @@ import numpy as np
 from sqpnav._validation import (
     bounds_pair,
     flag,
+    in_range,
     nonnegative,
     nonnegative_int,
     positive,
@@ -29,6 +30,22 @@ __all__ = [
     "PlannerConfig",
     "SQPSettings",
 ]
+
+#: Magnitude bounds of the configuration (beyond them the planner's arithmetic
+#: overflows or its arrays cannot be allocated): horizon [steps]
+MAX_HORIZON = 10_000
+#: SQP iterations per plan
+MAX_SQP_ITERATIONS = 1000
+#: obstacle capacity of the QP pattern (see ``max_obstacles``)
+MAX_OBSTACLES = 1000
+#: step length [s]
+MAX_DT = 3600.0
+#: speed and turn-rate bounds [m/s], [rad/s]; ``a_max``, ``alpha_max`` <= this / dt
+MAX_RATE = 1e3
+#: robot radius [m]
+MAX_LENGTH = 1e3
+#: cost weights (squared terms of 1e3 m and more stay far from overflow)
+MAX_WEIGHT = 1e12
 
 #: names of the solver tolerance presets (see :mod:`sqpnav.solvers.tolerances`)
 TOLERANCE_PRESETS: tuple[str, ...] = ("low", "default", "high")
@@ -83,16 +100,17 @@ class CostWeights:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("position", "terminal", "heading"):
-            set_(self, name, nonnegative(f"weights.{name}", getattr(self, name)))
+            set_(self, name, nonnegative(f"weights.{name}", getattr(self, name), MAX_WEIGHT))
         for name in ("control", "rate"):
             pair = getattr(self, name)
             try:
                 a, b = pair
             except (TypeError, ValueError):
                 raise ConfigError(f"weights.{name} must be a pair, got {pair!r}") from None
-            set_(self, name, (nonnegative(f"weights.{name}", a), nonnegative(f"weights.{name}", b)))
+            wa = nonnegative(f"weights.{name}", a, MAX_WEIGHT)
+            set_(self, name, (wa, nonnegative(f"weights.{name}", b, MAX_WEIGHT)))
         for name in ("slack_linear", "slack_quadratic"):
-            set_(self, name, positive(f"weights.{name}", getattr(self, name)))
+            set_(self, name, positive(f"weights.{name}", getattr(self, name), MAX_WEIGHT))
 
 
 @dataclass(frozen=True)
@@ -277,6 +295,14 @@ class PlannerConfig:
         position the robot can reach within the horizon (an exact test, see
         :meth:`sqpnav.sqp.ConstraintData.unreachable`); their margins are still
         reported.
+    qp_time_limit : float, optional
+        Time limit per QP solve [s], in (0, 3600], passed to the backends that take
+        one (OSQP, Clarabel, SCS, HiGHS); a solve that reaches it is a failed solve
+        (``time_limit``: next start, then the fallback). ``None`` (default): ``10·dt``,
+        at least 0.5 s (see :attr:`qp_time_limit_s`). Every backend also gets an
+        iteration cap (:data:`sqpnav.solvers.tolerances.ITERATION_CAPS`; PIQP and
+        ProxQP take no time limit). This bounds each solve, not the whole plan: a
+        plan runs several QPs (SQP iterations and multistarts).
 
     Notes
     -----
@@ -308,24 +334,29 @@ class PlannerConfig:
     mixture_strategy: str = "envelope"
     max_obstacles: int | None = None
     prune_unreachable: bool = True
+    qp_time_limit: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # numbers are stored as Python int / float
-        set_(self, "horizon", positive_int("horizon", self.horizon))
-        set_(self, "dt", positive("dt", self.dt))
-        set_(self, "robot_radius", nonnegative("robot_radius", self.robot_radius))
-        set_(self, "v_bounds", bounds_pair("v_bounds", self.v_bounds))
-        set_(self, "w_bounds", bounds_pair("w_bounds", self.w_bounds))
+        set_(self, "horizon", positive_int("horizon", self.horizon, MAX_HORIZON))
+        set_(self, "dt", positive("dt", self.dt, MAX_DT))
+        set_(self, "robot_radius", nonnegative("robot_radius", self.robot_radius, MAX_LENGTH))
+        set_(self, "v_bounds", bounds_pair("v_bounds", self.v_bounds, MAX_RATE))
+        set_(self, "w_bounds", bounds_pair("w_bounds", self.w_bounds, MAX_RATE))
         for name in ("a_max", "alpha_max"):
             if getattr(self, name) is not None:
-                set_(self, name, positive(name, getattr(self, name)))
+                set_(self, name, positive(name, getattr(self, name), MAX_RATE / self.dt))
         if not isinstance(self.solver, str) or not self.solver:
             raise ConfigError(f"solver must be a solver name, got {self.solver!r}")
         if self.solver_mode not in ("auto", "session", "oneshot"):
             raise ConfigError(
                 f"solver_mode must be 'auto', 'session' or 'oneshot', got {self.solver_mode!r}"
             )
-        set_(self, "max_iterations", positive_int("max_iterations", self.max_iterations))
+        set_(
+            self,
+            "max_iterations",
+            positive_int("max_iterations", self.max_iterations, MAX_SQP_ITERATIONS),
+        )
         if not isinstance(self.tolerance, str) or self.tolerance not in TOLERANCE_PRESETS:
             raise ConfigError(
                 f"tolerance must be one of {TOLERANCE_PRESETS}, got {self.tolerance!r}"
@@ -343,15 +374,34 @@ class PlannerConfig:
             )
         if self.max_obstacles is not None:
             if isinstance(self.max_obstacles, bool) or self.max_obstacles != 0:
-                set_(self, "max_obstacles", positive_int("max_obstacles", self.max_obstacles))
+                set_(
+                    self,
+                    "max_obstacles",
+                    positive_int("max_obstacles", self.max_obstacles, MAX_OBSTACLES),
+                )
             else:
                 set_(self, "max_obstacles", 0)
         set_(self, "prune_unreachable", flag("prune_unreachable", self.prune_unreachable))
+        if self.qp_time_limit is not None:
+            set_(
+                self,
+                "qp_time_limit",
+                in_range(
+                    "qp_time_limit", self.qp_time_limit, 0.0, 3600.0, low_open=True, high_open=False
+                ),
+            )
         risk = self.risk  # validates the risk fields; store them as RiskConfig normalized them
         set_(self, "delta", risk.delta)
         set_(self, "delta_total", risk.delta_total)
         set_(self, "risk_gamma", risk.gamma)
         set_(self, "split_obstacles", risk.split_obstacles)
+
+    @property
+    def qp_time_limit_s(self) -> float:
+        """The time limit per QP solve [s]: ``qp_time_limit``, or ``max(10·dt, 0.5)``."""
+        if self.qp_time_limit is not None:
+            return self.qp_time_limit
+        return min(max(10.0 * self.dt, 0.5), 3600.0)
 
     @property
     def risk(self) -> RiskConfig:

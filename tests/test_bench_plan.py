@@ -119,15 +119,18 @@ def test_command_line_json_to_stdout_is_pure_json(capsys) -> None:  # type: igno
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--obstacles", "2,x"], "argument --obstacles: must be comma-separated integers >= 0"),
-        (["--horizon", "0"], "argument --horizon: must be comma-separated integers >= 1"),
+        (
+            ["--obstacles", "2,x"],
+            "argument --obstacles: must be comma-separated integers in [0, 1000]",
+        ),
+        (["--horizon", "0"], "argument --horizon: must be comma-separated integers in [1, 1000]"),
         (
             ["--mode", "rti,fast"],
             "argument --mode: unknown mode 'fast'; available: rti, sqp",
         ),
         (["--solver", "nosuch"], "argument --solver: unknown or not installed solver 'nosuch'"),
-        (["--steps", "0"], "argument --steps: must be an integer >= 1, got '0'"),
-        (["--density", "-1"], "argument --density: must be a number > 0, got '-1'"),
+        (["--steps", "0"], "argument --steps: must be an integer in [1, 1000000], got '0'"),
+        (["--density", "-1"], "argument --density: must be a number in (0, 10], got '-1'"),
         (["--json", "/nonexistent-dir/x.json"], "directory '/nonexistent-dir' does not exist"),
     ],
 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable, Iterable
@@ -13,14 +14,16 @@ from typing import Any
 import numpy as np
 import qpsolvers
 
+from sqpnav.bench.atomic import write_atomic
 from sqpnav.bench.metrics import percentile, shifted_geometric_mean
 from sqpnav.bench.problems import BenchProblem
+from sqpnav.errors import InputError
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import SolverBackend
 from sqpnav.solvers.clarabel_ import ClarabelSession
 from sqpnav.solvers.registry import SESSION_BACKENDS, make_backend
 from sqpnav.solvers.status import QPResult, SolveStatus
-from sqpnav.solvers.tolerances import PRESETS
+from sqpnav.solvers.tolerances import PRESETS, time_limit_options
 
 __all__ = [
     "SHIFT_MS",
@@ -49,23 +52,11 @@ def bench_solvers() -> list[str]:
     return names + [f"{n}-oneshot" for n in sorted(SESSION_BACKENDS) if n in names]
 
 
-def _time_limit_options(solver: str, seconds: float | None) -> dict[str, Any]:
-    if seconds is None:
-        return {}
-    key = {
-        "osqp": "time_limit",
-        "clarabel": "time_limit",
-        "scs": "time_limit_secs",
-        "highs": "time_limit",
-    }.get(solver)
-    return {key: float(seconds)} if key else {}
-
-
 def make_bench_backend(solver_id: str, preset: str, time_limit: float | None) -> SolverBackend:
     """The backend of a benchmark solver id (``osqp``: auto path, ``osqp-oneshot``)."""
     name, _, kind = solver_id.partition("-")
     mode = "oneshot" if kind == "oneshot" else "auto"
-    return make_backend(name, mode, preset, _time_limit_options(name, time_limit) or None)
+    return make_backend(name, mode, preset, time_limit_options(name, time_limit) or None)
 
 
 def _cvxpy_objective(qp: QuadraticProgram) -> float:
@@ -165,6 +156,8 @@ def run_benchmark(
     time_limit: float | None = None,
     cross_check: bool = True,
     progress: Callable[[str], None] | None = None,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
+    checkpoint_every: float = 1.0,
 ) -> dict[str, Any]:
     """Solve every problem with every (solver, preset); skip rows already in ``previous``.
 
@@ -172,44 +165,73 @@ def run_benchmark(
     in order, so the problems of a closed-loop sequence are value updates of
     one workspace, as in the planner. Returns the results document
     ``{"results", "summary", "references", "meta"}``.
+
+    ``checkpoint(doc)`` is called with the document so far (the same keys) at
+    most every ``checkpoint_every`` seconds while rows are added, once at the
+    end, and once more when the run is interrupted (``KeyboardInterrupt``,
+    re-raised afterwards): saving it (:func:`save_results`) makes the run
+    resumable from where it stopped, with no row lost or solved twice.
     """
     previous = previous or {}
     rows: dict[tuple[str, str, str], dict[str, Any]] = {
         _key(r): r for r in previous.get("results", [])
     }
     refs: dict[str, Any] = dict(previous.get("references", {}))
-    for p in problems:
-        if p.name not in refs:
-            refs[p.name] = reference_objective(p.qp, cross_check)
-    solvers, presets = list(solvers), list(presets)
-    for solver_id in solvers:
-        for preset in presets:
-            backend = make_bench_backend(solver_id, preset, time_limit)
-            for p in problems:
-                key = (p.name, solver_id, preset)
-                if key in rows and not rerun:
-                    continue
-                if not backend.persistent:
-                    backend.reset()
-                t0 = time.perf_counter()
-                try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        res = backend.solve(p.qp, p.warm)
-                except Exception as exc:  # never let one solver stop the benchmark
-                    res = QPResult(
-                        None, SolveStatus.NUMERICAL_ERROR, solver_id, raw_status=str(exc)
+    last = [time.monotonic()]
+
+    def save(force: bool) -> None:
+        if checkpoint is not None and (force or time.monotonic() - last[0] >= checkpoint_every):
+            checkpoint(_document(list(rows.values()), refs, time_limit))
+            last[0] = time.monotonic()
+
+    try:
+        for p in problems:
+            if p.name not in refs:
+                refs[p.name] = reference_objective(p.qp, cross_check)
+        solvers, presets = list(solvers), list(presets)
+        for solver_id in solvers:
+            for preset in presets:
+                backend = make_bench_backend(solver_id, preset, time_limit)
+                for p in problems:
+                    key = (p.name, solver_id, preset)
+                    if key in rows and not rerun:
+                        continue
+                    if not backend.persistent:
+                        backend.reset()
+                    t0 = time.perf_counter()
+                    try:
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            res = backend.solve(p.qp, p.warm)
+                    except Exception as exc:  # never let one solver stop the benchmark
+                        res = QPResult(
+                            None, SolveStatus.NUMERICAL_ERROR, solver_id, raw_status=str(exc)
+                        )
+                        res.solve_ms = (time.perf_counter() - t0) * 1e3
+                    rows[key] = _row(
+                        p, solver_id, preset, res, refs[p.name]["objective"], time_limit
                     )
-                    res.solve_ms = (time.perf_counter() - t0) * 1e3
-                rows[key] = _row(p, solver_id, preset, res, refs[p.name]["objective"], time_limit)
-                if progress is not None:
-                    progress(f"{solver_id} {preset} {p.name}")
-    results = list(rows.values())
+                    save(force=False)
+                    if progress is not None:
+                        progress(f"{solver_id} {preset} {p.name}")
+    except KeyboardInterrupt:
+        save(force=True)
+        raise
+    doc = _document(list(rows.values()), refs, time_limit)
+    if checkpoint is not None:
+        checkpoint(doc)
+    return doc
+
+
+def _document(
+    results: list[dict[str, Any]], refs: dict[str, Any], time_limit: float | None
+) -> dict[str, Any]:
+    """The results document of ``results`` (see :func:`run_benchmark`)."""
     return {
         "results": results,
         "summary": summarize(results, time_limit),
         "warm_vs_cold": warm_vs_cold(results),
-        "references": refs,
+        "references": dict(refs),
         "meta": {
             "shift_ms": SHIFT_MS,
             "time_limit_s": time_limit,
@@ -319,15 +341,22 @@ def _unclean(x: Any) -> Any:
 
 
 def save_results(doc: dict[str, Any], path: str | Path) -> None:
-    """Write the results document as JSON (non-finite numbers as ``"inf"`` / ``null``)."""
-    Path(path).write_text(json.dumps(_clean(doc), indent=1))
+    """Write the results document as JSON (non-finite numbers as ``"inf"`` / ``null``).
+
+    Atomic: the text goes to a temporary file in the same directory, which then
+    replaces ``path`` (``os.replace``), so an interrupted save leaves the previous
+    file whole, never a truncated one. ``os.devnull`` is written to directly.
+    """
+    write_atomic(path, json.dumps(_clean(doc), indent=1))
 
 
 def load_results(path: str | Path) -> dict[str, Any]:
     """Read a results document (empty when the file does not exist)."""
     p = Path(path)
-    if not p.exists():
+    if not p.exists() or os.path.realpath(p) == os.path.realpath(os.devnull):
         return {}
+    if not p.is_file():  # /dev/zero or a FIFO would be read without end
+        raise InputError(f"{str(path)!r} is not a regular file, so not a results file")
     doc = json.loads(p.read_text())
     for r in doc.get("results", []):
         for k in ("iterations", "raw_status"):

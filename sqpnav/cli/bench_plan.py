@@ -15,12 +15,16 @@ __all__ = ["register_plan", "run_plan"]
 def register_plan(bench_subparsers: Any) -> Any:
     """Add the ``plan`` subcommand to an argparse subparsers object (sets ``func``)."""
     from sqpnav.cli.options import (
+        MAX_COUNT,
+        MAX_HORIZON,
+        MAX_PEOPLE,
+        MAX_SEED,
         ParagraphFormatter,
+        float_in,
         int_at_least,
         int_list,
         name_list,
         output_file,
-        positive_float,
         solver_name,
     )
 
@@ -65,24 +69,27 @@ def register_plan(bench_subparsers: Any) -> Any:
     )
     p.add_argument(
         "--horizon",
-        type=int_list(1),
+        type=int_list(1, MAX_HORIZON),
         default=[25],
-        help="comma list of horizons N [steps of 0.1 s]; default: 25",
+        help=f"comma list of horizons N [steps of 0.1 s], each 1..{MAX_HORIZON}; default: 25",
     )
     p.add_argument(
         "--obstacles",
-        type=int_list(0),
+        type=int_list(0, MAX_PEOPLE),
         default=[10],
-        help="comma list of crowd sizes M [people]; default: 10",
+        help=f"comma list of crowd sizes M [people], each 0..{MAX_PEOPLE}; default: 10",
     )
     p.add_argument(
-        "--steps", type=int_at_least(1), default=40, help="closed-loop steps per case (default 40)"
+        "--steps",
+        type=int_at_least(1, MAX_COUNT),
+        default=40,
+        help=f"closed-loop steps per case, 1..{MAX_COUNT} (default 40)",
     )
     p.add_argument(
         "--repeats",
-        type=int_at_least(1),
+        type=int_at_least(1, 1000),
         default=1,
-        help="runs per case; the run with the median plan time is reported (default 1)",
+        help="runs per case, 1..1000; the run with the median plan time is reported (default 1)",
     )
     p.add_argument(
         "--preset",
@@ -92,8 +99,8 @@ def register_plan(bench_subparsers: Any) -> Any:
     )
     p.add_argument(
         "--density",
-        type=positive_float,
-        help="people per m² in a crowd box that grows with M (default: a fixed "
+        type=float_in(0.0, 10.0, low_open=True),
+        help="people per m² in a crowd box that grows with M, in (0, 10] (default: a fixed "
         "4.5 m x 5 m box, denser with M)",
     )
     p.add_argument(
@@ -104,10 +111,15 @@ def register_plan(bench_subparsers: Any) -> Any:
         action="store_true",
         help="also time the seed's sampling planner on the same crowd and print the ratio",
     )
-    p.add_argument("--seed", type=int_at_least(0), default=0, help="crowd seed (default 0)")
+    p.add_argument(
+        "--seed",
+        type=int_at_least(0, MAX_SEED),
+        default=0,
+        help=f"crowd seed, 0..{MAX_SEED} (default 0)",
+    )
     p.add_argument(
         "--multistart-backoff",
-        type=int_at_least(0),
+        type=int_at_least(0, 1000),
         default=0,
         metavar="K",
         help="SQPSettings.multistart_backoff: skip fruitless multistarts for up to K steps "

@@ -20,15 +20,18 @@ from typing import Any
 from sqpnav.bench.problems import export_npz, problem_set
 from sqpnav.bench.runner import bench_solvers, load_results, run_benchmark, save_results
 from sqpnav.cli.options import (
+    MAX_COUNT,
     CliParser,
     ParagraphFormatter,
     ProgressBar,
     fail,
+    float_in,
     int_at_least,
     name_list,
     output_file,
-    positive_float,
 )
+from sqpnav.cli.options import console as make_console
+from sqpnav.errors import InputError
 from sqpnav.solvers.tolerances import PRESETS
 
 __all__ = ["main", "register_qp", "run_qp"]
@@ -72,7 +75,9 @@ kept (resume), unless --rerun.
 failures. --plot: PNG of the share of problems solved within a runtime, per
 solver (one panel per preset).
 
-Exit code: 0 done, 2 bad option."""
+Exit code: 0 done, 2 bad option or an output that cannot be written, 130
+interrupted (Ctrl-C: the rows solved so far are in --json, and rerunning the same
+command solves only the rest), 141 stdout closed early (| head)."""
 
 
 def _name_filters(text: str) -> list[str]:
@@ -127,19 +132,19 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--limit",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_COUNT),
         metavar="K",
-        help="at most K problems (after --problems); default: no limit",
+        help=f"at most K problems (after --problems), 1..{MAX_COUNT}; default: no limit",
     )
     p.add_argument(
         "--quick", action="store_true", help="the small problem subset (a few seconds per solver)"
     )
     p.add_argument(
         "--time-limit",
-        type=positive_float,
+        type=float_in(0.0, 86400.0, low_open=True),
         default=None,
         metavar="SECONDS",
-        help="time limit per solve [s], > 0; passed to the solvers that take one (osqp, "
+        help="time limit per solve [s], in (0, 86400]; passed to the solvers that take one (osqp, "
         "clarabel, scs, highs); a slower solve counts as failed for every solver, and "
         "as this time in the shifted geometric mean; default: none",
     )
@@ -169,7 +174,7 @@ def register_qp(bench_subparsers: Any) -> argparse.ArgumentParser:
         "--plot",
         dest="plot_path",
         metavar="PATH",
-        type=output_file(needs="matplotlib"),
+        type=output_file(needs="matplotlib", image=True),
         help="write the runtime profile as PNG (needs matplotlib)",
     )
     p.add_argument(
@@ -223,6 +228,8 @@ def _resume(path: str) -> dict[str, Any] | str:
         return f"cannot read {path!r}: {exc}"
     except json.JSONDecodeError as exc:
         return f"{path!r} is not a bench qp results file (invalid JSON: {exc})"
+    except InputError as exc:
+        return str(exc)
     except (AttributeError, TypeError, KeyError):
         return f"{path!r} is not a bench qp results file"
     if not isinstance(doc, dict) or not isinstance(doc.get("results", []), list):
@@ -237,10 +244,8 @@ def _resume(path: str) -> dict[str, Any] | str:
 
 def run_qp(args: argparse.Namespace) -> int:
     """Handler of ``sqpnav bench qp``; returns the exit status (0 done, 2 bad option)."""
-    from rich.console import Console
-
     to_stdout = args.json_path == "-"
-    console = Console(stderr=to_stdout)
+    console = make_console(stderr=to_stdout)
     if args.action == "export":
         why = _check_out_dir(args.out)
         if why:
@@ -282,6 +287,7 @@ def run_qp(args: argparse.Namespace) -> int:
     total = len(solvers) * len(presets) * len(problems)
     t0 = time.perf_counter()
     show = not args.no_progress and sys.stderr.isatty()
+    json_file = args.json_path if args.json_path and args.json_path != "-" else None
     with ProgressBar(total, show, "solving", transient=True) as bar:
         doc = run_benchmark(
             problems,
@@ -292,6 +298,9 @@ def run_qp(args: argparse.Namespace) -> int:
             time_limit=args.time_limit,
             cross_check=not args.no_cross_check,
             progress=lambda msg: bar.advance(description=msg[:60]),
+            # rows are saved as they come (atomically, at most every second, and on
+            # Ctrl-C): an interrupted run resumes from the file
+            checkpoint=None if json_file is None else lambda d: save_results(d, json_file),
         )
     from sqpnav.bench.report import (
         markdown_report,

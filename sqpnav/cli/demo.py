@@ -7,10 +7,13 @@ import sys
 from typing import Any, TextIO
 
 from sqpnav.cli.options import (
+    MAX_COUNT,
+    MAX_HORIZON,
+    MAX_NOISE,
     ParagraphFormatter,
     fail,
+    float_in,
     int_at_least,
-    nonnegative_float,
     output_file,
     risk_level,
     solver_name,
@@ -113,40 +116,43 @@ def add_demo(sub: Any) -> None:
     )
     demo.add_argument(
         "--horizon",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_HORIZON),
         default=25,
-        help="planning horizon N in steps of 0.1 s (default: %(default)s = 2.5 s)",
+        help=f"planning horizon N in steps of 0.1 s, 1..{MAX_HORIZON} (default: %(default)s "
+        "= 2.5 s)",
     )
     demo.add_argument(
         "--max-iterations",
-        type=int_at_least(1),
+        type=int_at_least(1, 1000),
         default=10,
-        help="SQP iterations per step, 1 = real-time iteration (default: %(default)s)",
+        help="SQP iterations per step, 1..1000, 1 = real-time iteration (default: %(default)s)",
     )
     demo.add_argument(
         "--max-steps",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_COUNT),
         default=200,
-        help="closed-loop steps of 0.1 s at most (default: %(default)s = 20 s)",
+        help=f"closed-loop steps of 0.1 s at most, 1..{MAX_COUNT} (default: %(default)s = 20 s)",
     )
     demo.add_argument(
         "--q-pos",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=0.05,
-        help="position process noise of the prediction [m per step] (default: %(default)s)",
+        help=f"position process noise of the prediction [m per step], in [0, {MAX_NOISE:g}] "
+        "(default: %(default)s)",
     )
     demo.add_argument(
         "--q-vel",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=0.05,
-        help="velocity process noise of the prediction [m/s per step] (default: "
+        help=f"velocity process noise of the prediction [m/s per step], in [0, {MAX_NOISE:g}] "
+        "(default: "
         "%(default)s; the seed's 0.2 makes far stages infeasible: the planner then "
         "reports constraints_violated)",
     )
     demo.add_argument(
         "--plot",
         metavar="PATH",
-        type=output_file(needs="matplotlib"),
+        type=output_file(needs="matplotlib", image=True),
         help="write a PNG of the run (needs matplotlib)",
     )
     demo.add_argument(

@@ -25,10 +25,14 @@ __all__ = [
     "CliParser",
     "ParagraphFormatter",
     "ProgressBar",
+    "console",
     "fail",
+    "float_in",
     "input_file",
     "int_at_least",
     "int_list",
+    "is_regular_output",
+    "max_workers",
     "name_list",
     "nonnegative_float",
     "output_file",
@@ -71,40 +75,79 @@ class ParagraphFormatter(argparse.HelpFormatter):
 # message with ``argument --option:``, so errors name both option and value.
 
 
-def int_at_least(low: int) -> Callable[[str], int]:
-    """Option type: an integer ``>= low`` (error: ``must be an integer >= low, got '…'``)."""
+#: largest seed or seed offset an option accepts: numpy's legacy ``RandomState`` (the
+#: CrowdNav layouts) takes seeds below 2**32, and seed_base + offset + episode must fit
+MAX_SEED = 2**31 - 1
+#: largest horizon [steps] an option accepts (the QP grows linearly with it)
+MAX_HORIZON = 1000
+#: largest number of people / obstacles an option accepts
+MAX_PEOPLE = 1000
+#: largest count of episodes, steps or samples an option accepts
+MAX_COUNT = 10**6
+#: largest per-step noise an option accepts [m] or [m/s] (larger ones overflow the
+#: covariances within a long horizon)
+MAX_NOISE = 100.0
+
+
+def max_workers() -> int:
+    """Largest ``--workers`` accepted: 4 processes per CPU (at least 4)."""
+    return 4 * max(1, os.cpu_count() or 1)
+
+
+def int_at_least(low: int, high: int | None = None) -> Callable[[str], int]:
+    """Option type: an integer ``>= low`` (and ``<= high`` when given).
+
+    Errors: ``must be an integer >= low, got '…'`` or ``must be an integer in
+    [low, high], got '…'``. Put the bound in the option's help (``bound_text``).
+    """
+    what = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high}]"
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
         return value
 
-    parse.__name__ = f"int>={low}"
+    parse.__name__ = f"int>={low}" if high is None else f"int[{low},{high}]"
     return parse
 
 
-def int_list(low: int) -> Callable[[str], list[int]]:
-    """Option type: comma-separated integers ``>= low`` (``5,10,20``), no empty items."""
-    one = int_at_least(low)
+def int_list(low: int, high: int | None = None) -> Callable[[str], list[int]]:
+    """Option type: comma-separated integers ``>= low`` (and ``<= high``), no empty items."""
+    one = int_at_least(low, high)
+    what = f"integers >= {low}" if high is None else f"integers in [{low}, {high}]"
 
     def parse(text: str) -> list[int]:
         items = [s.strip() for s in text.split(",")]
         if not items or any(not s for s in items):
             raise argparse.ArgumentTypeError(
-                f"must be comma-separated integers >= {low} (e.g. 5,10,20), got {text!r}"
+                f"must be comma-separated {what} (e.g. 5,10,20), got {text!r}"
             )
         try:
             return [one(s) for s in items]
         except argparse.ArgumentTypeError:
             raise argparse.ArgumentTypeError(
-                f"must be comma-separated integers >= {low} (e.g. 5,10,20), got {text!r}"
+                f"must be comma-separated {what} (e.g. 5,10,20), got {text!r}"
             ) from None
 
     parse.__name__ = "int_list"
+    return parse
+
+
+def float_in(low: float, high: float, *, low_open: bool = False) -> Callable[[str], float]:
+    """Option type: a finite number in ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+    what = f"a number in {'(' if low_open else '['}{low:g}, {high:g}]"
+
+    def parse(text: str) -> float:
+        value = _finite_float(text, what)
+        if value < low or (low_open and value == low) or value > high:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+
+    parse.__name__ = "float"
     return parse
 
 
@@ -177,13 +220,16 @@ def solver_name(text: str) -> str:
     return text
 
 
-def output_file(stdout_ok: bool = False, needs: str | None = None) -> Callable[[str], str]:
+def output_file(
+    stdout_ok: bool = False, needs: str | None = None, image: bool = False
+) -> Callable[[str], str]:
     """Option type: a file path that can be written now (``-`` = stdout when ``stdout_ok``).
 
     The directory must exist (it is not created); the check opens the file for
     appending, so an existing file is kept as it is and a new one is removed
     again. ``needs`` names a module the output needs (``"matplotlib"``),
-    checked too.
+    checked too. ``image``: the suffix must be an image format matplotlib writes
+    (``x.txt`` is refused while parsing, not after the run).
     """
 
     def parse(text: str) -> str:
@@ -197,8 +243,23 @@ def output_file(stdout_ok: bool = False, needs: str | None = None) -> Callable[[
             )
         path = Path(text)
         parent = path.parent
+        if image:
+            formats = _image_formats()
+            suffix = path.suffix.lower().lstrip(".")
+            if suffix not in formats:
+                raise argparse.ArgumentTypeError(
+                    f"cannot write {text!r}: the suffix must be an image format "
+                    f"({', '.join(sorted(formats))})"
+                )
         if path.is_dir():
             raise argparse.ArgumentTypeError(f"{text!r} is a directory, not a file")
+        if path.exists() and not is_regular_output(path):
+            # a FIFO blocks the writeability check, /dev/zero would be read forever as a
+            # results file, /dev/full fails every write
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not a regular file (only regular files, or {os.devnull}, "
+                "can be output files)"
+            )
         if not parent.exists():
             raise argparse.ArgumentTypeError(
                 f"cannot write {text!r}: directory {str(parent)!r} does not exist"
@@ -221,6 +282,19 @@ def output_file(stdout_ok: bool = False, needs: str | None = None) -> Callable[[
 
     parse.__name__ = "output_file"
     return parse
+
+
+def _image_formats() -> set[str]:
+    """File suffixes matplotlib can save figures as (``png``, ``pdf``, ``svg``, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return set(FigureCanvasBase.get_supported_filetypes())
+
+
+def is_regular_output(path: str | Path) -> bool:
+    """Whether ``path`` (which exists) may be an output file: a regular file or ``os.devnull``."""
+    p = Path(path)
+    return p.is_file() or os.path.realpath(p) == os.path.realpath(os.devnull)
 
 
 def input_file(text: str) -> str:
@@ -271,7 +345,6 @@ class ProgressBar:
         if not enabled:
             return
         try:
-            from rich.console import Console
             from rich.progress import (
                 BarColumn,
                 MofNCompleteColumn,
@@ -287,7 +360,7 @@ class ProgressBar:
             MofNCompleteColumn(),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
-            console=Console(stderr=True),
+            console=console(stderr=True),
             transient=transient,
         )
         self._task = self._bar.add_task(description, total=total)
@@ -308,6 +381,23 @@ class ProgressBar:
                 self._bar.advance(self._task, n)
             else:
                 self._bar.update(self._task, advance=n, description=description)
+
+
+def console(**kwargs: Any) -> Any:
+    """A :class:`rich.console.Console` whose closed pipe raises :class:`BrokenPipeError`.
+
+    rich's own console exits with status 1 when stdout is closed early (``| head``);
+    this one lets the error reach :func:`sqpnav.cli.main.main`, which exits 141 as
+    a shell does for SIGPIPE. ``kwargs`` go to ``Console``.
+    """
+    from rich.console import Console
+
+    class _PipeConsole(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True
+            raise BrokenPipeError("stdout was closed")
+
+    return _PipeConsole(**kwargs)
 
 
 def fail(prog: str, message: str) -> int:

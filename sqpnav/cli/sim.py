@@ -22,13 +22,20 @@ from pathlib import Path
 from typing import IO, Any
 
 from sqpnav.cli.options import (
+    MAX_COUNT,
+    MAX_HORIZON,
+    MAX_NOISE,
+    MAX_PEOPLE,
+    MAX_SEED,
     ParagraphFormatter,
     ProgressBar,
+    console,
     fail,
+    float_in,
     input_file,
     int_at_least,
     int_list,
-    nonnegative_float,
+    max_workers,
     output_file,
     risk_level,
     solver_name,
@@ -184,9 +191,9 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
     p.add_argument(
         "--humans",
         default=None,
-        type=int_list(0) if multi else int_at_least(0),
+        type=int_list(0, MAX_PEOPLE) if multi else int_at_least(0, MAX_PEOPLE),
         metavar="M[,M...]" if multi else "M",
-        help="number of humans"
+        help=f"number of humans, 0..{MAX_PEOPLE}"
         + (", comma-separated for a density sweep (e.g. 5,10,20)" if multi else "")
         + "; default: the scenario's (5 for the crossings, 2 for corridor, which needs 2, "
         "4 for narrow_passage)",
@@ -233,16 +240,16 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
     )
     p.add_argument(
         "--q-pos",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=0.05,
-        help="position process noise of the prediction [m per step], >= 0 "
+        help=f"position process noise of the prediction [m per step], in [0, {MAX_NOISE:g}] "
         "(default: %(default)s, the seed's)",
     )
     p.add_argument(
         "--q-vel",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=0.2,
-        help="velocity process noise of the prediction [m/s per step], >= 0 "
+        help=f"velocity process noise of the prediction [m/s per step], in [0, {MAX_NOISE:g}] "
         "(default: %(default)s, the seed's)",
     )
 
@@ -276,10 +283,11 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
     _add_scenario_args(p, multi=True)
     p.add_argument(
         "--episodes",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_COUNT),
         default=500,
         metavar="K",
-        help="episodes per planner, scenario and number of humans (default: %(default)s, "
+        help=f"episodes per planner, scenario and number of humans, 1..{MAX_COUNT} "
+        "(default: %(default)s, "
         "CrowdNav's test set)",
     )
     p.add_argument(
@@ -290,19 +298,19 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--seed-offset",
-        type=int_at_least(0),
+        type=int_at_least(0, MAX_SEED),
         default=0,
         metavar="I",
-        help="index of the first episode, >= 0: episode i uses seed seed_base + I + i "
+        help=f"index of the first episode, 0..{MAX_SEED}: episode i uses seed seed_base + I + i "
         "(seed_base 1000 for the CrowdNav layouts, 0 for corridor) (default: %(default)s)",
     )
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=int_at_least(1),
+        type=int_at_least(1, max_workers()),
         default=None,
         metavar="W",
-        help="process-pool size, >= 1 (default: the CPU count)",
+        help=f"process-pool size, 1..{max_workers()} (4 per CPU) (default: the CPU count)",
     )
     where.add_argument(
         "--scheduler",
@@ -332,7 +340,7 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
         dest="plot_out",
         default=None,
         metavar="PATH",
-        type=output_file(needs="matplotlib"),
+        type=output_file(needs="matplotlib", image=True),
         help="write a metrics bar chart (format from the suffix, e.g. .png; needs matplotlib)",
     )
     p.add_argument(
@@ -505,7 +513,6 @@ def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> 
         return text
 
     try:
-        from rich.console import Console
         from rich.table import Table
     except ImportError:
         print("  ".join(label for _, label in _TABLE_COLUMNS), file=stream)
@@ -521,7 +528,7 @@ def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> 
     for s in summary:
         table.add_row(*(cell(s, k) for k, _ in _TABLE_COLUMNS))
     width = max(150, shutil.get_terminal_size((150, 24)).columns)
-    Console(file=stream, width=width).print(table)
+    console(file=stream, width=width).print(table)
 
 
 def crowd_command(args: argparse.Namespace) -> int:
@@ -635,17 +642,17 @@ def register_guarantee(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--episodes",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_COUNT),
         default=d.episodes,
         metavar="K",
-        help="closed-loop episodes (default: %(default)s)",
+        help=f"closed-loop episodes, 1..{MAX_COUNT} (default: %(default)s)",
     )
     p.add_argument(
         "--humans",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_PEOPLE),
         default=d.humans,
         metavar="M",
-        help="humans per episode (default: %(default)s)",
+        help=f"humans per episode, 1..{MAX_PEOPLE} (default: %(default)s)",
     )
     p.add_argument(
         "--delta",
@@ -656,31 +663,33 @@ def register_guarantee(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--horizon",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_HORIZON),
         default=d.horizon,
         metavar="N",
-        help=f"planning horizon in steps of {d.dt} s (default: %(default)s)",
+        help=f"planning horizon in steps of {d.dt} s, 1..{MAX_HORIZON} (default: %(default)s)",
     )
     p.add_argument(
         "--q-pos",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=d.q_pos,
-        help="position noise of the humans and the prediction [m per step], >= 0 "
+        help="position noise of the humans and the prediction [m per step], in "
+        f"[0, {MAX_NOISE:g}] "
         "(default: %(default)s)",
     )
     p.add_argument(
         "--q-vel",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=d.q_vel,
-        help="velocity noise of the humans and the prediction [m/s per step], >= 0 "
+        help="velocity noise of the humans and the prediction [m/s per step], in "
+        f"[0, {MAX_NOISE:g}] "
         "(default: %(default)s)",
     )
     p.add_argument(
         "--samples",
-        type=int_at_least(1),
+        type=int_at_least(1, MAX_COUNT),
         default=d.samples,
         metavar="S",
-        help="Monte Carlo futures per checked plan (default: %(default)s)",
+        help=f"Monte Carlo futures per checked plan, 1..{MAX_COUNT} (default: %(default)s)",
     )
     p.add_argument(
         "--solver",
@@ -690,10 +699,10 @@ def register_guarantee(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--seed-offset",
-        type=int_at_least(0),
+        type=int_at_least(0, MAX_SEED),
         default=d.seed_offset,
         metavar="I",
-        help="index of the first episode, >= 0: episode i uses seed 1000 + I + i "
+        help=f"index of the first episode, 0..{MAX_SEED}: episode i uses seed 1000 + I + i "
         "(default: %(default)s)",
     )
     p.add_argument(
@@ -778,10 +787,11 @@ def register_render(subparsers: Any) -> argparse.ArgumentParser:
         "--seed",
         "--seed-offset",
         dest="seed",
-        type=int_at_least(0),
+        type=int_at_least(0, MAX_SEED),
         default=0,
         metavar="I",
-        help="episode index, >= 0: the episode bench crowd runs first with --seed-offset I "
+        help=f"episode index, 0..{MAX_SEED}: the episode bench crowd runs first with "
+        "--seed-offset I "
         "(seed = seed_base + I; CrowdNav test case I for the crossings) (default: %(default)s)",
     )
     p.add_argument(
@@ -798,9 +808,9 @@ def register_render(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--fps",
-        type=int_at_least(1),
+        type=int_at_least(1, 240),
         default=None,
-        help="frames per second of the animation (default: real time, 1/dt)",
+        help="frames per second of the animation, 1..240 (default: real time, 1/dt)",
     )
     p.add_argument(
         "--metrics",

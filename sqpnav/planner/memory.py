@@ -14,7 +14,7 @@ import numpy as np
 
 from sqpnav._validation import as_array
 from sqpnav.errors import InputError
-from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.base import MAX_WARM_MAGNITUDE, WarmStart
 
 __all__ = ["PlannerMemory", "checked_memory", "frozen_copy"]
 
@@ -85,7 +85,9 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
     ----------
     memory : PlannerMemory
         ``previous_controls`` (N, 2) or ``None``, ``previous_control`` (2,), finite;
-        ``warm_start`` a :class:`~sqpnav.solvers.WarmStart` or ``None``;
+        ``warm_start`` a :class:`~sqpnav.solvers.WarmStart` or ``None``, its
+        arrays 1-D, finite and within ±:data:`~sqpnav.solvers.base.MAX_WARM_MAGNITUDE`
+        (copied: a NaN or 1e300 guess made a ProxQP plan run for 90 s);
         ``multistart_backoff`` two integers ≥ 0.
     horizon : int
         ``N``.
@@ -113,4 +115,27 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         )
     ):
         raise InputError(f"memory.multistart_backoff must be two integers >= 0, got {backoff!r}")
-    return PlannerMemory(controls, control, memory.warm_start, (int(backoff[0]), int(backoff[1])))
+    warm = _checked_warm_start(memory.warm_start)
+    return PlannerMemory(controls, control, warm, (int(backoff[0]), int(backoff[1])))
+
+
+def _checked_warm_start(warm: WarmStart | None) -> WarmStart | None:
+    """A copy of ``warm`` with every array checked (finite, 1-D, bounded), or ``None``."""
+    if warm is None:
+        return None
+    parts: list[np.ndarray | None] = []
+    for name in ("z", "y_eq", "y_ineq", "y_box"):
+        v = getattr(warm, name)
+        if v is None:
+            parts.append(None)
+            continue
+        a = as_array(f"memory.warm_start.{name}", v, (None,))
+        big = np.abs(a) > MAX_WARM_MAGNITUDE
+        if big.any():
+            i = int(np.flatnonzero(big)[0])
+            raise InputError(
+                f"memory.warm_start.{name}[{i}] must be within ±{MAX_WARM_MAGNITUDE:g}, "
+                f"got {a[i]:g}"
+            )
+        parts.append(a)
+    return WarmStart(*parts)

@@ -62,6 +62,7 @@ from sqpnav.qp.layout import QPLayout
 from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
+from sqpnav.solvers.tolerances import limit_options
 from sqpnav.sqp import ConstraintData, SQPOutcome, merit
 
 __all__ = ["Planner"]
@@ -105,7 +106,13 @@ class Planner:
             raise InputError(f"config must be a PlannerConfig, got {type(config).__name__}")
         cfg = self.config
         self.model = Unicycle()
-        self.backend = make_backend(cfg.solver, cfg.solver_mode, cfg.tolerance)
+        # every backend gets an iteration cap and a time limit (PlannerConfig.qp_time_limit)
+        self.backend = make_backend(
+            cfg.solver,
+            cfg.solver_mode,
+            cfg.tolerance,
+            limit_options(cfg.solver, cfg.qp_time_limit_s),
+        )
         self._limits = ControlLimits.from_config(cfg)
         self._capacity = 0
         self._builder: QPBuilder | None = None

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sqpnav._validation import as_array, check_psd_2x2
+from sqpnav._validation import MAX_COORDINATE, MAX_VARIANCE, as_array, check_psd_2x2
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
@@ -96,17 +96,18 @@ def validate_request(
             f"state[2] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[2]:g}; "
             "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
         )
-    g = as_array("goal", goal, (2,))
+    as_array("state[:2] (position)", x0[:2], bound=MAX_COORDINATE)
+    g = as_array("goal", goal, (2,), bound=MAX_COORDINATE)
     if reference is None:
         ref = np.broadcast_to(g, (N, 2))
     else:
-        ref = as_array("reference", reference)
+        ref = as_array("reference", reference, bound=MAX_COORDINATE)
         if ref.shape == (N + 1, 2):
             ref = ref[1:]
         elif ref.shape != (N, 2):
             raise InputError(f"reference must have shape ({N}, 2) or ({N + 1}, 2), got {ref.shape}")
     if previous_control is not None:
-        u_prev = as_array("previous_control", previous_control, (2,))
+        u_prev = as_array("previous_control", previous_control, (2,), bound=MAX_COORDINATE)
         from_memory = False
     else:
         u_prev = last_control
@@ -153,7 +154,7 @@ def constraint_prediction(
 
 def _robot_covariance(value: ArrayLike, N: int) -> np.ndarray:
     """Robot position covariance (N, 2, 2) [m²] for stages 1..N, checked PSD."""
-    rc = as_array("robot_covariance", value)
+    rc = as_array("robot_covariance", value, bound=MAX_VARIANCE)
     if rc.shape == (2, 2):
         rc = np.broadcast_to(rc, (N, 2, 2))
     elif rc.shape == (N + 1, 2, 2):

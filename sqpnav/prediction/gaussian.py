@@ -8,6 +8,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sqpnav._validation import (
+    MAX_COORDINATE,
+    MAX_DT,
+    MAX_VARIANCE,
     FloatArray,
     as_array,
     check_psd,
@@ -24,6 +27,11 @@ from sqpnav.errors import ConfigError, InputError
 
 __all__ = ["GaussianPrediction", "cv_process_noise_diag", "cv_transition"]
 
+#: magnitude bounds of a prediction's means [m] and covariance entries [m²]: 1000x the
+#: input bounds, so that constant-velocity predictions over long horizons still pass
+_MAX_MEAN = 1e3 * MAX_COORDINATE
+_MAX_COV = 1e6 * MAX_VARIANCE
+
 
 def cv_transition(dt: float) -> FloatArray:
     """Constant-velocity transition matrix ``F`` (4, 4) for state ``[x, y, vx, vy]``.
@@ -31,6 +39,8 @@ def cv_transition(dt: float) -> FloatArray:
     ``dt`` [s] is the (finite) step; ``F = [[I, dt·I], [0, I]]``.
     """
     dt = finite("dt", dt)
+    if abs(dt) > MAX_DT:
+        raise ConfigError(f"dt must be within ±{MAX_DT:g} s, got {dt!r}")
     F = np.eye(4)
     F[0, 2] = F[1, 3] = dt
     return F
@@ -41,8 +51,8 @@ def cv_process_noise_diag(q_pos: float, q_vel: float) -> FloatArray:
 
     ``q_pos`` [m] and ``q_vel`` [m/s] are per-step standard deviations (finite, ≥ 0).
     """
-    q_pos = nonnegative("q_pos", q_pos)
-    q_vel = nonnegative("q_vel", q_vel)
+    q_pos = nonnegative("q_pos", q_pos, MAX_COORDINATE)
+    q_vel = nonnegative("q_vel", q_vel, MAX_COORDINATE)
     return np.diag([q_pos**2, q_pos**2, q_vel**2, q_vel**2])
 
 
@@ -71,11 +81,11 @@ class GaussianPrediction:
     radii: FloatArray
 
     def __init__(self, means: ArrayLike, covariances: ArrayLike, radii: ArrayLike) -> None:
-        mu = as_array("means", means)
+        mu = as_array("means", means, bound=_MAX_MEAN)
         if mu.ndim != 3 or mu.shape[2] != 2 or mu.shape[1] < 1:
             raise InputError(f"means must have shape (M, N+1, 2), got {mu.shape}")
         m, n1 = mu.shape[0], mu.shape[1]
-        cov = as_array("covariances", covariances, (m, n1, 2, 2))
+        cov = as_array("covariances", covariances, (m, n1, 2, 2), bound=_MAX_COV)
         check_psd_2x2("covariances", cov)
         r = radii_array("radii", radii, m)
         cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
@@ -143,15 +153,15 @@ class GaussianPrediction:
             ``M = 0`` tracks give an empty prediction.
         """
         n = positive_int("horizon", horizon)
-        dt = positive("dt", dt)
-        x0 = as_array("states", states, (None, 4))
+        dt = positive("dt", dt, MAX_DT)
+        x0 = as_array("states", states, (None, 4), bound=MAX_COORDINATE)
         m = x0.shape[0]
-        p0 = as_array("covariances", covariances, (m, 4, 4))
+        p0 = as_array("covariances", covariances, (m, 4, 4), bound=MAX_VARIANCE)
         check_psd("covariances", p0)
         if process_noise is None:
             Q = cv_process_noise_diag(q_pos, q_vel)
         else:
-            Q = as_array("process_noise", process_noise, (4, 4))
+            Q = as_array("process_noise", process_noise, (4, 4), bound=MAX_VARIANCE)
             check_psd("process_noise", Q[None])
         r = radii_array("radii", radii, m)
         # F^ℓ = [[I, t I], [0, I]] with t = ℓ·dt, so the position block of a

@@ -21,7 +21,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.stats import chi2
 
-from sqpnav._validation import FloatArray, as_array, check_psd, in_range, nonnegative, positive
+from sqpnav._validation import (
+    MAX_COORDINATE,
+    MAX_DT,
+    MAX_VARIANCE,
+    FloatArray,
+    as_array,
+    check_psd,
+    in_range,
+    nonnegative,
+    positive,
+)
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import cv_process_noise_diag, cv_transition
 
@@ -58,8 +68,8 @@ def white_acceleration_noise(q: float, dt: float) -> FloatArray:
 
     in the state order ``[x, y, vx, vy]``.
     """
-    q = nonnegative("q", q)
-    dt = positive("dt", dt)
+    q = nonnegative("q", q, MAX_VARIANCE)
+    dt = positive("dt", dt, MAX_DT)
     Q = np.zeros((4, 4))
     i = np.arange(2)
     Q[i, i] = dt**3 / 3.0
@@ -99,7 +109,9 @@ class ProcessNoise:
             )
         for name in ("q", "q_pos", "q_vel"):
             object.__setattr__(
-                self, name, nonnegative(f"process_noise.{name}", getattr(self, name))
+                self,
+                name,
+                nonnegative(f"process_noise.{name}", getattr(self, name), MAX_COORDINATE),
             )
 
     @classmethod
@@ -116,7 +128,7 @@ class ProcessNoise:
         """Per-step process-noise covariance ``Q`` (4, 4) for a step of ``dt`` [s]."""
         if self.model == "white_acceleration":
             return white_acceleration_noise(self.q, dt)
-        positive("dt", dt)
+        positive("dt", dt, MAX_DT)
         return cv_process_noise_diag(self.q_pos, self.q_vel)
 
 
@@ -197,14 +209,14 @@ def _update(
 def _batch(
     mean: ArrayLike, cov: ArrayLike, mean_name: str = "mean", cov_name: str = "covariance"
 ) -> tuple[FloatArray, FloatArray, bool]:
-    m = as_array(mean_name, mean)
+    m = as_array(mean_name, mean, bound=MAX_COORDINATE)
     single = m.ndim == 1
     if single:
         m = m[None]
     if m.ndim != 2 or m.shape[1] < 1:
         raise InputError(f"{mean_name} must have shape (T, n) or (n,), got {m.shape}")
     t, n = m.shape
-    P = as_array(cov_name, cov)
+    P = as_array(cov_name, cov, bound=MAX_VARIANCE)
     if single and P.shape == (n, n):
         P = P[None]
     if P.shape != (t, n, n):
@@ -215,7 +227,7 @@ def _batch(
 
 
 def _measurements(z: ArrayLike, t: int, m: int, single: bool, name: str = "z") -> FloatArray:
-    arr = as_array(name, z)
+    arr = as_array(name, z, bound=MAX_COORDINATE)
     if single and arr.shape == (m,):
         arr = arr[None]
     if arr.shape != (t, m):
@@ -225,7 +237,7 @@ def _measurements(z: ArrayLike, t: int, m: int, single: bool, name: str = "z") -
 
 
 def _square(name: str, value: ArrayLike, size: int) -> FloatArray:
-    arr = as_array(name, value, (size, size))
+    arr = as_array(name, value, (size, size), bound=MAX_VARIANCE)
     if np.abs(arr - arr.T).max() > 1e-9 * max(1.0, float(np.abs(arr).max())):
         raise InputError(f"{name} must be symmetric, got {arr.tolist()}")
     check_psd(name, arr)
@@ -244,7 +256,7 @@ def _measurement_matrix(H: ArrayLike | None, n: int) -> FloatArray:
 
 
 def _noise_R(R: ArrayLike, t: int, m: int) -> FloatArray:
-    r = as_array("R", R)
+    r = as_array("R", R, bound=MAX_VARIANCE)
     if r.shape not in ((m, m), (t, m, m)):
         raise InputError(f"R must have shape ({m}, {m}) or ({t}, {m}, {m}), got {r.shape}")
     if np.abs(r - np.swapaxes(r, -1, -2)).max() > 1e-9 * max(1.0, float(np.abs(r).max())):
@@ -458,12 +470,12 @@ class ConstantVelocityKF:
     H: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        dt = positive("dt", self.dt)
+        dt = positive("dt", self.dt, MAX_DT)
         if not isinstance(self.process_noise, ProcessNoise):
             raise ConfigError(
                 f"process_noise must be a ProcessNoise, got {type(self.process_noise).__name__}"
             )
-        std = positive("measurement_std", self.measurement_std)
+        std = positive("measurement_std", self.measurement_std, MAX_COORDINATE)
         F = cv_transition(dt)
         Q = self.process_noise.matrix(dt)
         R = std**2 * np.eye(2)
@@ -480,7 +492,7 @@ class ConstantVelocityKF:
         """``(F, Q)`` for a step of ``dt`` [s] (default: the filter's ``dt``)."""
         if dt is None:
             return self.F, self.Q
-        step = positive("dt", dt)
+        step = positive("dt", dt, MAX_DT)
         if step == self.dt:
             return self.F, self.Q
         return cv_transition(step), self.process_noise.matrix(step)
@@ -505,10 +517,12 @@ class ConstantVelocityKF:
         covariance : ndarray, shape (K, 4, 4)
             ``diag(σ_p², σ_p², σ_v², σ_v²)`` per track.
         """
-        zz = as_array("z", z, (None, 2))
-        sv = nonnegative("velocity_std", velocity_std)
+        zz = as_array("z", z, (None, 2), bound=MAX_COORDINATE)
+        sv = nonnegative("velocity_std", velocity_std, MAX_COORDINATE)
         sp = (
-            self.measurement_std if position_std is None else positive("position_std", position_std)
+            self.measurement_std
+            if position_std is None
+            else positive("position_std", position_std, MAX_COORDINATE)
         )
         return _initiate(zz, sp, sv)
 

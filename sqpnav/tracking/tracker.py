@@ -22,7 +22,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sqpnav._validation import FloatArray, as_array, in_range, nonnegative, positive, positive_int
+from sqpnav._validation import (
+    MAX_COORDINATE,
+    MAX_DT,
+    FloatArray,
+    as_array,
+    in_range,
+    nonnegative,
+    positive,
+    positive_int,
+)
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.tracking.association import _gnn, _mahalanobis_sq_2d, gate_threshold
@@ -79,15 +88,31 @@ class TrackerConfig:
                 f"process_noise must be a ProcessNoise, got {type(self.process_noise).__name__}"
             )
         set_ = object.__setattr__
-        set_(self, "measurement_std", positive("measurement_std", self.measurement_std))
+        set_(
+            self,
+            "measurement_std",
+            positive("measurement_std", self.measurement_std, MAX_COORDINATE),
+        )
         p = in_range("gate_probability", self.gate_probability, 0, 1, low_open=True, high_open=True)
         set_(self, "gate_probability", p)
         for name in ("confirm_hits", "max_misses", "tentative_max_misses"):
             set_(self, name, positive_int(name, getattr(self, name)))
-        set_(self, "init_velocity_std", nonnegative("init_velocity_std", self.init_velocity_std))
+        set_(
+            self,
+            "init_velocity_std",
+            nonnegative("init_velocity_std", self.init_velocity_std, MAX_COORDINATE),
+        )
         if self.init_position_std is not None:
-            set_(self, "init_position_std", positive("init_position_std", self.init_position_std))
-        set_(self, "default_radius", nonnegative("default_radius", self.default_radius))
+            set_(
+                self,
+                "init_position_std",
+                positive("init_position_std", self.init_position_std, MAX_COORDINATE),
+            )
+        set_(
+            self,
+            "default_radius",
+            nonnegative("default_radius", self.default_radius, MAX_COORDINATE),
+        )
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -408,7 +433,7 @@ class Tracker:
         """
         n = positive_int("horizon", horizon)
         _, Q = self._filter.transition(dt)
-        step = self.dt if dt is None else positive("dt", dt)
+        step = self.dt if dt is None else positive("dt", dt, MAX_DT)
         idx = self._confirmed_index()
         if idx.size == 0:
             return GaussianPrediction.empty(n)
@@ -418,7 +443,7 @@ class Tracker:
 
 
 def _as_detections(detections: ArrayLike) -> FloatArray:
-    z = as_array("detections", detections)
+    z = as_array("detections", detections, bound=MAX_COORDINATE)
     if z.size == 0 and z.shape in ((0,), (0, 2)):
         return np.zeros((0, 2))
     if z.ndim != 2 or z.shape[1] != 2:
@@ -427,7 +452,7 @@ def _as_detections(detections: ArrayLike) -> FloatArray:
 
 
 def _as_radii(radii: ArrayLike, k: int) -> FloatArray:
-    r = as_array("radii", radii)
+    r = as_array("radii", radii, bound=MAX_COORDINATE)
     if r.shape == (0,) and k == 0:
         return r
     if r.shape != (k,):
