@@ -13,6 +13,7 @@ naming the option, exit code 2, and the bound must be in ``--help``.
 from __future__ import annotations
 
 import os
+import shlex
 import subprocess
 import sys
 
@@ -107,7 +108,9 @@ SPECIAL = ["/dev/zero", "/dev/full", "fifo", "directory"]
     ("argv", "option"),
     [(QP, "--json"), (PLAN, "--json"), (QP, "--csv"), (CROWD, "--json")],
 )
-def test_only_regular_files_are_output_files(kind, argv, option, tmp_path, capsys):
+def test_only_regular_files_are_output_files(kind, argv, option, tmp_path):
+    """In a subprocess with a timeout: before the fix a FIFO blocked and /dev/zero was read
+    until the memory ran out."""
     if kind == "fifo":
         path = str(tmp_path / "results.json")
         os.mkfifo(path)
@@ -115,9 +118,20 @@ def test_only_regular_files_are_output_files(kind, argv, option, tmp_path, capsy
         path = str(tmp_path)
     else:
         path = kind
-    args = [*argv, option, path]
-    line = _one_line_error(main(args), capsys, option)
-    assert path in line
+    code = "import sys; from sqpnav.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *argv, option, path],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and proc.stdout == "", proc.stderr[-500:]
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert option in lines[0] and path in lines[0] and "not a regular file" in lines[0] or (
+        kind == "directory" and "is a directory" in lines[0]
+    )
 
 
 def test_load_results_refuses_special_files(tmp_path):
@@ -147,10 +161,9 @@ def test_devnull_is_still_an_output(capsys):
 )
 def test_closed_stdout_exits_141(cmd, tmp_path):
     """``sqpnav ... | head -1``: the shell sees 141 (SIGPIPE), as for any Unix tool."""
-    shell = (
-        f"{sys.executable} -m sqpnav.cli.main {cmd} | head -c 10 >/dev/null; "
-        "echo ${PIPESTATUS[0]}"
-    )
+    code = "import sys; from sqpnav.cli import main; sys.exit(main())"
+    shell = f"{sys.executable} -c {shlex.quote(code)} {cmd} | head -c 10 >/dev/null; "
+    shell += "echo ${PIPESTATUS[0]}"
     out = subprocess.run(
         ["bash", "-c", shell], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )
