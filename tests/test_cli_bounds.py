@@ -160,9 +160,11 @@ def test_devnull_is_still_an_output(capsys):
     ],
 )
 def test_closed_stdout_exits_141(cmd, tmp_path):
-    """``sqpnav ... | head -1``: the shell sees 141 (SIGPIPE), as for any Unix tool."""
+    """``sqpnav ... | head``: the shell sees 141 (SIGPIPE), as for any Unix tool."""
     code = "import sys; from sqpnav.cli import main; sys.exit(main())"
-    shell = f"{sys.executable} -c {shlex.quote(code)} {cmd} | head -c 10 >/dev/null; "
+    # `| true` closes the pipe at once (the command writes seconds later, after its
+    # imports); with `| head` a small output can fit the pipe buffer before head exits
+    shell = f"{sys.executable} -c {shlex.quote(code)} {cmd} | true; "
     shell += "echo ${PIPESTATUS[0]}"
     out = subprocess.run(
         ["bash", "-c", shell], capture_output=True, text=True, timeout=120, cwd=tmp_path
