@@ -57,6 +57,19 @@ class ControlLimits:
         """``control`` (2,) clipped to the bounds."""
         return np.clip(control, self.lower, self.upper)
 
+    def reachable(self, previous_control: np.ndarray) -> np.ndarray:
+        """``u_{−1}`` (2,) clipped to ``[lower − rate, upper + rate]``.
+
+        Those are the previous controls from which one rate-limited step reaches
+        the bounds. A measured control slightly outside the command limits (v =
+        1.41 m/s with v_max = 1.2 m/s and a_max·dt = 0.2 m/s, or v = −0.3 m/s with
+        v_min = 0) would otherwise leave no first control that meets both the
+        bounds and the rate limit, and every QP would be infeasible. Planning from
+        the clipped value asks for the largest change the rate limit allows (here
+        v_0 = 1.2, resp. 0); inside that range the control is unchanged.
+        """
+        return np.clip(previous_control, self.lower - self.rate, self.upper + self.rate)
+
     def project(self, controls: np.ndarray, previous_control: np.ndarray) -> np.ndarray:
         """Controls (N, 2) clipped to the rate limits and bounds, in order from ``u_{−1}``."""
         out = np.empty_like(controls)

@@ -217,7 +217,12 @@ class Planner:
         reference : (N, 2) or (N+1, 2), optional
             Position reference for stages 1..N (a leading stage-0 row is dropped).
         previous_control : (2,), optional
-            The control applied during the last step (default: the last returned one).
+            The control applied during the last step (default: the last returned one),
+            e.g. the robot's measured velocity [m/s, rad/s]. One slightly outside
+            the limits is planned from as clipped by
+            :meth:`~sqpnav.planner.limits.ControlLimits.reachable` (the rate limit
+            then brings the first control back within the bounds); the result's
+            ``extras["previous_control_clipped"]`` holds the value used.
         robot_covariance : (2, 2) or (N+1, 2, 2), optional
             Robot position uncertainty [m²], added to every obstacle covariance.
         deltas : (N, M), optional
@@ -257,6 +262,10 @@ class Planner:
             deltas,
         )
         x0, g, ref, u_prev = req.state, req.goal, req.reference, req.previous_control
+        # a measured control beyond what one rate-limited step can bring back within the
+        # bounds would make every QP infeasible: plan from the nearest one that can
+        u_prev = self._limits.reachable(u_prev)
+        clipped = not np.array_equal(u_prev, req.previous_control)
         obstacles = select_obstacles(req, cfg, self._risk)
         cons = obstacles.constrained
         self._ensure_capacity(cons.num_obstacles)
@@ -338,6 +347,8 @@ class Planner:
         timings["limits"] = (time.perf_counter() - t_limits) * 1e3
         timings["verify"] = guard.verify_s * 1e3
         timings["total"] = (time.perf_counter() - t_start) * 1e3
+        if clipped:
+            result.extras["previous_control_clipped"] = u_prev.copy()
         report = getattr(req.prediction, "mixture_report", None)  # mixtures: modes, with δ
         if callable(report):
             result.extras["mixture"] = report(result.deltas)

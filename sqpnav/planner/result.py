@@ -96,7 +96,11 @@ class PlanResult:
         ``"qp_error"``: why the first failed QP solve of this step failed
         (exception text, raw status, or the verification's reason, e.g.
         ``"solved with dynamics residual 0.31 > 0.0001·(1 + 2.5)"``), present
-        whenever a solve failed, also when another start then gave the plan.
+        whenever a solve failed, also when another start then gave the plan;
+        ``"previous_control_clipped"`` (2,): the previous control planned from
+        when the given one lay beyond what one rate-limited step brings back
+        within the bounds (see
+        :meth:`~sqpnav.planner.limits.ControlLimits.reachable`).
     """
 
     control: np.ndarray
