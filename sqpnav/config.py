@@ -36,8 +36,12 @@ __all__ = [
 MAX_HORIZON = 10_000
 #: SQP iterations per plan
 MAX_SQP_ITERATIONS = 1000
-#: obstacle capacity of the QP pattern (see ``max_obstacles``)
-MAX_OBSTACLES = 1000
+#: largest initial obstacle capacity of the QP pattern (``max_obstacles``). Every slot,
+#: used or not, adds N slack variables and N chance rows to every QP: with 500 slots
+#: and 3 people one plan took 4-19 s (PIQP on 12 625 variables, ~31 QPs per plan),
+#: against 0.1-0.7 s unpadded. More obstacles than this are still planned with: the
+#: pattern grows by doubling when more are constrained.
+MAX_OBSTACLES = 64
 #: step length [s]
 MAX_DT = 3600.0
 #: speed and turn-rate bounds [m/s], [rad/s]; ``a_max``, ``alpha_max`` <= this / dt
@@ -289,7 +293,9 @@ class PlannerConfig:
     mixture_strategy : {"envelope", "modes", "budget"}
         How mixture predictions are constrained.
     max_obstacles : int, optional
-        Initial obstacle capacity of the QP pattern (grows by doubling).
+        Initial obstacle capacity of the QP pattern (grows by doubling when more
+        obstacles are constrained), at most :data:`MAX_OBSTACLES` (64): unused
+        slots cost as much QP size as used ones.
     prune_unreachable : bool
         Leave out of the QP the obstacles whose chance constraints hold at every
         position the robot can reach within the horizon (an exact test, see
@@ -374,11 +380,17 @@ class PlannerConfig:
             )
         if self.max_obstacles is not None:
             if isinstance(self.max_obstacles, bool) or self.max_obstacles != 0:
-                set_(
-                    self,
-                    "max_obstacles",
-                    positive_int("max_obstacles", self.max_obstacles, MAX_OBSTACLES),
-                )
+                try:
+                    mo = positive_int("max_obstacles", self.max_obstacles, MAX_OBSTACLES)
+                except ConfigError as exc:
+                    if "must be <=" not in str(exc):
+                        raise
+                    raise ConfigError(
+                        f"{exc}: every slot, used or not, adds horizon slack variables and "
+                        "chance rows to every QP (500 made one plan take seconds); the "
+                        "pattern grows by doubling when more obstacles are constrained"
+                    ) from None
+                set_(self, "max_obstacles", mo)
             else:
                 set_(self, "max_obstacles", 0)
         set_(self, "prune_unreachable", flag("prune_unreachable", self.prune_unreachable))

@@ -129,11 +129,8 @@ def test_only_regular_files_are_output_files(kind, argv, option, tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and proc.stdout == "", proc.stderr[-500:]
     assert len(lines) == 1 and "Traceback" not in proc.stderr
-    assert (
-        (option in lines[0]
-        and path in lines[0]
-        and "not a regular file" in lines[0])
-        or (kind == "directory" and "is a directory" in lines[0])
+    assert (option in lines[0] and path in lines[0] and "not a regular file" in lines[0]) or (
+        kind == "directory" and "is a directory" in lines[0]
     )
 
 

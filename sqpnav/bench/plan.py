@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from sqpnav._validation import nonnegative_int, positive, positive_int
-from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig, SQPSettings
+from sqpnav.config import MAX_OBSTACLES, TOLERANCE_PRESETS, PlannerConfig, SQPSettings
 from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
@@ -128,7 +128,8 @@ def time_closed_loop(
         dt=DT,
         max_iterations=max_iterations,
         tolerance=preset,
-        max_obstacles=M or None,
+        # pre-sized pattern (larger crowds grow it by doubling)
+        max_obstacles=min(M, MAX_OBSTACLES) or None,
         prune_unreachable=prune,
         sqp=sqp if sqp is not None else start.sqp,
     )

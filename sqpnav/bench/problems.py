@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sqpnav.config import CostWeights, PlannerConfig
+from sqpnav.config import MAX_OBSTACLES, CostWeights, PlannerConfig
 from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
@@ -157,7 +157,9 @@ def _closed_loop(scenario: str, N: int, M: int, seed: int, steps: int) -> tuple:
         )
         goal = np.array([7.0, 0.0])
     m = ped.shape[0]
-    planner = Planner(PlannerConfig(solver="clarabel", horizon=N, max_obstacles=max(m, 1)))
+    planner = Planner(
+        PlannerConfig(solver="clarabel", horizon=N, max_obstacles=min(max(m, 1), MAX_OBSTACLES))
+    )
     calls: list[tuple[QuadraticProgram, WarmStart | None]] = []
     solve = planner.backend.solve
 

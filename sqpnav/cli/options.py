@@ -321,13 +321,19 @@ def _finite_or_none(x: Any) -> Any:
 
 
 def write_json(doc: Any, path: str, indent: int = 2) -> None:
-    """Write ``doc`` as strict JSON (non-finite numbers as ``null``) to ``path``, ``-`` = stdout."""
+    """Write ``doc`` as strict JSON (non-finite numbers as ``null``) to ``path``, ``-`` = stdout.
+
+    Files are written atomically (:func:`sqpnav.bench.atomic.write_atomic`): an
+    interrupted write leaves the previous file whole.
+    """
+    from sqpnav.bench.atomic import write_atomic
+
     text = json.dumps(_finite_or_none(doc), indent=indent, allow_nan=False) + "\n"
     if path == "-":
         sys.stdout.write(text)
         sys.stdout.flush()
     else:
-        Path(path).write_text(text, encoding="utf-8")
+        write_atomic(path, text)
 
 
 class ProgressBar:

@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import sys
+import time
 from pathlib import Path
 from typing import IO, Any
 
@@ -531,11 +532,72 @@ def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> 
     console(file=stream, width=width).print(table)
 
 
+#: the report fields that say which episodes a results file holds (resume needs them equal)
+_RUN_FIELDS = ("scenarios", "planners", "episodes", "seed_offset", "sensing", "planner_configs")
+
+
+def _episode_key(row: dict[str, Any]) -> tuple[Any, ...]:
+    return (row["planner"], row["scenario"], row["humans"], row["episode"])
+
+
+def _crowd_resume(path: str, run: dict[str, Any]) -> dict[tuple[Any, ...], dict[str, Any]]:
+    """The episodes of an earlier run of the same command saved in ``path`` (by key).
+
+    Raises :class:`SqpnavError` when ``path`` holds something else (not a report,
+    or a report of other scenarios, planners, episodes or settings).
+    """
+    p = Path(path)
+    if not p.exists() or os.path.realpath(p) == os.path.realpath(os.devnull):
+        return {}
+    if not p.is_file():
+        raise SqpnavError(f"argument --json: {path!r} is not a regular file")
+    try:
+        report = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise SqpnavError(f"argument --json: cannot resume from {path!r}: {exc}") from None
+    if not isinstance(report, dict):
+        raise SqpnavError(f"argument --json: {path!r} exists and is not a bench crowd report")
+    episodes = report.get("episodes")
+    config = report.get("config")
+    if not isinstance(episodes, list) or not isinstance(config, dict):
+        raise SqpnavError(f"argument --json: {path!r} exists and is not a bench crowd report")
+    theirs = {k: config.get(k) for k in _RUN_FIELDS}
+    ours = json.loads(json.dumps(_json_ready(run)))
+    if theirs != ours:
+        differ = [k for k in _RUN_FIELDS if theirs.get(k) != ours.get(k)]
+        raise SqpnavError(
+            f"argument --json: {path!r} holds a bench crowd run with other "
+            f"{', '.join(differ)}; delete it or write to another file"
+        )
+    plan_ms = report.get("plan_ms") or [[] for _ in episodes]
+    out: dict[tuple[Any, ...], dict[str, Any]] = {}
+    for row, ms in zip(episodes, plan_ms, strict=False):
+        if not isinstance(row, dict) or any(k not in row for k in ("planner", "scenario")):
+            raise SqpnavError(f"argument --json: {path!r} has malformed episode rows")
+        # undefined numbers were saved as null: back to NaN for the summary
+        full = {k: (float("nan") if v is None else v) for k, v in row.items()}
+        full["_plan_ms"] = [float("nan") if v is None else v for v in (ms or [])]
+        out[_episode_key(full)] = full
+    return out
+
+
+def _json_ready(x: Any) -> Any:
+    from sqpnav.cli.options import _finite_or_none
+
+    return _finite_or_none(x)
+
+
 def crowd_command(args: argparse.Namespace) -> int:
-    """Handler of ``sqpnav bench crowd``: run, print the table, write the reports."""
+    """Handler of ``sqpnav bench crowd``: run, print the table, write the reports.
+
+    With ``--json FILE`` the episodes are saved as they finish (atomically, at most
+    every second, and once more on Ctrl-C), and a rerun of the same command resumes:
+    the episodes already in FILE are not run again.
+    """
     from sqpnav.sim.runner import dask_executor, make_tasks, public_rows, run_sweep, summarize
 
     prog = "sqpnav bench crowd"
+    json_file = args.json_out if args.json_out and args.json_out != "-" else None
     try:
         scenarios = _scenarios(args, multi=True)
         planners = _planners(args)
@@ -556,6 +618,42 @@ def crowd_command(args: argparse.Namespace) -> int:
             record_dir=record_dir,
         )
         planner_configs = _planner_configs(planners, scenarios, planner_options)
+        run = {
+            "scenarios": [sc.to_dict() for sc in scenarios],
+            "planners": planners,
+            "episodes": args.episodes,
+            "seed_offset": args.seed_offset,
+            "sensing": sensing.to_dict(),
+            "planner_configs": planner_configs,
+        }
+        done = _crowd_resume(json_file, run) if json_file else {}
+        order = {
+            (t.planner, t.scenario.name, t.scenario.humans, t.index): i for i, t in enumerate(tasks)
+        }
+        todo = [t for t, key in zip(tasks, order, strict=True) if key not in done]
+
+        def report_of(rows: list[dict[str, Any]]) -> dict[str, Any]:
+            rows = sorted(rows, key=lambda r: order.get(_episode_key(r), len(order)))
+            return {
+                "summary": summarize(rows),
+                "episodes": public_rows(rows),
+                # per-episode plan times [ms], aligned with episodes (resume and summary)
+                "plan_ms": [list(r.get("_plan_ms", [])) for r in rows],
+                "config": {**run, **recorded_config(args), "record_dir": record_dir},
+            }
+
+        last = [time.monotonic()]
+
+        def save(force: bool) -> None:
+            if json_file and (force or time.monotonic() - last[0] >= 1.0):
+                write_json(report_of(list(done.values())), json_file, indent=1)
+                last[0] = time.monotonic()
+
+        def on_rows(_idx: list[int], rows: list[dict[str, Any]]) -> None:
+            for r in rows:
+                done[_episode_key(r)] = r
+            save(force=False)
+
         with contextlib.ExitStack() as stack:
             executor = None
             if args.scheduler:
@@ -569,26 +667,23 @@ def crowd_command(args: argparse.Namespace) -> int:
             bar = stack.enter_context(
                 ProgressBar(len(tasks), not args.no_progress and sys.stderr.isatty(), "episodes")
             )
-            rows = run_sweep(tasks, executor=executor, workers=workers, progress=bar.advance)
+            if len(todo) < len(tasks):
+                bar.advance(len(tasks) - len(todo))
+            try:
+                run_sweep(
+                    todo, executor=executor, workers=workers, progress=bar.advance, on_rows=on_rows
+                )
+            except KeyboardInterrupt:
+                save(force=True)  # the finished episodes are kept; a rerun does the rest
+                raise
     except SqpnavError as exc:
         return fail(prog, str(exc))
-    summary = summarize(rows)
-    episodes = public_rows(rows)
+    except OSError as exc:
+        return fail(prog, f"cannot write the output: {exc}")
+    report = report_of(list(done.values()))
+    summary = report["summary"]
+    episodes = report["episodes"]
     _print_table(summary, sys.stderr if args.json_out == "-" else sys.stdout)
-    report = {
-        "summary": summary,
-        "episodes": episodes,
-        "config": {
-            "scenarios": [sc.to_dict() for sc in scenarios],
-            "planners": planners,
-            "episodes": args.episodes,
-            "seed_offset": args.seed_offset,
-            "sensing": sensing.to_dict(),
-            **recorded_config(args),
-            "planner_configs": planner_configs,
-            "record_dir": record_dir,
-        },
-    }
     try:
         if args.json_out:
             write_json(report, args.json_out, indent=1)

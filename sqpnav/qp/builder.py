@@ -161,6 +161,17 @@ class QPBuilder:
         self._q = q
         self._rate_w = np.asarray(w.rate, dtype=np.float64)
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling and :func:`copy.deepcopy` keep the shared ``P`` and bounds read-only.
+
+        (Copies of numpy arrays are writeable; the sessions skip re-sending a
+        read-only ``P`` or bound that is the very array of the last QP, so a copy
+        must keep the flags to solve exactly as the original.)
+        """
+        self.__dict__.update(state)
+        for arr in (self._P.data, self._P.indices, self._P.indptr, self._lb, self._ub):
+            arr.setflags(write=False)
+
     def _cost_hessian(self) -> tuple[SparsePattern, np.ndarray]:
         L, w = self.layout, self.weights
         N, nu = L.horizon, L.nu

@@ -13,10 +13,16 @@ order.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
-from contextlib import AbstractContextManager, contextmanager
+from contextlib import AbstractContextManager, contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +44,7 @@ __all__ = [
     "run_sweep",
     "run_tasks_chunk",
     "summarize",
+    "worker_init",
 ]
 
 #: Row fields that depend on wall-clock time (excluded from determinism checks).
@@ -155,6 +162,7 @@ def run_sweep(
     workers: int | None = None,
     chunk_size: int | None = None,
     progress: Callable[[int], None] | None = None,
+    on_rows: Callable[[list[int], list[dict[str, Any]]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``tasks`` and return their rows in task order.
 
@@ -171,6 +179,18 @@ def run_sweep(
         most 25 episodes).
     progress : callable, optional
         Called with the number of episodes finished by each completed chunk.
+    on_rows : callable, optional
+        Called as ``on_rows(indices, rows)`` when a chunk completes, with the
+        task indices and their rows (e.g. to save the results as they come).
+
+    Notes
+    -----
+    The workers of the default pool die with this process: on Linux each sets
+    ``PR_SET_PDEATHSIG`` (SIGKILL when the parent dies, even by SIGKILL), and
+    every worker also watches its parent's pid (:func:`worker_init`). They
+    ignore SIGINT: on Ctrl-C this process cancels the pending chunks, kills the
+    workers and re-raises ``KeyboardInterrupt`` (the rows passed to ``on_rows``
+    so far are the completed ones).
     """
     tasks = list(tasks)
     if not tasks:
@@ -183,24 +203,81 @@ def run_sweep(
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     if executor is None and workers == 1:
         for idx in chunks:
-            for i, r in zip(idx, run_tasks_chunk([tasks[i] for i in idx]), strict=True):
+            done = run_tasks_chunk([tasks[i] for i in idx])
+            for i, r in zip(idx, done, strict=True):
                 rows[i] = r
+            if on_rows:
+                on_rows(list(idx), done)
             if progress:
                 progress(len(idx))
         return [r for r in rows if r is not None]
     ctx: AbstractContextManager[Executor]
-    ctx = ProcessPoolExecutor(max_workers=workers) if executor is None else _borrowed(executor)
+    ctx = _pool(workers) if executor is None else _borrowed(executor)
     with ctx as ex:
         futures: dict[Future[list[dict[str, Any]]], list[int]] = {
             ex.submit(run_tasks_chunk, [tasks[i] for i in idx]): idx for idx in chunks
         }
         for fut in as_completed(futures):
             idx = futures[fut]
-            for i, r in zip(idx, fut.result(), strict=True):
+            done = fut.result()
+            for i, r in zip(idx, done, strict=True):
                 rows[i] = r
+            if on_rows:
+                on_rows(list(idx), done)
             if progress:
                 progress(len(idx))
     return [r for r in rows if r is not None]
+
+
+#: Linux prctl option: the signal a process gets when its parent dies
+_PR_SET_PDEATHSIG = 1
+
+
+def worker_init(parent_pid: int) -> None:
+    """Initializer of the sweep's pool workers: die with the parent, leave Ctrl-C to it.
+
+    On Linux, ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (through ctypes) makes the
+    kernel kill the worker when the parent dies, however it dies; a daemon
+    thread also checks every 0.5 s that ``os.getppid()`` is still
+    ``parent_pid`` (other platforms, and a parent that died before the prctl).
+    SIGINT is ignored: the parent handles Ctrl-C and stops the pool.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl
+            pass
+    if os.getppid() != parent_pid:  # the parent is already gone
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sqpnav-parent-watch", daemon=True).start()
+
+
+@contextmanager
+def _pool(workers: int | None) -> Any:
+    """A process pool whose workers die with this process, stopped at once on Ctrl-C."""
+    pool = ProcessPoolExecutor(
+        max_workers=workers, initializer=worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        yield pool
+    except BaseException:
+        # KeyboardInterrupt (or any error): do not wait for the running chunks
+        procs = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            with suppress(Exception):
+                proc.kill()
+        raise
+    else:
+        pool.shutdown(wait=True)
 
 
 @contextmanager

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -12,6 +12,7 @@ from sqpnav.solvers.status import QPResult, SolveStatus
 
 __all__ = [
     "MAX_WARM_MAGNITUDE",
+    "CopyableSession",
     "SolverBackend",
     "WarmStart",
     "check_qp",
@@ -43,6 +44,31 @@ class WarmStart:
         y_box: np.ndarray | None = None,
     ) -> None:
         self.z, self.y_eq, self.y_ineq, self.y_box = z, y_eq, y_ineq, y_box
+
+
+class CopyableSession:
+    """Mixin that makes a session backend picklable and deep-copyable.
+
+    A session's workspace is a solver's own (C++) object, which cannot be copied.
+    Pickling or copying drops it from the copy *and* makes the original rebuild
+    its own at its next solve (``reset()``), so that both solve the next QPs
+    exactly alike (a rebuilt workspace solves a little differently from one
+    updated since an older setup, e.g. 7e-7 in PIQP's controls). The cost is one
+    workspace setup (about a millisecond at N = 25, M = 10).
+    """
+
+    def reset(self) -> None:  # pragma: no cover - every session defines it
+        """Drop the workspace."""
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The session without its workspace (the original drops its own too)."""
+        self.reset()
+        return dict(self.__dict__)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a session pickled by :meth:`__getstate__` (no workspace yet)."""
+        self.__dict__.update(state)
 
 
 class SolverBackend(Protocol):

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, check_qp
+from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
@@ -111,7 +111,7 @@ class _Pattern:
         return [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(sum(self.sizes))]
 
 
-class ClarabelSession:
+class ClarabelSession(CopyableSession):
     """Persistent Clarabel solver for planner QPs.
 
     Parameters

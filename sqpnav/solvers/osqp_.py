@@ -28,7 +28,7 @@ import osqp
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.solvers.base import WarmStart, check_qp, usable_warm_start
+from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp, usable_warm_start
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked, upper_triangle
 from sqpnav.solvers.tolerances import solver_options
@@ -164,7 +164,7 @@ def _snapshot(res: Any) -> SimpleNamespace:
     return SimpleNamespace(x=np.array(res.x, dtype=np.float64), y=np.array(res.y), info=info)
 
 
-class OsqpSession:
+class OsqpSession(CopyableSession):
     """Persistent, warm-started OSQP workspace for planner QPs.
 
     Parameters

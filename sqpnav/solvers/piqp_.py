@@ -23,7 +23,7 @@ import piqp
 
 from sqpnav.errors import ConfigError
 from sqpnav.qp.problem import QuadraticProgram, read_only, writeable
-from sqpnav.solvers.base import WarmStart, check_qp
+from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options
@@ -61,7 +61,7 @@ def piqp_status(raw: str) -> SolveStatus:
     return _STATUS.get(raw.split(".")[-1], SolveStatus.UNKNOWN)
 
 
-class PiqpSession:
+class PiqpSession(CopyableSession):
     """Persistent PIQP sparse solver for planner QPs.
 
     Parameters

@@ -32,7 +32,7 @@ import proxsuite
 import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram, writeable
-from sqpnav.solvers.base import WarmStart, check_qp, usable_warm_start
+from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp, usable_warm_start
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked
 from sqpnav.solvers.tolerances import solver_options
@@ -151,7 +151,7 @@ class _Pattern:
         return K, lo, hi
 
 
-class ProxsuiteSession:
+class ProxsuiteSession(CopyableSession):
     """Persistent ProxQP (sparse) workspace for planner QPs.
 
     Parameters
