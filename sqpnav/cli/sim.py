@@ -222,19 +222,21 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
     )
     p.add_argument(
         "--detection-std",
-        type=nonnegative_float,
+        type=float_in(0.0, MAX_NOISE),
         default=0.1,
-        help="tracker sensing: detection noise per axis [m], >= 0 (default: %(default)s)",
+        help=f"tracker sensing: detection noise per axis [m], in [0, {MAX_NOISE:g}] "
+        "(default: %(default)s)",
     )
     p.add_argument(
         "--detection-range",
-        type=nonnegative_float,
+        type=float_in(0.0, 1e6),
         default=None,
-        help="people farther than this from the robot are not sensed [m] (default: no limit)",
+        help="people farther than this from the robot are not sensed [m], in [0, 1e6] "
+        "(default: no limit)",
     )
     p.add_argument(
         "--miss-probability",
-        type=nonnegative_float,
+        type=float_in(0.0, 1.0),
         default=0.0,
         help="tracker sensing: chance that a person in range is missed in a step, in [0, 1) "
         "(default: %(default)s)",
