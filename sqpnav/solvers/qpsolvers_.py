@@ -100,7 +100,8 @@ class QpsolversBackend:
         status = _status(self.name, sol.extras, raw, bool(sol.found))
         z = None if sol.x is None else np.asarray(sol.x, dtype=np.float64)
         if z is not None and not np.all(np.isfinite(z)):
-            status = SolveStatus.NUMERICAL_ERROR
+            # seen with SCS on a QP it could not solve: a NaN vector is no solution
+            status, z = SolveStatus.NUMERICAL_ERROR, None
         return QPResult(
             z=z,
             status=status,
@@ -108,11 +109,19 @@ class QpsolversBackend:
             iterations=_iterations(sol.extras),
             setup_ms=(t1 - t0) * 1e3 + 1e3 * float(getattr(sol, "build_time", 0.0) or 0.0),
             solve_ms=(t2 - t1) * 1e3,
-            y_eq=None if sol.y is None else np.asarray(sol.y, dtype=np.float64),
-            y_ineq=_ineq_duals(qp, sol.z),
-            y_box=None if sol.z_box is None else np.asarray(sol.z_box, dtype=np.float64),
+            y_eq=_finite_or_none(sol.y),
+            y_ineq=_finite_or_none(_ineq_duals(qp, sol.z)),
+            y_box=_finite_or_none(sol.z_box),
             raw_status=raw,
         )
+
+
+def _finite_or_none(v: object) -> np.ndarray | None:
+    """``v`` as a float64 array when it is one and finite, else ``None`` (no NaN duals)."""
+    if v is None:
+        return None
+    a = np.asarray(v, dtype=np.float64)
+    return a if np.all(np.isfinite(a)) else None
 
 
 def _polish_failed(extras: dict) -> bool:
