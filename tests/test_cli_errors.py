@@ -248,7 +248,8 @@ def test_bench_crowd_json_to_stdout_table_to_stderr(capsys):
     assert main(argv) == 0
     out, err = capsys.readouterr()
     doc = _strict_json(out)
-    assert set(doc) == {"summary", "episodes", "config"}
+    assert set(doc) == {"summary", "episodes", "plan_ms", "config"}
+    assert len(doc["plan_ms"]) == len(doc["episodes"])  # per-episode plan times, for resume
     assert [s["humans"] for s in doc["summary"]] == [1, 2]
     assert all(CROWD_SUMMARY_KEYS <= set(s) for s in doc["summary"])
     assert len(doc["episodes"]) == 2 and doc["config"]["planners"] == ["straight"]

@@ -276,11 +276,14 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
             "scenario, humans, episodes, total_steps, every metric above (rates for the\n"
             "outcomes; nav_time over successes) and its <metric>_ci [low, high];\n"
             "episodes: one row per episode (planner, scenario, humans, episode, seed, steps,\n"
-            "has_status and the metrics); config: {scenarios, planners, episodes,\n"
+            "has_status and the metrics); plan_ms: each episode's plan times [ms], aligned\n"
+            "with episodes; config: {scenarios, planners, episodes,\n"
             "seed_offset, sensing, command, config_file, set, options, planner_configs\n"
-            "(the full PlannerConfig of each SQP policy)}}. Undefined numbers are null.\n\n"
+            "(the full PlannerConfig of each SQP policy)}}. Undefined numbers are null.\n"
+            "The file is rewritten (atomically) as episodes finish and on Ctrl-C; rerunning\n"
+            "the same command runs only the episodes it does not hold yet.\n\n"
             "--csv: the episode rows. --plot: bar charts of the rates and nav_time with CIs.\n\n"
-            "Exit code: 0 done, 2 bad option."
+            "Exit code: 0 done, 2 bad option, 130 interrupted (finished episodes kept)."
         ),
     )
     _add_scenario_args(p, multi=True)
