@@ -333,3 +333,18 @@ def test_render_set(tmp_path, capsys):
     argv = ["render", "--planner", "straight", "--out", str(tmp_path / "e.gif")]
     _one_line_error(capsys, [*argv, "--set", "scenario.dt=-1"], "scenario.dt: must be > 0")
     _one_line_error(capsys, [*argv, "--set", "render.fps=0"], "render.fps: must be an integer")
+
+
+def test_replay_set(tmp_path, capsys):
+    pytest.importorskip("mcap_ros2")
+    rec = tmp_path / "rec"
+    argv = ["bench", "crowd", "--planner", "straight", "--episodes", "1", "--humans", "1",
+            "--workers", "1", "--record", str(rec), "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    (mcap,) = rec.glob("*.mcap")
+    out = tmp_path / "p.json"
+    replay = ["replay", str(mcap), "--planner", "sqp", "--json", str(out)]
+    assert main([*replay, "--set", "planner.delta=0.05", "--set", "replay.dt=0.25"]) == 0
+    cfg = json.loads(out.read_text())["config"]
+    assert cfg["planner"]["delta"] == 0.05 and cfg["options"]["dt"] == 0.25
+    _one_line_error(capsys, [*replay, "--set", "planner.delta=0.9"], "planner.delta: must be")

@@ -120,7 +120,9 @@ def replay_command(args: argparse.Namespace) -> int:
             rec, robot_radius=args.robot_radius, v_max=args.v_max, w_max=args.w_max, dt=args.dt
         )
         planner = args.planner or str(rec.metadata.get("planner", "sqp"))
-        policy = make_policy(planner, scenario)
+        from sqpnav.cli.sim import _planner_options  # the planner section of --config/--set
+
+        policy = make_policy(planner, scenario, _planner_options(args).get(planner))
         result = replay_recording(rec, policy, scenario, goal=args.goal)
     except SqpnavError as exc:
         return fail(prog, str(exc))
@@ -141,7 +143,15 @@ def replay_command(args: argparse.Namespace) -> int:
     )
     if args.json_out:
         try:
-            write_json({"file": str(args.file), **doc}, args.json_out)
+            from sqpnav.cli.parameters import recorded_config
+
+            config = recorded_config(args)
+            planner_cfg = getattr(getattr(policy, "planner", None), "config", None)
+            if planner_cfg is not None:
+                from sqpnav.config_files import config_to_dict
+
+                config["planner"] = config_to_dict(planner_cfg)
+            write_json({"file": str(args.file), **doc, "config": config}, args.json_out)
         except OSError as exc:
             return fail(prog, f"cannot write the output: {exc}")
     return 0
