@@ -309,6 +309,17 @@ class PlannerConfig:
         iteration cap (:data:`sqpnav.solvers.tolerances.ITERATION_CAPS`; PIQP and
         ProxQP take no time limit). This bounds each solve, not the whole plan: a
         plan runs several QPs (SQP iterations and multistarts).
+    no_safe_plan : str
+        What to do when no plan meets every chance constraint (status
+        ``constraints_violated``): ``"keep"`` returns the QP's plan as it is;
+        ``"least_risk"`` never executes it faster than ``slack_speed`` and
+        picks the least-risk emergency manoeuvre (brake, slowed plan, yield,
+        dodge, back off) by the rule of :mod:`sqpnav.planner.no_safe_plan`.
+    slack_speed : float
+        [m/s], ≥ 0: speed cap of the slowed plan, the yield and back-off
+        manoeuvres under ``"least_risk"``.
+    risk_discount : float
+        In (0, 1]: per-stage discount of the least-risk rule.
 
     Notes
     -----
@@ -341,9 +352,20 @@ class PlannerConfig:
     max_obstacles: int | None = None
     prune_unreachable: bool = True
     qp_time_limit: float | None = None
+    no_safe_plan: str = "keep"
+    slack_speed: float = 0.3
+    risk_discount: float = 0.9
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # numbers are stored as Python int / float
+        if self.no_safe_plan not in ("keep", "least_risk"):
+            raise ConfigError(
+                f"no_safe_plan must be 'keep' or 'least_risk', got {self.no_safe_plan!r}"
+            )
+        set_(self, "slack_speed", nonnegative("slack_speed", self.slack_speed))
+        rd = self.risk_discount
+        if isinstance(rd, bool) or not (isinstance(rd, (int, float)) and 0.0 < rd <= 1.0):
+            raise ConfigError(f"risk_discount must be in (0, 1], got {rd!r}")
         set_(self, "horizon", positive_int("horizon", self.horizon, MAX_HORIZON))
         set_(self, "dt", positive("dt", self.dt, MAX_DT))
         set_(self, "robot_radius", nonnegative("robot_radius", self.robot_radius, MAX_LENGTH))

@@ -50,9 +50,10 @@ from sqpnav.planner.multistart import (
     rest_or_failed,
     rollout_is_better,
 )
+from sqpnav.planner.no_safe_plan import least_risk_plan
 from sqpnav.planner.obstacles import RiskTable, select_obstacles
 from sqpnav.planner.request import validate_request
-from sqpnav.planner.result import PlanResult, solved_result
+from sqpnav.planner.result import PlanResult, PlanStatus, solved_result
 from sqpnav.planner.solve import GuardedBackend, better, solve_from, verification_tolerance
 from sqpnav.planner.starts import Start, alternative_starts, first_start, goal_rollout
 from sqpnav.prediction.gaussian import GaussianPrediction
@@ -336,6 +337,11 @@ class Planner:
                 )
             else:
                 self._warm = None
+        if result.status is PlanStatus.CONSTRAINTS_VIOLATED and cfg.no_safe_plan == "least_risk":
+            result = least_risk_plan(
+                result, x0, obstacles.all, u_prev, self.model, cfg, self._limits
+            )
+            self._warm = None  # the kept controls are not the QP's
         result.timings = timings
         if not np.all(np.isfinite(result.controls)):  # never hand out a NaN command
             result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)

@@ -1,0 +1,114 @@
+"""Closed loop among recorded people (ETH/UCY replay), every planner on the same episodes.
+
+Robot 0.3 m, people 0.3 m, v_max 1 m/s; people detected within 6 m with 0.1 m noise
+and 5 % misses, through sqpnav's tracker. Arms (name: planner and options):
+
+- ``sqp``: the SQP policy with the recorded-people prediction (leave-one-scene-out fit
+  + online conformal scale, ``motion_model="recorded"``) and the least-risk rule when
+  no plan meets every constraint (``no_safe_plan="least_risk"``);
+- ``sqp_keep``: the same prediction, slack plans executed as they are;
+- ``sqp_crowd``: the crowd benchmark's SQP policy unchanged (ORCA-fitted prediction);
+- ``sqp_backup``: ``sqp`` allowed to reverse (``v_bounds = (−0.5, 1)``);
+- ``deterministic``: the SQP with δ → 0.5 on the same prediction;
+- ``sampling``, ``orca``, ``straight``: the baselines.
+
+    python benchmarks/bench_replay.py --episodes 100 \
+        --arms sqp,deterministic,sampling,orca,straight \
+        --json replay.json [--workers 2] [--scene eth,hotel,zara1]
+
+Prints one table per scene and pooled (success, collision, of which unavoidable,
+timeout, nav time, path length, min clearance, plan ms median / p95).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+from sqpnav.sim import SensingConfig, get_scenario, make_tasks, run_sweep, summarize
+from sqpnav.sim.runner import public_rows
+
+ARMS: dict[str, tuple[str, dict[str, Any]]] = {
+    "sqp": ("sqp", {"motion_model": "recorded", "no_safe_plan": "least_risk"}),
+    "sqp_keep": ("sqp", {"motion_model": "recorded"}),
+    "sqp_crowd": ("sqp", {}),
+    "sqp_backup": (
+        "sqp",
+        {"motion_model": "recorded", "no_safe_plan": "least_risk", "v_bounds": (-0.5, 1.0)},
+    ),
+    "deterministic": ("deterministic", {"motion_model": "recorded"}),
+    "sampling": ("sampling", {}),
+    "orca": ("orca", {}),
+    "straight": ("straight", {}),
+}
+
+COLUMNS = (
+    "success",
+    "collision",
+    "unavoidable",
+    "avoidable_collision",
+    "timeout",
+    "nav_time",
+    "path_length",
+    "min_distance",
+    "plan_ms_median",
+    "plan_ms_p95",
+)
+
+
+def _fmt(v: Any) -> str:
+    return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the arms and print the tables."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--arms", default="sqp,deterministic,sampling,orca,straight")
+    p.add_argument("--scene", default="eth,hotel,zara1")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    sensing = SensingConfig(
+        mode="tracker", detection_std=0.1, detection_range=6.0, miss_probability=0.05
+    )
+    scenarios = [get_scenario(s) for s in args.scene.split(",") if s]
+    rows: list[dict[str, Any]] = []
+    for arm in [a for a in args.arms.split(",") if a]:
+        planner, opts = ARMS[arm]
+        t0 = time.perf_counter()
+        tasks = make_tasks(scenarios, [planner], args.episodes, 0, sensing, {planner: opts})
+        arm_rows = run_sweep(tasks, workers=args.workers)
+        for r in arm_rows:
+            r["planner"] = arm
+        rows += arm_rows
+        print(f"{arm}: {len(arm_rows)} episodes in {time.perf_counter() - t0:.0f} s", flush=True)
+    summary = summarize(rows)
+    pooled_rows = [dict(r, scenario="pooled") for r in rows]
+    summary += summarize(pooled_rows)
+    print("| planner | scene | " + " | ".join(COLUMNS) + " |")
+    print("| --- | --- |" + " --- |" * len(COLUMNS))
+    for s in summary:
+        cells = [_fmt(s.get(c)) for c in COLUMNS]
+        print(f"| {s['planner']} | {s['scenario']} | " + " | ".join(cells) + " |")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(
+                {
+                    "summary": summary,
+                    "episodes": public_rows(rows),
+                    "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
+                    "sensing": sensing.to_dict() | {"detection_range": 6.0},
+                },
+                f,
+                indent=1,
+                default=str,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

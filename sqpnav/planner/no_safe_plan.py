@@ -1,0 +1,134 @@
+"""What the planner does when no plan meets every chance constraint.
+
+With ``PlannerConfig.no_safe_plan = "least_risk"``, a plan whose margins are
+not all ≥ 0 (status ``constraints_violated``: slack active) is never executed
+as is, and never faster than ``slack_speed``. The planner rolls out a few
+emergency manoeuvres from the current state instead, each a constant command
+projected onto the rate limits from the last control, and keeps the one of
+least risk:
+
+``brake``
+    slow to the lowest non-negative speed, stop turning (``limits.brake``);
+``slow_plan``
+    the QP's plan with its speeds clipped to ``±slack_speed``;
+``yield_left``, ``yield_right``
+    ``v = slack_speed`` turning at ``±ω_max`` (moving aside slowly);
+``dodge_left``, ``dodge_right``
+    ``v = v_max`` turning at ``±ω_max`` (the tightest fast arc out of the way:
+    against a person walking at the robot faster than it can back off, only
+    speed across their path opens the gap);
+``back_off``, ``back_left``, ``back_right``
+    only with ``v_min < 0``: ``v = max(v_min, −slack_speed)`` straight or
+    turning at ``±ω_max``.
+
+Risk of a candidate (the documented rule): per stage ``k`` and obstacle
+``j``, the half-space bound on the collision probability at the candidate's
+own positions, ``p_kj = Φ(−(nᵀ(p_k − μ_kj) − R_j) / sqrt(nᵀΣ_kj n))`` with
+``n`` along ``p_k − μ_kj`` (the chance constraint's geometry: ``p_kj ≤ δ``
+is exactly a zero-slack constraint); the candidate's risk is
+``max_k γ^(k−1) max_j p_kj`` with ``γ = risk_discount`` (a risk later in the
+horizon weighs less: the robot replans before it comes). Least risk wins;
+within ``1e-9`` the slower first command wins (then the order above). The
+result keeps the status ``constraints_violated``; its ``start`` is
+``"least_risk:<name>"`` and ``extras["no_safe_plan"]`` maps every candidate to
+its risk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.stats import norm
+
+from sqpnav.config import PlannerConfig
+from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner.limits import ControlLimits
+from sqpnav.planner.result import PlanResult
+from sqpnav.risk.chance import stage_directions
+from sqpnav.sqp import ConstraintData, nonlinear_margins
+
+__all__ = ["NO_SAFE_PLAN_RULES", "candidate_risk", "least_risk_plan"]
+
+#: Values of ``PlannerConfig.no_safe_plan``.
+NO_SAFE_PLAN_RULES = ("keep", "least_risk")
+
+
+def candidate_risk(
+    states: np.ndarray, obstacles: ConstraintData, x0_pos: np.ndarray, discount: float
+) -> float:
+    """Discounted worst per-constraint collision bound of a rollout (see the module docstring).
+
+    Parameters
+    ----------
+    states : (N+1, 3)
+        Rollout ``[x, y, θ]`` [m, m, rad] (stage 0 is the current state).
+    obstacles : ConstraintData
+        The request's obstacles (``M`` of them).
+    x0_pos : (2,)
+        Current position [m] (the degenerate-direction rule).
+    discount : float
+        ``γ`` in (0, 1].
+    """
+    if obstacles.num_obstacles == 0:
+        return 0.0
+    mu, cov = obstacles.stage_major()
+    _, _, spread, proj, _ = stage_directions(states[1:, :2], mu, cov, x0_pos)
+    zhat = (proj - obstacles.safety_radii) / np.maximum(spread, 1e-12)
+    p = norm.sf(zhat)  # (N, M)
+    weights = discount ** np.arange(p.shape[0])
+    return float(np.max(weights * p.max(axis=1)))
+
+
+def least_risk_plan(
+    result: PlanResult,
+    x0: np.ndarray,
+    obstacles: ConstraintData,
+    previous_control: np.ndarray,
+    model: Unicycle,
+    config: PlannerConfig,
+    limits: ControlLimits,
+) -> PlanResult:
+    """The least-risk emergency manoeuvre for a plan with active slack (module docstring)."""
+    N, dt = config.horizon, config.dt
+    v_lo, v_hi = float(limits.lower[0]), float(limits.upper[0])
+    w_hi = float(min(-limits.lower[1], limits.upper[1]))
+    slow = min(config.slack_speed, v_hi)
+    cands: dict[str, np.ndarray] = {
+        "brake": limits.brake(N, previous_control),
+        "slow_plan": np.column_stack(
+            [np.clip(result.controls[:, 0], max(v_lo, -slow), slow), result.controls[:, 1]]
+        ),
+    }
+    if slow > 0:
+        cands["yield_left"] = np.tile([slow, w_hi], (N, 1))
+        cands["yield_right"] = np.tile([slow, -w_hi], (N, 1))
+    if v_hi > slow:
+        cands["dodge_left"] = np.tile([v_hi, w_hi], (N, 1))
+        cands["dodge_right"] = np.tile([v_hi, -w_hi], (N, 1))
+    if v_lo < 0:
+        back = max(v_lo, -config.slack_speed)
+        cands["back_off"] = np.tile([back, 0.0], (N, 1))
+        cands["back_left"] = np.tile([back, w_hi], (N, 1))
+        cands["back_right"] = np.tile([back, -w_hi], (N, 1))
+    risks: dict[str, float] = {}
+    rolled: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, controls in cands.items():
+        u = limits.project(controls, previous_control)
+        states = model.rollout(x0, u, dt)
+        rolled[name] = (u, states)
+        risks[name] = candidate_risk(states, obstacles, x0[:2], config.risk_discount)
+    order = list(cands)
+    best = min(order, key=lambda n: (round(risks[n], 9), abs(rolled[n][0][0, 0]), order.index(n)))
+    u, states = rolled[best]
+    extras = dict(result.extras)
+    extras["no_safe_plan"] = dict(risks)
+    return replace(
+        result,
+        control=u[0].copy(),
+        states=states,
+        controls=u,
+        margins=nonlinear_margins(states[1:, :2], obstacles, x0[:2]),
+        start=f"least_risk:{best}",
+        extras=extras,
+    )

@@ -1,0 +1,107 @@
+"""No plan meets every constraint: the least-risk rule (head-on people at 1.4 m/s)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from sqpnav.config import PlannerConfig
+from sqpnav.errors import ConfigError
+from sqpnav.planner import Planner
+from sqpnav.planner.no_safe_plan import candidate_risk
+from sqpnav.prediction import GaussianPrediction
+from sqpnav.sim.geometry import swept_clearance
+from sqpnav.sim.policy import UnicycleCommand
+from sqpnav.sim.world import apply_command
+from sqpnav.sqp import ConstraintData
+
+SIGMA = 0.15
+
+
+def _config(rule: str, v_lo: float = 0.0) -> PlannerConfig:
+    return PlannerConfig(
+        horizon=10,
+        dt=0.25,
+        robot_radius=0.3,
+        v_bounds=(v_lo, 1.0),
+        w_bounds=(-1.8, 1.8),
+        a_max=4.0,
+        no_safe_plan=rule,
+    )
+
+
+def _head_on(person: np.ndarray, speed: float = 1.4, n: int = 10) -> GaussianPrediction:
+    t = np.arange(n + 1) * 0.25
+    means = person[None, None, :] + t[None, :, None] * np.array([-speed, 0.0])
+    covs = np.broadcast_to(SIGMA**2 * np.eye(2), (1, n + 1, 2, 2)).copy()
+    return GaussianPrediction(means, covs, np.array([0.3]))
+
+
+def test_candidate_risk_is_the_discounted_half_space_bound() -> None:
+    pred = _head_on(np.array([3.0, 0.0]), speed=0.0, n=3)
+    cons = ConstraintData(
+        pred.means[:, 1:], pred.covariances[:, 1:], np.array([0.6]), np.full((3, 1), 2.33)
+    )
+    states = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [1.5, 0.0, 0.0]])
+    d = 3.0 - states[1:, 0]
+    expected = max(0.9**k * norm.sf((d[k] - 0.6) / SIGMA) for k in range(3))
+    assert candidate_risk(states, cons, states[0, :2], 0.9) == pytest.approx(expected, rel=1e-9)
+
+
+def test_head_on_person_no_safe_plan_least_risk() -> None:
+    x0 = np.array([0.0, 0.0, 0.0])
+    pred = _head_on(np.array([1.6, 0.0]))
+    keep = Planner(_config("keep")).plan(x0, np.array([8.0, 0.0]), pred, previous_control=[1, 0])
+    assert keep.status.value == "constraints_violated"
+    res = Planner(_config("least_risk")).plan(
+        x0, np.array([8.0, 0.0]), pred, previous_control=[1.0, 0.0]
+    )
+    assert res.status.value == "constraints_violated"
+    assert res.start.startswith("least_risk:")
+    risks = res.extras["no_safe_plan"]
+    chosen = res.start.split(":", 1)[1]
+    assert risks[chosen] == min(risks.values())
+    assert set(risks) >= {"brake", "slow_plan", "yield_left", "yield_right", "dodge_left"}
+    if chosen not in ("dodge_left", "dodge_right"):
+        assert abs(res.control[0]) <= 0.3 + 1e-9  # a slack plan is never run at speed
+    # the returned plan is the candidate's own rollout, with its margins
+    assert np.isfinite(res.control).all()
+    assert res.states.shape == (11, 3) and res.margins.shape == (10, 1)
+    # backing up becomes a candidate only when v_min < 0
+    back = Planner(_config("least_risk", v_lo=-0.5)).plan(
+        x0, np.array([8.0, 0.0]), pred, previous_control=[1.0, 0.0]
+    )
+    assert "back_off" in back.extras["no_safe_plan"]
+    assert "back_off" not in risks
+
+
+def test_head_on_closed_loop_never_drives_a_slack_plan_at_speed() -> None:
+    # a person walks at the robot at 1.4 m/s, first seen 2.3 m ahead (no plan meets
+    # every constraint); the robot drives at 1 m/s
+    pl = Planner(_config("least_risk"))
+    x, p = np.array([0.0, 0.0, 0.0]), np.array([2.3, 0.1])
+    v_h, u_prev = np.array([-1.4, 0.0]), np.array([1.0, 0.0])
+    violated = 0
+    for _ in range(12):
+        pred = _head_on(p)
+        res = pl.plan(x, np.array([8.0, 0.0]), pred, previous_control=u_prev)
+        u = res.control
+        if res.status.value == "constraints_violated":
+            violated += 1
+            if not res.start.startswith("least_risk:dodge"):
+                assert abs(u[0]) <= 0.3 + 1e-9
+        x_next, vel, _ = apply_command(x, UnicycleCommand(*u), 0.25, 1.0, 1.8)
+        gap = swept_clearance((p - x[:2])[None], (v_h - vel)[None], 0.25, np.array([0.6]))[0]
+        assert gap >= 0.0, "collision"
+        x, p, u_prev = x_next, p + 0.25 * v_h, u
+    assert violated >= 1
+
+
+def test_no_safe_plan_config_errors() -> None:
+    with pytest.raises(ConfigError, match="no_safe_plan must be"):
+        PlannerConfig(no_safe_plan="pray")
+    with pytest.raises(ConfigError, match="risk_discount must be in"):
+        PlannerConfig(risk_discount=0.0)
+    with pytest.raises(ConfigError, match="slack_speed"):
+        PlannerConfig(slack_speed=-1.0)
