@@ -16,7 +16,7 @@ import numpy as np
 from sqpnav.config import PlannerConfig
 from sqpnav.models.base import DynamicsModel
 from sqpnav.planner.limits import ControlLimits
-from sqpnav.planner.result import PlanResult, PlanStatus
+from sqpnav.planner.result import PlanResult, PlanStatus, split_margins
 from sqpnav.sqp import ConstraintData, nonlinear_margins, plan_cost
 
 __all__ = ["enforce_limits"]
@@ -69,7 +69,19 @@ def enforce_limits(
     result.controls = controls
     result.control = controls[0].copy()
     result.states = states
-    result.margins = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
+    if result.cost_source is not None:  # every constraint term's margins, by name
+        objective, context = result.cost_source
+        parts = objective.margins(states, context)
+        if len(parts) == 1:
+            marg = parts[0]
+        elif parts:
+            marg = np.concatenate(parts, axis=-1)
+        else:
+            marg = np.zeros((states.shape[0] - 1, 0))
+        result.margins = split_margins(marg, objective)
+        result.__dict__.pop("_costs", None)  # the breakdown follows the new plan
+    else:
+        result.margins = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
     result.cost = float(
         plan_cost(states, controls, reference, goal, previous_control, config.weights)
     )

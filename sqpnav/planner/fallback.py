@@ -14,8 +14,9 @@ import numpy as np
 from sqpnav.config import PlannerConfig
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner.limits import ControlLimits
-from sqpnav.planner.result import PlanResult, PlanStatus
-from sqpnav.sqp import ConstraintData, SQPOutcome, nonlinear_margins, plan_cost
+from sqpnav.planner.result import PlanResult, PlanStatus, split_margins
+from sqpnav.sqp import ConstraintData, SQPOutcome, plan_cost
+from sqpnav.terms import Objective, TermContext
 
 __all__ = ["fallback_plan"]
 
@@ -31,6 +32,8 @@ def fallback_plan(
     config: PlannerConfig,
     limits: ControlLimits,
     solver: str,
+    objective: Objective,
+    context: TermContext,
 ) -> PlanResult:
     """The shifted previous plan if it still satisfies the constraints, else braking.
 
@@ -53,6 +56,10 @@ def fallback_plan(
     limits : ControlLimits
     solver : str
         Backend name.
+    objective : Objective
+        The QP's terms (every constraint term's margins are checked).
+    context : TermContext
+        This request's reference, goal and obstacles (all of them).
     """
     N, M = config.horizon, obstacles.num_obstacles
     status = PlanStatus.FALLBACK_BRAKE
@@ -62,13 +69,13 @@ def fallback_plan(
         shifted = limits.project(shifted, previous_control)  # within the limits from u_{−1}
         if np.all(np.isfinite(shifted)):
             states = model.rollout(x0, shifted, config.dt)
-            marg = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
+            marg = _all_margins(objective, states, context)
             if marg.min(initial=0.0) >= -config.sqp.margin_tolerance:
                 controls, status = shifted, PlanStatus.FALLBACK_SHIFTED
     if controls is None:
         controls = limits.brake(N, previous_control)
     states = model.rollout(x0, controls, config.dt)
-    marg = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
+    marg = _all_margins(objective, states, context)
     extras: dict = {}
     raw = getattr(outcome.qp_result, "raw_status", "")
     if raw:
@@ -81,7 +88,7 @@ def fallback_plan(
         iterations=outcome.iterations,
         solver=solver,
         timings=dict(outcome.timings),
-        margins=marg,
+        margins=split_margins(marg, objective),
         deltas=deltas,
         slacks=np.zeros((N, M)),
         cost=float(
@@ -99,4 +106,13 @@ def fallback_plan(
         qp_status=outcome.qp_status,
         qp=outcome.qp,
         extras=extras,
+        cost_source=(objective, context),
     )
+
+
+def _all_margins(objective: Objective, states: np.ndarray, context: TermContext) -> np.ndarray:
+    """Every constraint term's margins (N, Σm) of ``states`` (N+1, nx), side by side."""
+    parts = objective.margins(states, context)
+    if not parts:
+        return np.zeros((states.shape[0] - 1, 0))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)

@@ -28,6 +28,7 @@ safe control.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -64,7 +65,8 @@ from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.tolerances import limit_options
-from sqpnav.sqp import ConstraintData, SQPOutcome, merit
+from sqpnav.sqp import ConstraintData, SQPOutcome, heading_reference, merit
+from sqpnav.terms import Objective, Term, TermContext
 
 __all__ = ["Planner"]
 
@@ -77,6 +79,10 @@ class Planner:
     config : PlannerConfig, optional
         Frozen configuration; see its docstring for every field (default
         ``PlannerConfig()``).
+    terms : sequence of Term, optional
+        Extra cost or constraint terms after the configured ones (e.g.
+        :class:`~sqpnav.terms.KeepOutDisc`); their costs and margins appear in
+        ``PlanResult.costs`` and ``PlanResult.margins[name]``.
 
     Raises
     ------
@@ -101,10 +107,16 @@ class Planner:
     is not so, and call :meth:`reset` at the start of a new episode.
     """
 
-    def __init__(self, config: PlannerConfig | None = None) -> None:
+    def __init__(self, config: PlannerConfig | None = None, *, terms: Sequence[Term] = ()) -> None:
         self.config = config if config is not None else PlannerConfig()
         if not isinstance(self.config, PlannerConfig):
             raise InputError(f"config must be a PlannerConfig, got {type(config).__name__}")
+        self.terms = tuple(terms)
+        for i, term in enumerate(self.terms):
+            if not isinstance(term, Term):
+                raise InputError(
+                    f"terms[{i}] must be a sqpnav.terms.Term, got {type(term).__name__}"
+                )
         cfg = self.config
         self.model = Unicycle()
         # every backend gets an iteration cap and a time limit (PlannerConfig.qp_time_limit)
@@ -184,7 +196,7 @@ class Planner:
         lim = self._limits
         layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
         self._builder = QPBuilder(
-            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate
+            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate, self.terms
         )
         self._capacity = new
         self._warm = None
@@ -300,9 +312,8 @@ class Planner:
         if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
             multistart = False
         if multistart:
-            alternatives += alternative_starts(
-                x0, g, u_prev, cons, outcome.margins, self._limits, cfg.dt
-            )
+            people = outcome.margins[:, : cons.num_obstacles]
+            alternatives += alternative_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
         for name, controls in alternatives:
             cand = solve_from(
                 controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None
@@ -313,9 +324,10 @@ class Planner:
                 best, best_start = cand, name
         self._backoff.record(multistart, best is not outcome, outcome, cfg.sqp)
         timings["prediction"] = (t_pred - t_start) * 1e3
+        context = TermContext(x0, ref, g, u_prev, heading_reference(x0, g), obstacles.all)
 
         if not best.qp_ok:
-            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)
+            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev, context)
         else:
             result = solved_result(
                 best,
@@ -327,6 +339,8 @@ class Planner:
                 cfg.sqp.margin_tolerance,
                 self.backend.name,
                 timings,
+                builder.objective,
+                context,
             )
             if best is outcome and best.qp_result is not None and best.qp_result.z is not None:
                 self._warm = WarmStart(
@@ -344,7 +358,7 @@ class Planner:
             self._warm = None  # the kept controls are not the QP's
         result.timings = timings
         if not np.all(np.isfinite(result.controls)):  # never hand out a NaN command
-            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev)
+            result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev, context)
             result.timings = timings
         t_limits = time.perf_counter()
         enforce_limits(result, x0, obstacles.all, ref, g, u_prev, self.model, cfg, self._limits)
@@ -370,6 +384,7 @@ class Planner:
         deltas: np.ndarray,
         outcome: SQPOutcome,
         previous_control: np.ndarray,
+        context: TermContext,
     ) -> PlanResult:
         """The fallback plan (:func:`fallback_plan`); drops the warm start, resets the solver."""
         result = fallback_plan(
@@ -383,6 +398,8 @@ class Planner:
             self.config,
             self._limits,
             self.backend.name,
+            self._builder.objective if self._builder is not None else Objective(()),
+            context,
         )
         self._warm = None
         GuardedBackend(self.backend, 0.0).reset()

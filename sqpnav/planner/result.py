@@ -7,16 +7,91 @@ the obstacles' columns).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import numpy as np
 
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.status import SolveStatus
 from sqpnav.sqp import ConstraintData, SQPOutcome, nonlinear_margins
+from sqpnav.terms import Objective, TermContext
 
-__all__ = ["PlanResult", "PlanStatus", "solved_result"]
+__all__ = ["Margins", "PlanResult", "PlanStatus", "solved_result", "split_margins"]
+
+
+class Margins(np.ndarray):
+    """Constraint margins [m]: the people's (N, M) array, and every constraint term's by name.
+
+    As an array it is the chance constraints' margins (``margins["people"]``),
+    as before; ``margins["keepout"]`` etc. give the other constraint terms'
+    (N, m) margins. Arithmetic and reductions return plain arrays and scalars.
+
+    Parameters
+    ----------
+    named : dict[str, ndarray]
+        Margins (N, m) per constraint term; must contain ``primary``.
+    primary : str
+        The term the array itself shows (``"people"``).
+    """
+
+    _named: dict[str, np.ndarray]
+
+    def __new__(cls, named: dict[str, np.ndarray], primary: str = "people") -> Margins:
+        """The array of ``named[primary]``, holding every entry of ``named``."""
+        obj = np.asarray(named[primary], dtype=np.float64).view(cls)
+        obj._named = {k: np.asarray(v, dtype=np.float64) for k, v in named.items()}
+        obj._named[primary] = np.asarray(obj).view(np.ndarray)
+        return obj
+
+    def __array_finalize__(self, obj: Any) -> None:
+        self._named = getattr(obj, "_named", {})
+
+    def __array_wrap__(self, arr: Any, context: Any = None, return_scalar: bool = False) -> Any:
+        out = arr.view(np.ndarray)
+        return out[()] if return_scalar or out.ndim == 0 else out
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, str):
+            try:
+                return self._named[key]
+            except KeyError:
+                raise KeyError(
+                    f"no constraint term {key!r}; margins has {sorted(self._named)}"
+                ) from None
+        return super().__getitem__(key)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_rebuild_margins, (copy.deepcopy(self._named), self._primary()))
+
+    def __deepcopy__(self, memo: dict[int, Any] | None = None) -> Margins:
+        return Margins(copy.deepcopy(self._named, memo), self._primary())
+
+    def _primary(self) -> str:
+        for k, v in self._named.items():
+            if v.shape == self.shape and np.shares_memory(v, self):
+                return k
+        return "people"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The constraint terms' names."""
+        return tuple(self._named)
+
+    def named(self) -> dict[str, np.ndarray]:
+        """Margins (N, m) per constraint term (copies)."""
+        return {k: v.copy() for k, v in self._named.items()}
+
+    def smallest(self) -> float:
+        """Smallest margin of any constraint term [m] (``inf`` without any)."""
+        mins = [float(v.min()) for v in self._named.values() if v.size]
+        return min(mins) if mins else float("inf")
+
+
+def _rebuild_margins(named: dict[str, np.ndarray], primary: str) -> Margins:
+    return Margins(named, primary)
 
 
 class PlanStatus(Enum):
@@ -66,9 +141,11 @@ class PlanResult:
         ``solve``, ``line_search``, ``verify`` (checking every QP solution),
         ``limits`` (checking the returned plan against the limits, and
         projecting it when needed), ``total``).
-    margins : (N, M)
+    margins : Margins, (N, M)
         ``nᵀ(p_k − μ_kj) − R_j − z_kj·s_kj`` [m] at the returned states, with
-        ``n`` along ``p_k − μ_kj``: ≥ 0 means ``Pr(collision) ≤ δ_kj``.
+        ``n`` along ``p_k − μ_kj``: ≥ 0 means ``Pr(collision) ≤ δ_kj``. Also
+        ``margins["people"]`` (the same) and ``margins[name]`` (N, m) for every
+        other constraint term (e.g. ``"keepout"``).
     deltas : (N, M)
         The risk level used for every constraint, in (0, 0.5].
     slacks : (N, M)
@@ -89,6 +166,11 @@ class PlanResult:
     qp : QuadraticProgram or None
         The last QP, for inspection (``qp.to_qpsolvers()`` gives a
         :class:`qpsolvers.Problem`).
+    costs : dict[str, float]
+        Cost of every term at the returned plan, by term name (``tracking``,
+        ``terminal``, ``effort``, ``rate``, ``heading``, …; a constraint term's
+        entry is its violation penalty), for this request's reference and goal.
+        Computed on first access.
     extras : dict
         ``"mixture"``: what a mixture prediction's strategy constrained (see
         :meth:`~sqpnav.prediction.MixtureConstraints.mixture_report`);
@@ -119,11 +201,53 @@ class PlanResult:
     qp_status: SolveStatus
     qp: QuadraticProgram | None = None
     extras: dict = field(default_factory=dict)
+    #: ``(objective, context)`` the cost breakdown is computed from
+    cost_source: tuple[Objective, TermContext] | None = field(default=None, repr=False)
 
     @property
     def min_margin(self) -> float:
-        """Smallest chance-constraint margin [m] (``inf`` without obstacles)."""
+        """Smallest constraint margin [m] of any constraint term (``inf`` without any)."""
+        if isinstance(self.margins, Margins):
+            return self.margins.smallest()
         return float(self.margins.min()) if self.margins.size else float("inf")
+
+    @property
+    def costs(self) -> dict[str, float]:
+        """Cost of every term at the returned plan (see the class docstring)."""
+        cached = self.__dict__.get("_costs")
+        if cached is None:
+            if self.cost_source is None:
+                cached = {}
+            else:
+                objective, ctx = self.cost_source
+                cached = objective.breakdown(self.states, self.controls, ctx)
+            self.__dict__["_costs"] = cached
+        return dict(cached)
+
+
+def split_margins(
+    margins: np.ndarray, objective: Objective, people: np.ndarray | None = None
+) -> Margins:
+    """:class:`Margins` from the side-by-side margins (N, Σm) of ``objective``'s constraints.
+
+    ``people`` (N, M), when given, replaces the chance constraints' columns
+    (e.g. recomputed over obstacles the QP did not constrain).
+    """
+    named: dict[str, np.ndarray] = {}
+    fixed = sum(t.margin_columns or 0 for t in objective.constraints)
+    start = 0
+    for term in objective.constraints:
+        width = (
+            term.margin_columns if term.margin_columns is not None else margins.shape[-1] - fixed
+        )
+        named[term.name] = margins[..., start : start + width]
+        start += width
+    first = objective.constraints[0].name if objective.constraints else "people"
+    if people is not None:
+        named[first] = people
+    if first not in named:
+        named[first] = margins[..., :0]
+    return Margins(named, first)
 
 
 def solved_result(
@@ -136,6 +260,8 @@ def solved_result(
     margin_tolerance: float,
     solver: str,
     timings: dict[str, float],
+    objective: Objective,
+    context: TermContext,
 ) -> PlanResult:
     """The :class:`PlanResult` of a usable SQP outcome.
 
@@ -159,15 +285,17 @@ def solved_result(
         Backend name.
     timings : dict[str, float]
         [ms] per phase (kept as the result's own dictionary).
+    objective : Objective
+        The terms of the QP (for the named margins and the cost breakdown).
+    context : TermContext
+        This request's reference, goal and obstacles (all of them).
     """
     N = best.controls.shape[0]
     feasible = best.margins.min(initial=0.0) >= -margin_tolerance
     slacks = np.zeros((N, obstacles.num_obstacles))
     if best.slacks is not None:
         slacks[:, kept if kept is not None else slice(None)] = best.slacks
-    margins = (
-        best.margins if kept is None else nonlinear_margins(best.states[1:, :2], obstacles, x0[:2])
-    )
+    people = None if kept is None else nonlinear_margins(best.states[1:, :2], obstacles, x0[:2])
     return PlanResult(
         control=best.controls[0].copy(),
         # copies: in real-time iteration the controls are a view of the QP
@@ -178,7 +306,7 @@ def solved_result(
         iterations=best.iterations,
         solver=solver,
         timings=timings,
-        margins=margins,
+        margins=split_margins(best.margins, objective, people),
         deltas=deltas,
         slacks=slacks,
         cost=best.cost,
@@ -186,4 +314,5 @@ def solved_result(
         start=start,
         qp_status=best.qp_status,
         qp=best.qp,
+        cost_source=(objective, context),
     )

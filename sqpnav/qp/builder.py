@@ -1,8 +1,16 @@
-"""Vectorized assembly of the planner QP into a fixed sparsity pattern."""
+"""Assembly of the planner QP from its terms, into a fixed sparsity pattern.
+
+The builder owns what is not a term: the variable layout, the dynamics rows
+``x_{k+1} = A_k x_k + B_k u_k + c_k`` linearized by the model, and the control
+bounds. Everything else — costs, chance constraints, rate limits, any extra
+term — comes from the list of :class:`~sqpnav.terms.Term` objects, whose
+patterns are declared once and whose values are written per iteration.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -12,6 +20,7 @@ from sqpnav.models.base import DynamicsModel
 from sqpnav.qp.layout import QPLayout
 from sqpnav.qp.pattern import SparsePattern
 from sqpnav.qp.problem import QuadraticProgram
+from sqpnav.terms import Objective, Slots, Term, default_terms
 
 __all__ = ["QPBuilder", "StepData"]
 
@@ -59,15 +68,27 @@ class QPBuilder:
     Parameters
     ----------
     layout : QPLayout
+        Horizon, obstacle capacity and model dimensions; the variables and rows
+        of ``terms`` are appended (``layout.extra_variables``, ``extra_rows``).
     model : DynamicsModel
     dt : float
         Step length [s].
     weights : CostWeights
+        The weights of the default terms (:func:`~sqpnav.terms.default_terms`).
     u_lower, u_upper : (nu,)
         Control bounds.
     rate_limit : (nu,)
         Max ``|u_k − u_{k−1}|`` per step (``inf`` entries disable a bound;
         only used when ``layout.rate_rows``).
+    terms : sequence of Term, optional
+        Extra terms after the default ones (e.g. :class:`~sqpnav.terms.KeepOutDisc`).
+
+    Attributes
+    ----------
+    terms : tuple of Term
+        Every term, in assembly order.
+    objective : Objective
+        The same terms, for the merit function and the result's breakdown.
     """
 
     def __init__(
@@ -79,14 +100,33 @@ class QPBuilder:
         u_lower: np.ndarray,
         u_upper: np.ndarray,
         rate_limit: np.ndarray,
+        terms: Sequence[Term] = (),
     ) -> None:
-        self.layout = L = layout
         self.model = model
         self.dt = dt
-        self.weights = w = weights
-        N, nx, nu, Mc = L.horizon, L.nx, L.nu, L.capacity
+        self.weights = weights
+        self.terms = (*default_terms(weights, rate_limit), *terms)
+        self.objective = Objective(self.terms)
+        base = replace(layout, extra_variables=0, extra_rows=0)
+        sizes = [t.sizes(base) for t in self.terms]
+        n_var = sum(v for v, _ in sizes) - base.n_slacks
+        n_row = sum(r for _, r in sizes) - base.n_chance - base.n_rate
+        self.layout = L = replace(base, extra_variables=n_var, extra_rows=n_row)
+        if (layout.extra_variables, layout.extra_rows) not in ((0, 0), (n_var, n_row)):
+            raise ValueError(
+                f"layout has {layout.extra_variables} extra variables and {layout.extra_rows} "
+                f"extra rows, the terms need {n_var} and {n_row}"
+            )
+        N, nx = L.horizon, L.nx
         self._a_pat = np.array(model.a_pattern(), dtype=np.int64).reshape(-1, 2)
         self._b_pat = np.array(model.b_pattern(), dtype=np.int64).reshape(-1, 2)
+
+        # --- where every term's own variables and rows go ---------------------------
+        var0, row0 = L.n_states + L.n_controls, 0
+        self._slots: list[Slots] = []
+        for nv, nr in sizes:
+            self._slots.append(Slots(slice(var0, var0 + nv), slice(row0, row0 + nr)))
+            var0, row0 = var0 + nv, row0 + nr
 
         # --- dynamics A z = b: x_{k+1} − A_k x_k − B_k u_k = c_k ------------------
         k_all = np.arange(N)
@@ -104,29 +144,32 @@ class QPBuilder:
         )
         self._n_id, self._n_a = id_rows.size, a_rows.size
 
-        # --- inequalities: chance rows (k, j), then rate rows ---------------------
-        kk, jj = np.meshgrid(np.arange(1, N + 1), np.arange(Mc), indexing="ij")
-        ch_row = ((kk - 1) * Mc + jj).ravel()
-        rows = [ch_row, ch_row, ch_row]
-        cols = [L.state_col(kk, 0).ravel(), L.state_col(kk, 1).ravel(), L.slack_col(kk, jj).ravel()]
-        if L.rate_rows:
-            r0 = L.n_chance
-            rr = (r0 + nu * k_all[:, None] + np.arange(nu)).ravel()
-            rows.append(rr)
-            cols.append(L.control_col(k_all[:, None], np.arange(nu)).ravel())
-            k1 = np.arange(1, N)
-            rows.append((r0 + nu * k1[:, None] + np.arange(nu)).ravel())
-            cols.append(L.control_col(k1[:, None] - 1, np.arange(nu)).ravel())
+        # --- inequalities: every term's rows, in term order ------------------------
+        rows, cols, vals = [], [], []
+        lower = np.zeros(L.n_ineq)
+        upper = np.zeros(L.n_ineq)
+        self._row_terms: list[tuple[Term, Slots, slice]] = []
+        nnz = 0
+        for term, slots in zip(self.terms, self._slots, strict=True):
+            block = term.rows(L, slots)
+            if block is None:
+                continue
+            e = block.entries
+            rows.append(e.rows)
+            cols.append(e.cols)
+            vals.append(e.values)
+            lower[slots.rows] = block.lower
+            upper[slots.rows] = block.upper
+            self._row_terms.append((term, slots, slice(nnz, nnz + e.nnz)))
+            nnz += e.nnz
+        cat = np.concatenate
         self.C_pattern = SparsePattern(
-            np.concatenate(rows), np.concatenate(cols), (L.n_ineq, L.n_variables)
+            cat(rows) if rows else np.zeros(0, np.int64),
+            cat(cols) if cols else np.zeros(0, np.int64),
+            (L.n_ineq, L.n_variables),
         )
-        self._n_ch = ch_row.size
-        c_vals = np.zeros(self.C_pattern.nnz)
-        c_vals[2 * self._n_ch : 3 * self._n_ch] = 1.0  # slack coefficients
-        if L.rate_rows:
-            n_r = nu * N
-            c_vals[3 * self._n_ch : 3 * self._n_ch + n_r] = 1.0
-            c_vals[3 * self._n_ch + n_r :] = -1.0
+        self._c_values = cat(vals) if vals else np.zeros(0)
+        self._lower, self._upper = lower, upper
 
         # --- cost: P constant for fixed weights ----------------------------------
         self.P_pattern, p_vals = self._cost_hessian()
@@ -135,12 +178,14 @@ class QPBuilder:
         for arr in (self._P.data, self._P.indices, self._P.indptr):
             arr.setflags(write=False)
 
-        # --- bounds ---------------------------------------------------------------
+        # --- bounds: controls, and the terms' own variables -------------------------
         lb = np.full(L.n_variables, -np.inf)
         ub = np.full(L.n_variables, np.inf)
         lb[L.control_slice] = np.tile(u_lower, N)
         ub[L.control_slice] = np.tile(u_upper, N)
-        lb[L.slack_slice] = 0.0
+        for term, slots in zip(self.terms, self._slots, strict=True):
+            if slots.variables.stop > slots.variables.start:
+                lb[slots.variables], ub[slots.variables] = term.variable_bounds(L, slots)
         lb.setflags(write=False)
         ub.setflags(write=False)
         self._lb, self._ub = lb, ub
@@ -151,15 +196,6 @@ class QPBuilder:
         self._a_data[pos[: self._n_id]] = 1.0
         self._a_pos = pos[self._n_id : self._n_id + self._n_a]  # −A_k entries, k = 1..N−1
         self._b_pos = pos[self._n_id + self._n_a :]  # −B_k entries, k = 0..N−1
-        self._c_data = self.C_pattern.data(c_vals)  # slack and rate coefficients; normals 0
-        self._c_pos = self.C_pattern.position[: 2 * self._n_ch].reshape(2, N, Mc)
-        rate = np.tile(np.asarray(rate_limit, dtype=np.float64), N) if L.rate_rows else np.zeros(0)
-        self._lower = np.concatenate([np.zeros(N * Mc), -rate])
-        self._upper = np.concatenate([np.full(N * Mc, np.inf), rate])
-        q = np.zeros(L.n_variables)
-        q[L.slack_slice] = w.slack_linear
-        self._q = q
-        self._rate_w = np.asarray(w.rate, dtype=np.float64)
 
     def __setstate__(self, state: dict) -> None:
         """Unpickling and :func:`copy.deepcopy` keep the shared ``P`` and bounds read-only.
@@ -173,39 +209,17 @@ class QPBuilder:
             arr.setflags(write=False)
 
     def _cost_hessian(self) -> tuple[SparsePattern, np.ndarray]:
-        L, w = self.layout, self.weights
-        N, nu = L.horizon, L.nu
-        k_all = np.arange(1, N + 1)
-        pos_cols = L.state_col(k_all[:, None], np.arange(2)).ravel()
-        pos_w = np.full((N, 2), 2.0 * w.position)
-        pos_w[-1] += 2.0 * w.terminal
-        # controls: effort + rate (u_k − u_{k−1})² for k = 0..N−1 (u_{−1} fixed)
-        ctrl = np.asarray(w.control)
-        rate = np.asarray(w.rate)
-        diag_u = np.tile(2.0 * ctrl, (N, 1)) + 2.0 * rate[None, :] * np.where(
-            np.arange(N)[:, None] < N - 1, 2.0, 1.0
-        )
-        u_cols = L.control_col(np.arange(N)[:, None], np.arange(nu)).ravel()
-        k1 = np.arange(1, N)
-        off_r = L.control_col(k1[:, None], np.arange(nu)).ravel()
-        off_c = L.control_col(k1[:, None] - 1, np.arange(nu)).ravel()
-        off_v = np.tile(-2.0 * rate, N - 1)
-        s_cols = np.arange(L.slack_slice.start, L.slack_slice.stop)
-        heading_cols = L.state_col(k_all, 2)
-        rows = np.concatenate([pos_cols, heading_cols, u_cols, off_r, off_c, s_cols])
-        cols = np.concatenate([pos_cols, heading_cols, u_cols, off_c, off_r, s_cols])
-        vals = np.concatenate(
-            [
-                pos_w.ravel(),
-                np.full(N, 2.0 * w.heading),
-                diag_u.ravel(),
-                off_v,
-                off_v,
-                np.full(s_cols.size, 2.0 * w.slack_quadratic),
-            ]
-        )
-        pattern = SparsePattern(rows, cols, (L.n_variables, L.n_variables))
-        return pattern, vals
+        """The terms' Hessian entries, duplicates summed in term order."""
+        L = self.layout
+        parts = [t.hessian(L, s) for t, s in zip(self.terms, self._slots, strict=True)]
+        rows = np.concatenate([p.rows for p in parts])
+        cols = np.concatenate([p.cols for p in parts])
+        vals = np.concatenate([p.values for p in parts])
+        key = cols * L.n_variables + rows
+        uniq, inverse = np.unique(key, return_inverse=True)
+        summed = np.bincount(inverse, weights=vals, minlength=uniq.size)
+        pattern = SparsePattern(uniq % L.n_variables, uniq // L.n_variables, (L.n_variables,) * 2)
+        return pattern, summed
 
     @property
     def P(self) -> sp.csc_matrix:
@@ -215,10 +229,10 @@ class QPBuilder:
     def build(self, data: StepData) -> QuadraticProgram:
         """Assemble the QP for one iteration (new value arrays; patterns shared).
 
-        No Python loop over stages or obstacles: values are written with numpy.
+        No Python loop over stages or obstacles: values are written with numpy,
+        term by term.
         """
-        L, w = self.layout, self.weights
-        N, nx, nu = L.horizon, L.nx, L.nu
+        L = self.layout
         xb, ub_, x0 = data.nominal_states, data.nominal_controls, data.x0
         A, B = self.model.jacobians(xb[:-1], ub_, self.dt)  # (N, nx, nx), (N, nx, nu)
         f = self.model.step(xb[:-1], ub_, self.dt)  # (N, nx)
@@ -229,34 +243,17 @@ class QPBuilder:
         a_data[self._b_pos] = -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel()
         A_mat = self.A_pattern.with_data(a_data)
 
-        M = data.normals.shape[1]
-        c_data = self._c_data.copy()  # padded slots keep zero normals
-        c_data[self._c_pos[0, :, :M]] = data.normals[..., 0]
-        c_data[self._c_pos[1, :, :M]] = data.normals[..., 1]
-        C_mat = self.C_pattern.with_data(c_data)
+        c_vals = self._c_values.copy()
         lower = self._lower.copy()
-        lower[: self._n_ch].reshape(N, L.capacity)[:, :M] = data.offsets
         upper = self._upper.copy()
-        if L.rate_rows:  # |u_0 − u_{−1}| ≤ rate
-            lower[self._n_ch : self._n_ch + nu] += data.previous_control
-            upper[self._n_ch : self._n_ch + nu] += data.previous_control
+        for term, slots, seg in self._row_terms:
+            term.write_rows(L, slots, data, c_vals[seg], lower[slots.rows], upper[slots.rows])
+        C_mat = self.C_pattern.csc(c_vals)
 
-        q = self._q.copy()
-        ref = data.reference
-        qx = q[L.state_slice].reshape(N, nx)
-        qx[:, :2] = (-2.0 * w.position) * ref
-        qx[-1, :2] -= (2.0 * w.terminal) * data.goal
-        qx[:, 2] = -2.0 * w.heading * data.heading_reference
-        u_prev = data.previous_control
-        cs = L.control_slice.start
-        q[cs : cs + nu] = -2.0 * self._rate_w * u_prev  # rate term of u_0 − u_{−1}
-        g = data.goal
-        constant = (
-            w.position * float((ref * ref).sum())
-            + w.terminal * float(g @ g)
-            + float(self._rate_w @ (u_prev * u_prev))
-            + w.heading * N * data.heading_reference**2
-        )
+        q = np.zeros(L.n_variables)
+        constant = 0.0
+        for term, slots in zip(self.terms, self._slots, strict=True):
+            constant += term.gradient(L, slots, data, q)
         return QuadraticProgram(
             P=self._P,
             q=q,

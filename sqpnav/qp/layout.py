@@ -1,8 +1,10 @@
 """Variable and constraint layout of the planner QP.
 
-Variables ``z = [x_1..x_N, u_0..u_{N−1}, σ]`` with ``x_k ∈ R^nx``,
-``u_k ∈ R^nu`` and one slack ``σ_kj`` per stage ``k = 1..N`` and obstacle slot
-``j < capacity`` (row-major in ``(k, j)``).
+Variables ``z = [x_1..x_N, u_0..u_{N−1}, σ, e]`` with ``x_k ∈ R^nx``,
+``u_k ∈ R^nu``, one slack ``σ_kj`` per stage ``k = 1..N`` and obstacle slot
+``j < capacity`` (row-major in ``(k, j)``) and the ``extra_variables`` of
+additional terms (:mod:`sqpnav.terms`). Inequality rows: the chance rows, the
+rate rows, then the ``extra_rows`` of additional terms.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ class QPLayout:
         State and control dimensions.
     rate_rows : bool
         Whether the control-rate (acceleration) rows exist.
+    extra_variables, extra_rows : int
+        Variables and inequality rows of additional terms, after the others.
     """
 
     horizon: int
@@ -37,6 +41,8 @@ class QPLayout:
     nx: int = 3
     nu: int = 2
     rate_rows: bool = True
+    extra_variables: int = 0
+    extra_rows: int = 0
 
     def __post_init__(self) -> None:
         positive_int("horizon", self.horizon)
@@ -46,6 +52,10 @@ class QPLayout:
             raise ConfigError(f"capacity must be an integer >= 0, got {self.capacity!r}")
         positive_int("nx", self.nx)
         positive_int("nu", self.nu)
+        for name in ("extra_variables", "extra_rows"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+                raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
 
     @property
     def n_states(self) -> int:
@@ -65,7 +75,7 @@ class QPLayout:
     @property
     def n_variables(self) -> int:
         """Total number of QP variables."""
-        return self.n_states + self.n_controls + self.n_slacks
+        return self.n_states + self.n_controls + self.n_slacks + self.extra_variables
 
     @property
     def n_eq(self) -> int:
@@ -84,8 +94,8 @@ class QPLayout:
 
     @property
     def n_ineq(self) -> int:
-        """Number of general inequality rows (chance + rate)."""
-        return self.n_chance + self.n_rate
+        """Number of general inequality rows (chance + rate + extra)."""
+        return self.n_chance + self.n_rate + self.extra_rows
 
     @property
     def state_slice(self) -> slice:
@@ -100,7 +110,13 @@ class QPLayout:
     @property
     def slack_slice(self) -> slice:
         """Slice of ``σ`` in ``z``."""
-        return slice(self.n_states + self.n_controls, self.n_variables)
+        start = self.n_states + self.n_controls
+        return slice(start, start + self.n_slacks)
+
+    @property
+    def extra_slice(self) -> slice:
+        """Slice of the additional terms' variables in ``z``."""
+        return slice(self.n_variables - self.extra_variables, self.n_variables)
 
     def state_col(self, k: np.ndarray | int, i: np.ndarray | int) -> np.ndarray:
         """Column of ``x_k[i]`` for ``k = 1..N``."""
@@ -124,6 +140,13 @@ class QPLayout:
             z[self.slack_slice].reshape(self.horizon, self.capacity),
         )
 
-    def join(self, states: np.ndarray, controls: np.ndarray, slacks: np.ndarray) -> np.ndarray:
-        """The inverse of :meth:`split`."""
-        return np.concatenate([states.ravel(), controls.ravel(), slacks.ravel()])
+    def join(
+        self,
+        states: np.ndarray,
+        controls: np.ndarray,
+        slacks: np.ndarray,
+        extra: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The inverse of :meth:`split` (``extra``: the additional variables, default 0)."""
+        e = np.zeros(self.extra_variables) if extra is None else np.ravel(extra)
+        return np.concatenate([states.ravel(), controls.ravel(), slacks.ravel(), e])

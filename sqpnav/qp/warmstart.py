@@ -32,6 +32,7 @@ def shift_warm_start(warm: WarmStart | None, layout: QPLayout) -> WarmStart | No
         _shift_blocks(xs.ravel(), N, nx),
         _shift_blocks(us.ravel(), N, nu),
         _shift_blocks(ss.ravel(), N, Mc) if Mc else ss.ravel(),
+        warm.z[layout.extra_slice],
     )
     y_eq = (
         _shift_blocks(warm.y_eq, N, nx)
@@ -42,7 +43,9 @@ def shift_warm_start(warm: WarmStart | None, layout: QPLayout) -> WarmStart | No
     if warm.y_ineq is not None and warm.y_ineq.size == layout.n_ineq:
         parts = [_shift_blocks(warm.y_ineq[: layout.n_chance], N, Mc) if Mc else warm.y_ineq[:0]]
         if layout.n_rate:
-            parts.append(_shift_blocks(warm.y_ineq[layout.n_chance :], N, nu))
+            rate = warm.y_ineq[layout.n_chance : layout.n_chance + layout.n_rate]
+            parts.append(_shift_blocks(rate, N, nu))
+        parts.append(warm.y_ineq[layout.n_chance + layout.n_rate :])
         y_in = np.concatenate(parts)
     y_box = None
     if warm.y_box is not None and warm.y_box.size == layout.n_variables:
@@ -51,5 +54,6 @@ def shift_warm_start(warm: WarmStart | None, layout: QPLayout) -> WarmStart | No
             _shift_blocks(bx.ravel(), N, nx),
             _shift_blocks(bu.ravel(), N, nu),
             _shift_blocks(bs.ravel(), N, Mc) if Mc else bs.ravel(),
+            warm.y_box[layout.extra_slice],
         )
     return WarmStart(z, y_eq, y_in, y_box)

@@ -1,0 +1,86 @@
+"""Cost and constraint terms of the planner's QP and merit function, one class per file.
+
+=====================  =============================================================
+``tracking``           :class:`ReferenceTracking`: ``w·Σ‖p_k − r_k‖²``
+``terminal``           :class:`TerminalCost`: ``w·‖p_N − g‖²``
+``effort``             :class:`ControlEffort`: ``Σ w_i u_k[i]²``
+``rate``               :class:`ControlRate`: ``Σ w_i (u_k[i] − u_{k−1}[i])²``
+``heading``            :class:`HeadingTracking`: ``w·Σ(θ_k − θ_ref)²``
+``chance``             :class:`GaussianChanceConstraint`: the people, with slacks
+``rate_limit``         :class:`RateLimit`: ``|u_k − u_{k−1}| ≤ Δ``
+``keepout``            :class:`KeepOutDisc`: a static disc, with its own slacks
+``base``               :class:`Term`, the interface; :class:`TermContext`
+``objective``          :class:`Objective`: merit, cost breakdown, named margins
+=====================  =============================================================
+
+:func:`default_terms` is the planner's list for a
+:class:`~sqpnav.config.CostWeights`; extra terms go after it
+(``Planner(config, terms=[...])``).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sqpnav.config import CostWeights
+from sqpnav.terms.base import Entries, RowBlock, Slots, Term, TermContext
+from sqpnav.terms.chance import GaussianChanceConstraint
+from sqpnav.terms.effort import ControlEffort
+from sqpnav.terms.heading import HeadingTracking
+from sqpnav.terms.keepout import KeepOutDisc
+from sqpnav.terms.objective import Objective
+from sqpnav.terms.rate import ControlRate
+from sqpnav.terms.rate_limit import RateLimit
+from sqpnav.terms.terminal import TerminalCost
+from sqpnav.terms.tracking import ReferenceTracking
+
+__all__ = [
+    "ControlEffort",
+    "ControlRate",
+    "Entries",
+    "GaussianChanceConstraint",
+    "HeadingTracking",
+    "KeepOutDisc",
+    "Objective",
+    "RateLimit",
+    "ReferenceTracking",
+    "RowBlock",
+    "Slots",
+    "Term",
+    "TermContext",
+    "TerminalCost",
+    "cost_terms",
+    "default_objective",
+    "default_terms",
+]
+
+
+def cost_terms(weights: CostWeights) -> tuple[Term, ...]:
+    """The planner's cost terms and chance constraint for ``weights`` (cached per weights)."""
+    return _cost_terms(weights)
+
+
+@lru_cache(maxsize=64)
+def _cost_terms(weights: CostWeights) -> tuple[Term, ...]:
+    return (
+        ReferenceTracking(weights.position),
+        TerminalCost(weights.terminal),
+        ControlEffort(weights.control),
+        ControlRate(weights.rate),
+        HeadingTracking(weights.heading),
+        GaussianChanceConstraint(weights.slack_linear, weights.slack_quadratic),
+    )
+
+
+@lru_cache(maxsize=64)
+def default_objective(weights: CostWeights) -> Objective:
+    """:class:`Objective` of :func:`cost_terms` (cached per weights)."""
+    return Objective(_cost_terms(weights))
+
+
+def default_terms(weights: CostWeights, rate_limit: ArrayLike) -> tuple[Term, ...]:
+    """:func:`cost_terms` and the :class:`RateLimit` ``rate_limit`` (nu,) per step."""
+    return (*cost_terms(weights), RateLimit(np.asarray(rate_limit, dtype=np.float64)))
