@@ -37,8 +37,8 @@ from typing import Any
 import numpy as np
 
 from sqpnav import GaussianPrediction, MixturePrediction, Planner, PlannerConfig, PlanStatus
+from sqpnav.iterative_risk import IterativeRiskAllocator
 from sqpnav.prediction import maneuver_modes
-from sqpnav.risk.iterative import IterativeRiskAllocator
 
 DT, HORIZON = 0.1, 25
 GOAL = np.array([8.0, 0.0])

@@ -34,10 +34,10 @@ import numpy as np
 
 from sqpnav.bench.plan import time_closed_loop
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.solvers import OsqpSession
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
+from sqpnav.solvers.warmstart import shift_warm_start
 
 TARGET_MS = 1.0
 

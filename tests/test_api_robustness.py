@@ -851,7 +851,7 @@ def test_linearize_chance_constraints_accepts_read_only_inputs_and_a_single_fall
 
 
 def test_reallocate_validates_and_keeps_budget_floor_and_caps():
-    from sqpnav.risk import reallocate
+    from sqpnav.iterative_risk import reallocate
 
     d = np.full((4, 2), 0.01)
     r = np.full((4, 2), 1e-4)
@@ -890,7 +890,7 @@ def test_reallocate_validates_and_keeps_budget_floor_and_caps():
 
 
 def test_fit_budget_validates_and_fits():
-    from sqpnav.risk import fit_budget
+    from sqpnav.iterative_risk import fit_budget
 
     d = np.full((3, 2), 0.1)
     out = fit_budget(d, [1.0, 2.0], 0.3)
@@ -912,7 +912,7 @@ def test_fit_budget_validates_and_fits():
 def test_actual_risks_validates_and_is_the_half_space_probability():
     from scipy.stats import norm
 
-    from sqpnav.risk import actual_risks
+    from sqpnav.iterative_risk import actual_risks
 
     pred = seed_prediction(horizon=N)
     p = np.column_stack([np.linspace(0.1, 3.0, N), np.zeros(N)])
@@ -938,7 +938,7 @@ def test_actual_risks_validates_and_is_the_half_space_probability():
 
 
 def test_iterative_risk_allocator_validates_its_settings_and_options():
-    from sqpnav.risk import IterativeRiskAllocator
+    from sqpnav.iterative_risk import IterativeRiskAllocator
 
     planner = _planner()
     ira = IterativeRiskAllocator(planner, np.float32(0.25), mixing=np.float64(0.3))

@@ -7,7 +7,6 @@ import json
 
 import pytest
 
-from sqpnav.baselines.adapters import CrowdMotionModel
 from sqpnav.baselines.sampling import SamplingConfig
 from sqpnav.cli import main
 from sqpnav.cli.main import build_parser
@@ -24,6 +23,7 @@ from sqpnav.config_files import (
 )
 from sqpnav.errors import ConfigError
 from sqpnav.risk.allocation import RiskConfig
+from sqpnav.sim.adapters import CrowdMotionModel
 from sqpnav.sim.crowd import OrcaParams, SocialForceParams
 from sqpnav.sim.guarantee import GuaranteeConfig
 from sqpnav.sim.scenarios import get_scenario

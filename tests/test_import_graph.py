@@ -135,6 +135,39 @@ def test_no_import_cycle_between_modules():
     assert not cycles, f"import cycles inside sqpnav: {cycles}"
 
 
+def _package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The graph between top-level subpackages and modules (``sqpnav.sim``, ``sqpnav.sqp``)."""
+
+    def top(name: str) -> str:
+        return ".".join(name.split(".")[:2])
+
+    out: dict[str, set[str]] = {}
+    for m, deps in graph.items():
+        a = top(m)
+        out.setdefault(a, set()).update(top(d) for d in deps if top(d) != a)
+    return out
+
+
+def test_no_import_cycle_between_subpackages():
+    """A layered tree: e.g. the chance-constraint mathematics (sqpnav.risk) below the
+    planner, iterative risk allocation (sqpnav.iterative_risk) above it, the simulator's
+    adapters of the planners in sqpnav.sim, above sqpnav.baselines."""
+    packages = _package_graph(_graph())
+    cycles = _cycles(packages)
+    assert not cycles, f"import cycles between sqpnav's subpackages: {cycles}"
+    below = {  # a few layers the design names, checked explicitly
+        "sqpnav.risk": {"sqpnav.planner", "sqpnav.sqp", "sqpnav.qp", "sqpnav.prediction"},
+        "sqpnav.terms": {"sqpnav.planner", "sqpnav.sqp", "sqpnav.qp", "sqpnav.solvers"},
+        "sqpnav.baselines": {"sqpnav.sim"},
+        "sqpnav.solvers": {"sqpnav.planner", "sqpnav.sqp"},
+    }
+    for low, highs in below.items():
+        assert not packages[low] & highs, f"{low} imports {sorted(packages[low] & highs)}"
+    assert "sqpnav.planner" in packages["sqpnav.iterative_risk"]
+    # the detector works on packages too
+    assert _cycles(_package_graph({"p.a.x": {"p.b.y"}, "p.b.y": {"p.a.z"}, "p.a.z": set()}))
+
+
 def test_library_code_never_imports_the_command_line():
     graph = _graph()
     bad = sorted(

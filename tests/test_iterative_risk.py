@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from scipy.stats import norm
 
 from sqpnav import ConfigError, GaussianPrediction, InputError, Planner, PlannerConfig, PlanStatus
+from sqpnav.iterative_risk import IterativeRiskAllocator, actual_risks, fit_budget, reallocate
 from sqpnav.prediction import MixtureConstraints, maneuver_modes
-from sqpnav.risk.iterative import IterativeRiskAllocator, actual_risks, fit_budget, reallocate
 
 DELTA_TOTAL = 0.05
 GOAL = np.array([5.0, 0.0])

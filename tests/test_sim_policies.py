@@ -9,9 +9,9 @@ from enum import Enum
 import numpy as np
 import pytest
 
-from sqpnav.baselines.adapters import PlannerPolicy
 from sqpnav.errors import ConfigError
 from sqpnav.sim import SensingConfig, get_scenario, make_policy, run_episode
+from sqpnav.sim.adapters import PlannerPolicy
 from sqpnav.sim.planners import available_planners, parse_planners
 from sqpnav.sim.world import Simulation
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sqpnav.baselines.adapters import CrowdMotionModel
 from sqpnav.sim import get_scenario, make_policy, make_tasks, run_sweep
+from sqpnav.sim.adapters import CrowdMotionModel
 from sqpnav.sim.geometry import swept_clearance
 from sqpnav.sim.policy import Observation
 

@@ -23,7 +23,6 @@ from sqpnav.errors import ConfigError
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
 from sqpnav.qp import QPBuilder, QPLayout, StepData
-from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.risk import linearize_chance_constraints, z_value
 from sqpnav.solvers import (
     ClarabelSession,
@@ -36,6 +35,7 @@ from sqpnav.solvers import (
 )
 from sqpnav.solvers.piqp_ import PiqpSession
 from sqpnav.solvers.registry import SESSION_BACKENDS
+from sqpnav.solvers.warmstart import shift_warm_start
 
 U_LO = np.array([0.0, -1.5])
 U_HI = np.array([1.2, 1.5])

@@ -1,11 +1,11 @@
-"""Baseline planners and robot policies for benchmarking.
+"""Baseline planners (below the simulator: they know nothing of it).
 
 - :mod:`sqpnav.baselines.sampling`: the seed's sampling MPC, vectorized
-  (:class:`SeedSamplingPlanner`);
-- :class:`sqpnav.baselines.orca.OrcaRobotPolicy`: CrowdNav's holonomic ORCA robot;
-- :class:`sqpnav.baselines.straight.StraightToGoalPolicy`: ignores everyone;
-- :mod:`sqpnav.baselines.adapters`: :class:`PlannerPolicy` and the
-  ``sqp`` / ``deterministic`` / ``sampling`` policy factories.
+  (:class:`SeedSamplingPlanner`), with the planner's ``plan(state, goal, prediction)``.
+
+The simulator's own robot policies (CrowdNav's ORCA robot, straight to the goal)
+and the adapters that run the planners inside the simulator live in
+:mod:`sqpnav.sim` (``orca_robot``, ``straight``, ``adapters``).
 """
 
 from sqpnav.baselines.sampling import SamplingConfig, SamplingResult, SeedSamplingPlanner

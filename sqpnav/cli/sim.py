@@ -613,6 +613,11 @@ def crowd_command(args: argparse.Namespace) -> int:
         sensing = _sensing(args)
         planner_options = _planner_options(args)
         record_dir = getattr(args, "record_dir", None)
+        recorder = None
+        if record_dir is not None:
+            from sqpnav.ros.record import record_task
+
+            recorder = record_task
         tasks = make_tasks(
             scenarios,
             planners,
@@ -621,6 +626,7 @@ def crowd_command(args: argparse.Namespace) -> int:
             sensing,
             planner_options,
             record_dir=record_dir,
+            recorder=recorder,
         )
         planner_configs = _planner_configs(planners, scenarios, planner_options)
         run = {

@@ -61,10 +61,10 @@ from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
 from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.layout import QPLayout
-from sqpnav.qp.warmstart import shift_warm_start
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.tolerances import limit_options
+from sqpnav.solvers.warmstart import shift_warm_start
 from sqpnav.sqp import ConstraintData, SQPOutcome, heading_reference, merit
 from sqpnav.terms import Objective, Term, TermContext
 

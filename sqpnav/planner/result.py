@@ -174,7 +174,7 @@ class PlanResult:
     extras : dict
         ``"mixture"``: what a mixture prediction's strategy constrained (see
         :meth:`~sqpnav.prediction.MixtureConstraints.mixture_report`);
-        ``"iterative_risk"``: set by :class:`~sqpnav.risk.IterativeRiskAllocator`;
+        ``"iterative_risk"``: set by :class:`~sqpnav.iterative_risk.IterativeRiskAllocator`;
         ``"qp_error"``: why the first failed QP solve of this step failed
         (exception text, raw status, or the verification's reason, e.g.
         ``"solved with dynamics residual 0.31 > 0.0001·(1 + 2.5)"``), present

@@ -1,25 +1,20 @@
-"""Chance constraints, z-values and risk allocation (fixed and iterative)."""
+"""Chance-constraint mathematics below the planner: z-values, half-spaces, margins, allocation.
+
+Iterative risk allocation, which runs the planner, lives above it in
+:mod:`sqpnav.iterative_risk`.
+"""
 
 from sqpnav.risk.allocation import ALLOCATIONS, RiskConfig, allocate_risk
 from sqpnav.risk.chance import Halfspaces, linearize_chance_constraints, z_value
-from sqpnav.risk.iterative import (
-    IRAResult,
-    IterativeRiskAllocator,
-    actual_risks,
-    fit_budget,
-    reallocate,
-)
+from sqpnav.risk.constraints import ConstraintData, nonlinear_margins
 
 __all__ = [
     "ALLOCATIONS",
+    "ConstraintData",
     "Halfspaces",
-    "IRAResult",
-    "IterativeRiskAllocator",
     "RiskConfig",
-    "actual_risks",
     "allocate_risk",
-    "fit_budget",
     "linearize_chance_constraints",
-    "reallocate",
+    "nonlinear_margins",
     "z_value",
 ]

@@ -52,6 +52,7 @@ from sqpnav.sim.policy import (
     RobotPolicy,
     UnicycleCommand,
 )
+from sqpnav.sim.runner import EpisodeTask
 from sqpnav.sim.scenarios import Scenario
 from sqpnav.sim.sensing import SensingConfig
 from sqpnav.sim.world import EpisodeLog, run_episode
@@ -66,6 +67,7 @@ __all__ = [
     "ellipse_points",
     "occupancy_from_walls",
     "record_episode",
+    "record_task",
     "recording_name",
     "write_recording",
     "yaw_quaternion",
@@ -584,6 +586,19 @@ def _write_odom(
     )
     tf = cdr.Transform(stamp, opt.odom_frame, opt.base_frame, (x, y, 0.0), q)
     ch.write("/tf", cdr.encode_tf([tf]), stamp)
+
+
+def record_task(task: EpisodeTask, policy: RobotPolicy) -> EpisodeLog:
+    """Run a benchmark task with ``policy`` and write it to ``task.record_dir``.
+
+    The recorder :func:`sqpnav.sim.runner.make_tasks` takes for ``record_dir``:
+    the file is ``record_dir/`` :func:`recording_name` (see :func:`record_episode`).
+    """
+    assert task.record_dir is not None
+    path = Path(task.record_dir) / recording_name(task.planner, task.scenario, task.index)
+    return record_episode(
+        task.scenario, task.index, policy, path, task.sensing, planner=task.planner
+    )
 
 
 def record_episode(

@@ -50,13 +50,13 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
 
 
 def _sqp(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
-    from sqpnav.baselines.adapters import sqp_policy
+    from sqpnav.sim.adapters import sqp_policy
 
     return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts))
 
 
 def _deterministic(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
-    from sqpnav.baselines.adapters import deterministic_policy
+    from sqpnav.sim.adapters import deterministic_policy
 
     return deterministic_policy(
         sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts)
@@ -64,20 +64,20 @@ def _deterministic(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
 
 
 def _sampling(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
-    from sqpnav.baselines.adapters import sampling_policy
+    from sqpnav.sim.adapters import sampling_policy
 
     return sampling_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **opts)
 
 
 def _orca(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
-    from sqpnav.baselines.orca import OrcaRobotPolicy
     from sqpnav.sim.crowd import OrcaParams
+    from sqpnav.sim.orca_robot import OrcaRobotPolicy
 
     return OrcaRobotPolicy(OrcaParams(**opts)) if opts else OrcaRobotPolicy()
 
 
 def _straight(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
-    from sqpnav.baselines.straight import StraightToGoalPolicy
+    from sqpnav.sim.straight import StraightToGoalPolicy
 
     if opts:
         raise ConfigError(f"planner 'straight' takes no options, got {sorted(opts)}")

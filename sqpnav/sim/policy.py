@@ -9,7 +9,7 @@ that the metrics and the renderer read when present.
 Any planner with ``plan(state, goal, prediction)`` returning an object with
 ``.control`` (2,), ``.status`` (an Enum whose value ``"solved"`` means
 success), ``.timings`` and ``.states`` plugs in through
-:class:`sqpnav.baselines.adapters.PlannerPolicy`.
+:class:`sqpnav.sim.adapters.PlannerPolicy`.
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import AbstractContextManager, contextmanager, suppress
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,7 +33,7 @@ from sqpnav.sim.metrics import aggregate, episode_metrics
 from sqpnav.sim.planners import make_policy
 from sqpnav.sim.scenarios import Scenario
 from sqpnav.sim.sensing import SensingConfig
-from sqpnav.sim.world import run_episode
+from sqpnav.sim.world import EpisodeLog, run_episode
 
 __all__ = [
     "TIMING_FIELDS",
@@ -55,8 +54,9 @@ TIMING_FIELDS = ("plan_ms_median", "plan_ms_p95", "plan_ms_max")
 class EpisodeTask:
     """One episode to run: ``scenario`` episode ``index`` with ``planner``.
 
-    With ``record_dir``, the episode is also written there as a ROS 2 MCAP file
-    (:func:`sqpnav.ros.record.record_episode`; needs ``sqpnav[ros]``).
+    With ``record_dir``, ``recorder(task, policy)`` runs the episode and also
+    writes it there (e.g. :func:`sqpnav.ros.record.record_task`, a ROS 2 MCAP
+    file; needs ``sqpnav[ros]``): the simulator does not depend on its recorders.
     """
 
     scenario: Scenario
@@ -65,6 +65,7 @@ class EpisodeTask:
     sensing: SensingConfig = field(default_factory=SensingConfig)
     planner_options: tuple[tuple[str, Any], ...] = ()
     record_dir: str | None = None
+    recorder: Callable[[EpisodeTask, Any], EpisodeLog] | None = None
 
     @property
     def group(self) -> tuple[Any, ...]:
@@ -80,18 +81,29 @@ def make_tasks(
     sensing: SensingConfig | None = None,
     planner_options: dict[str, dict[str, Any]] | None = None,
     record_dir: str | None = None,
+    recorder: Callable[[EpisodeTask, Any], EpisodeLog] | None = None,
 ) -> list[EpisodeTask]:
     """Every (scenario, planner, episode) combination; episode indices start at ``seed_offset``.
 
-    ``record_dir``: write every episode there as a ROS 2 MCAP file (docs/ros2.md).
+    ``record_dir``: write every episode there with ``recorder`` (a module-level
+    function ``(task, policy) -> EpisodeLog``, e.g.
+    :func:`sqpnav.ros.record.record_task` for ROS 2 MCAP files, docs/ros2.md).
     """
     if episodes < 1:
         raise ConfigError(f"episodes must be >= 1, got {episodes}")
+    if record_dir is not None and recorder is None:
+        raise ConfigError("record_dir needs a recorder, e.g. sqpnav.ros.record.record_task")
     sens = sensing if sensing is not None else SensingConfig()
     opts = planner_options or {}
     return [
         EpisodeTask(
-            sc, p, seed_offset + i, sens, tuple(sorted(opts.get(p, {}).items())), record_dir
+            sc,
+            p,
+            seed_offset + i,
+            sens,
+            tuple(sorted(opts.get(p, {}).items())),
+            record_dir,
+            recorder if record_dir is not None else None,
         )
         for sc in scenarios
         for p in planners
@@ -108,13 +120,10 @@ def run_tasks_chunk(tasks: Sequence[EpisodeTask]) -> list[dict[str, Any]]:
         if policy is None or t.group != group:
             policy = make_policy(t.planner, t.scenario, dict(t.planner_options))
             group = t.group
-        if t.record_dir is None:
+        if t.record_dir is None or t.recorder is None:
             log = run_episode(t.scenario, t.index, policy, t.sensing)
         else:
-            from sqpnav.ros.record import record_episode, recording_name
-
-            path = Path(t.record_dir) / recording_name(t.planner, t.scenario, t.index)
-            log = record_episode(t.scenario, t.index, policy, path, t.sensing, planner=t.planner)
+            log = t.recorder(t, policy)
         row: dict[str, Any] = {
             "planner": t.planner,
             "scenario": t.scenario.name,
