@@ -46,10 +46,10 @@ from sqpnav._validation import (
 )
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
+from sqpnav.prediction.mixture import MixtureConstraints, MixturePrediction
 
 if TYPE_CHECKING:
     from sqpnav.planner import Planner, PlannerMemory, PlanResult
-    from sqpnav.prediction.mixture import MixturePrediction
 
 __all__ = ["IRAResult", "IterativeRiskAllocator", "actual_risks", "fit_budget", "reallocate"]
 
@@ -345,7 +345,7 @@ class IterativeRiskAllocator:
     # ---------------------------------------------------------------- setup
     def constraints(
         self, prediction: GaussianPrediction | MixturePrediction
-    ) -> tuple[GaussianPrediction, FloatArray, FloatArray, float, FloatArray]:
+    ) -> tuple[GaussianPrediction | MixtureConstraints, FloatArray, FloatArray, float, FloatArray]:
         """The constrained rows, their weights, caps, fixed risk and uniform start.
 
         Returns
@@ -364,7 +364,7 @@ class IterativeRiskAllocator:
         """
         cfg = self.planner.config
         N = cfg.horizon
-        if isinstance(prediction, GaussianPrediction) and not hasattr(prediction, "risk_weights"):
+        if isinstance(prediction, GaussianPrediction):
             M = prediction.num_obstacles
             w = np.ones(M)
             upper = np.full((N, M), DELTA_CAP)
@@ -375,17 +375,16 @@ class IterativeRiskAllocator:
             risk_allocation="uniform", delta_total=self.delta_total, split_obstacles=True
         )
         options = dict(self.constraint_options)
-        as_constraints = getattr(prediction, "as_constraints", None)
-        if as_constraints is None:
+        if not isinstance(prediction, MixturePrediction):
             raise InputError(
                 "prediction must be a GaussianPrediction or a MixturePrediction, "
                 f"got {type(prediction).__name__}"
             )
         strategy = options.get("strategy", cfg.mixture_strategy)
         if strategy == "envelope" and "envelope_delta_max" not in options:
-            M = int(getattr(prediction, "num_obstacles", 1)) or 1
+            M = prediction.num_obstacles or 1
             options["envelope_delta_max"] = min(10.0 * self.delta_total / (N * M), 0.45)
-        rows = as_constraints(uniform, **options)
+        rows = prediction.as_constraints(uniform, **options)
         w = np.asarray(rows.risk_weights, dtype=np.float64)
         upper = np.asarray(rows.delta_upper, dtype=np.float64)[:N]
         fixed = float(rows.fixed_risk())
@@ -480,7 +479,9 @@ class IterativeRiskAllocator:
                 converged = True
                 break
             prev_cost = float(res.cost)
-            risks = actual_risks(res.states[1:, :2], rows, cfg.robot_radius, robot_covariance)
+            risks = actual_risks(
+                res.states[1:, :2], _gaussians(rows), cfg.robot_radius, robot_covariance
+            )
             new = reallocate(
                 deltas,
                 risks,
@@ -540,3 +541,8 @@ def _memory(planner: Planner) -> PlannerMemory:
 
 def _restore(planner: Planner, memory: PlannerMemory) -> None:
     planner.restore(memory)
+
+
+def _gaussians(rows: GaussianPrediction | MixtureConstraints) -> GaussianPrediction:
+    """The Gaussian rows of a prediction the planner constrains."""
+    return rows.gaussians if isinstance(rows, MixtureConstraints) else rows

@@ -59,6 +59,7 @@ from sqpnav.planner.solve import GuardedBackend, better, solve_from, verificatio
 from sqpnav.planner.starts import Start, alternative_starts, first_start, goal_rollout
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
+from sqpnav.prediction.source import ConstraintSource
 from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.layout import QPLayout
 from sqpnav.solvers.base import WarmStart
@@ -207,7 +208,7 @@ class Planner:
         self,
         state: ArrayLike,
         goal: ArrayLike,
-        prediction: GaussianPrediction | MixturePrediction | None = None,
+        prediction: GaussianPrediction | MixturePrediction | ConstraintSource | None = None,
         reference: ArrayLike | None = None,
         previous_control: ArrayLike | None = None,
         robot_covariance: ArrayLike | None = None,
@@ -223,7 +224,7 @@ class Planner:
             fine, the model does not wrap them).
         goal : (2,)
             Goal position [m] (terminal cost; also the reference when none is given).
-        prediction : GaussianPrediction or MixturePrediction, optional
+        prediction : GaussianPrediction, MixturePrediction or ConstraintSource, optional
             Obstacles over at least ``N`` steps of ``dt`` (``None``: no obstacles).
             A mixture is constrained by ``config.mixture_strategy``; the result's
             ``extras["mixture"]`` then says which modes got which δ.
@@ -369,9 +370,8 @@ class Planner:
         timings["total"] = (time.perf_counter() - t_start) * 1e3
         if clipped:
             result.extras["previous_control_clipped"] = u_prev.copy()
-        report = getattr(req.prediction, "mixture_report", None)  # mixtures: modes, with δ
-        if callable(report):
-            result.extras["mixture"] = report(result.deltas)
+        if req.report is not None:  # mixtures: which modes were constrained, with which δ
+            result.extras["mixture"] = req.report(result.deltas)
         self._previous_controls = result.controls.copy()
         self._previous_control = result.control.copy()
         return result

@@ -9,7 +9,9 @@ so a request with several faults always reports the same one.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,8 +21,9 @@ from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
+from sqpnav.prediction.source import ConstraintRows, ConstraintSource
 
-__all__ = ["MAX_HEADING", "PlanRequest", "validate_request"]
+__all__ = ["MAX_HEADING", "PlanRequest", "constraint_rows", "validate_request"]
 
 #: largest accepted ``|θ|`` [rad] of the robot state. The model does not wrap
 #: headings; beyond about 1e15 rad one float step exceeds a control step's turn
@@ -47,6 +50,8 @@ class PlanRequest:
         (so the previous plan and the solver's warm start still apply as they are).
     prediction : GaussianPrediction
         The obstacles as Gaussians over at least ``N`` steps (empty without obstacles).
+    report : callable or None
+        The prediction's report of what it constrained (``extras["mixture"]``).
     robot_covariance : (N, 2, 2) or None
         Robot position covariance [m²] for stages ``1..N``.
     deltas : (N, M) or None
@@ -62,6 +67,7 @@ class PlanRequest:
     prediction: GaussianPrediction
     robot_covariance: np.ndarray | None
     deltas: np.ndarray | None
+    report: Callable[[np.ndarray], dict[str, Any]] | None = None
 
 
 def validate_request(
@@ -69,7 +75,7 @@ def validate_request(
     last_control: np.ndarray,
     state: ArrayLike,
     goal: ArrayLike,
-    prediction: GaussianPrediction | MixturePrediction | None,
+    prediction: GaussianPrediction | MixturePrediction | ConstraintSource | None,
     reference: ArrayLike | None,
     previous_control: ArrayLike | None,
     robot_covariance: ArrayLike | None,
@@ -112,7 +118,8 @@ def validate_request(
     else:
         u_prev = last_control
         from_memory = True
-    pred = constraint_prediction(prediction, config)
+    rows = constraint_rows(prediction, config)
+    pred = rows.gaussians
     rc = None if robot_covariance is None else _robot_covariance(robot_covariance, N)
     return PlanRequest(
         state=x0,
@@ -122,14 +129,15 @@ def validate_request(
         control_from_memory=from_memory,
         prediction=pred,
         robot_covariance=rc,
-        deltas=_risk_levels(pred, deltas, N),
+        deltas=_risk_levels(rows, deltas, N),
+        report=rows.report,
     )
 
 
-def constraint_prediction(
-    prediction: GaussianPrediction | MixturePrediction | None, config: PlannerConfig
-) -> GaussianPrediction:
-    """The Gaussians to constrain: ``prediction`` itself, its ``as_constraints``, or none.
+def constraint_rows(
+    prediction: GaussianPrediction | ConstraintSource | None, config: PlannerConfig
+) -> ConstraintRows:
+    """The rows to constrain: a Gaussian prediction as it is, a source's rows, or none.
 
     Raises
     ------
@@ -138,18 +146,19 @@ def constraint_prediction(
     """
     N = config.horizon
     if prediction is None:
-        return GaussianPrediction.empty(N)
-    if not isinstance(prediction, GaussianPrediction):
-        to_gaussian = getattr(prediction, "as_constraints", None)
-        if to_gaussian is None:
-            raise InputError(
-                f"prediction must be a GaussianPrediction, got {type(prediction).__name__}"
-            )
-        prediction = to_gaussian(config)
-        assert isinstance(prediction, GaussianPrediction)
-    if prediction.horizon < N:
-        raise InputError(f"prediction covers {prediction.horizon} steps but the horizon is {N}")
-    return prediction
+        rows = ConstraintRows(GaussianPrediction.empty(N))
+    elif isinstance(prediction, GaussianPrediction):
+        rows = ConstraintRows(prediction)
+    elif isinstance(prediction, ConstraintSource):
+        rows = prediction.constraint_rows(config)
+    else:
+        raise InputError(
+            "prediction must be a GaussianPrediction or a ConstraintSource (e.g. a "
+            f"MixturePrediction), got {type(prediction).__name__}"
+        )
+    if rows.gaussians.horizon < N:
+        raise InputError(f"prediction covers {rows.gaussians.horizon} steps but the horizon is {N}")
+    return rows
 
 
 def _robot_covariance(value: ArrayLike, N: int) -> np.ndarray:
@@ -167,11 +176,11 @@ def _robot_covariance(value: ArrayLike, N: int) -> np.ndarray:
     return rc
 
 
-def _risk_levels(pred: GaussianPrediction, argument: ArrayLike | None, N: int) -> np.ndarray | None:
+def _risk_levels(rows: ConstraintRows, argument: ArrayLike | None, N: int) -> np.ndarray | None:
     """The per-constraint risk levels (N, M): the argument, else the prediction's own."""
-    M = pred.num_obstacles
+    M = rows.gaussians.num_obstacles
     carried = argument is None
-    value = getattr(pred, "deltas", None) if carried else argument
+    value = rows.deltas if carried else argument
     if value is None:
         return None
     name = "prediction.deltas" if carried else "deltas"

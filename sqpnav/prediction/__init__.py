@@ -8,8 +8,11 @@ from sqpnav.prediction.mixture import (
     envelope_gaussian,
 )
 from sqpnav.prediction.modes import goal_modes, heading_weights, maneuver_modes
+from sqpnav.prediction.source import ConstraintRows, ConstraintSource
 
 __all__ = [
+    "ConstraintRows",
+    "ConstraintSource",
     "GaussianPrediction",
     "MixtureConstraints",
     "MixturePrediction",

@@ -21,6 +21,7 @@ The derivations are in ``docs/prediction.md``.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, overload
@@ -44,6 +45,7 @@ from sqpnav.prediction.gaussian import (
     check_truncation,
     restore_frozen,
 )
+from sqpnav.prediction.source import ConstraintRows
 from sqpnav.risk.allocation import allocate_risk
 from sqpnav.risk.chance import z_value
 
@@ -52,10 +54,16 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_DROP_FRACTION",
+    "BudgetStrategy",
+    "EnvelopeStrategy",
     "MixtureConstraints",
     "MixturePrediction",
+    "MixtureStrategy",
+    "ModesStrategy",
     "budget_deltas",
     "envelope_gaussian",
+    "mixture_strategy",
+    "register_strategy",
 ]
 
 IntArray = NDArray[np.int64]
@@ -278,17 +286,19 @@ def _budget_deltas(
 
 # ------------------------------------------------------------------------ constraints
 @dataclass(frozen=True, eq=False)
-class MixtureConstraints(GaussianPrediction):
+class MixtureConstraints:
     """The Gaussian obstacles a mixture is constrained by, with their risk levels.
 
-    A :class:`~sqpnav.prediction.GaussianPrediction` (so the planner takes it
-    as is) of ``M'`` constrained rows, each a mode or an envelope of one source
-    obstacle, plus what the planner needs to use and report it.
+    ``M'`` constrained Gaussian rows (:attr:`gaussians`), each a mode or an
+    envelope of one source obstacle, plus what the planner needs to use and
+    report them. A :class:`~sqpnav.prediction.ConstraintSource`: the planner
+    takes it as is (its rows, with these ``deltas`` and :meth:`mixture_report`).
 
     Attributes
     ----------
-    means, covariances, radii
-        As in :class:`GaussianPrediction`, for the ``M'`` rows.
+    gaussians : GaussianPrediction
+        The ``M'`` rows; ``means``, ``covariances``, ``radii``, ``num_obstacles``
+        and ``horizon`` are its.
     deltas : (N, M')
         Risk level of every row at stages ``1..N`` (the planner's horizon); the
         planner uses these unless :meth:`Planner.plan` gets ``deltas=``.
@@ -312,6 +322,7 @@ class MixtureConstraints(GaussianPrediction):
         ``"envelope"``, ``"modes"`` or ``"budget"``.
     """
 
+    gaussians: GaussianPrediction
     deltas: FloatArray
     delta_upper: FloatArray
     risk_weights: FloatArray
@@ -338,7 +349,7 @@ class MixtureConstraints(GaussianPrediction):
         mode_weights: ArrayLike,
         strategy: str,
     ) -> None:
-        super().__init__(means, covariances, radii)
+        object.__setattr__(self, "gaussians", GaussianPrediction(means, covariances, radii))
         m = self.num_obstacles
         dl = as_array("deltas", deltas, (None, m))
         up = as_array("delta_upper", delta_upper, dl.shape)
@@ -354,6 +365,39 @@ class MixtureConstraints(GaussianPrediction):
         set_frozen_arrays(self, **fields)
         object.__setattr__(self, "dropped", tuple((int(a), int(b)) for a, b in dropped))
         object.__setattr__(self, "strategy", str(strategy))
+
+    @property
+    def means(self) -> FloatArray:
+        """Row means (M', S, 2) [m] (:attr:`gaussians`)."""
+        return self.gaussians.means
+
+    @property
+    def covariances(self) -> FloatArray:
+        """Row covariances (M', S, 2, 2) [m²]."""
+        return self.gaussians.covariances
+
+    @property
+    def radii(self) -> FloatArray:
+        """Row radii (M',) [m]."""
+        return self.gaussians.radii
+
+    @property
+    def num_obstacles(self) -> int:
+        """Number of rows ``M'``."""
+        return self.gaussians.num_obstacles
+
+    @property
+    def horizon(self) -> int:
+        """Predicted steps ``N`` of the rows."""
+        return self.gaussians.horizon
+
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling and :func:`copy.deepcopy` keep the arrays read-only."""
+        restore_frozen(self, state)
+
+    def constraint_rows(self, config: PlannerConfig) -> ConstraintRows:
+        """The rows with their ``deltas`` and :meth:`mixture_report` (see ConstraintSource)."""
+        return ConstraintRows(self.gaussians, self.deltas, self.mixture_report)
 
     @property
     def num_sources(self) -> int:
@@ -687,6 +731,10 @@ class MixturePrediction:
         return out
 
     # ---------------------------------------------------------- constraints
+    def constraint_rows(self, config: PlannerConfig) -> ConstraintRows:
+        """:meth:`as_constraints` with the configured strategy, as rows (ConstraintSource)."""
+        return self.as_constraints(config).constraint_rows(config)
+
     def as_constraints(
         self,
         config: PlannerConfig,
@@ -725,74 +773,165 @@ class MixturePrediction:
         if not isinstance(config, PlannerConfig):
             raise ConfigError(f"config must be a PlannerConfig, got {type(config).__name__}")
         strategy = config.mixture_strategy if strategy is None else strategy
-        N, M, K = config.horizon, self.num_obstacles, self.num_modes
+        N, M = config.horizon, self.num_obstacles
         if self.horizon < N:
             raise InputError(f"prediction covers {self.horizon} steps but the horizon is {N}")
         base = allocate_risk(config.risk, N, M)  # (N, M) for stages 1..N
         S = self.horizon + 1
-        if strategy == "envelope":
-            dmax = base.T.copy()  # (M, N)
-            if envelope_delta_max is not None:
-                try:
-                    envelope_delta_max = in_range(
-                        "envelope_delta_max",
-                        envelope_delta_max,
-                        0,
-                        0.5,
-                        low_open=True,
-                        high_open=True,
-                    )
-                except ConfigError:
-                    envelope_delta_max = float("nan")
-                if not 0.0 < envelope_delta_max < 0.5 or np.any(base > envelope_delta_max):
-                    raise ConfigError(
-                        "envelope_delta_max must be in (0, 0.5) and >= every allocated "
-                        f"delta ({float(base.max()) if base.size else 0.0}), "
-                        f"got {envelope_delta_max!r}"
-                    )
-                dmax[:] = envelope_delta_max
-            if np.any(dmax >= 0.5):
-                raise ConfigError(
-                    "the 'envelope' mixture strategy needs delta < 0.5 "
-                    "(at delta = 0.5 the modes' half-spaces have no common Gaussian envelope)"
+        chosen = mixture_strategy(strategy)
+        return chosen.rows(
+            self,
+            base,
+            S,
+            drop_fraction=drop_fraction,
+            envelope_delta_max=envelope_delta_max,
+        )
+
+
+# --------------------------------------------------------------------------- strategies
+class MixtureStrategy(ABC):
+    """How the modes of a mixture become Gaussian rows with risk levels (a registered class).
+
+    Subclass, set :attr:`name` and :func:`register_strategy` an instance; then
+    ``MixturePrediction.as_constraints(config, strategy=name)`` uses it. Every
+    strategy must guarantee ``Pr_mix(‖p_k − o_j‖ ≤ R_j) ≤ δ_kj`` whenever the
+    rows of obstacle ``j`` at stage ``k`` have non-negative margins.
+    """
+
+    name: str = ""
+
+    @abstractmethod
+    def rows(
+        self,
+        mixture: MixturePrediction,
+        base: FloatArray,
+        stages: int,
+        *,
+        drop_fraction: float,
+        envelope_delta_max: float | None,
+    ) -> MixtureConstraints:
+        """The rows of ``mixture`` for per-obstacle risks ``base`` (N, M) at stages ``1..N``.
+
+        ``stages`` is the number of predicted stages ``S = N_pred + 1``; the other
+        keywords are the options of :meth:`MixturePrediction.as_constraints`.
+        """
+
+
+_STRATEGIES: dict[str, MixtureStrategy] = {}
+
+
+def register_strategy(strategy: MixtureStrategy) -> MixtureStrategy:
+    """Register ``strategy`` under ``strategy.name`` (replacing one of that name)."""
+    if not isinstance(strategy, MixtureStrategy) or not strategy.name:
+        raise ConfigError(f"strategy must be a named MixtureStrategy, got {strategy!r}")
+    _STRATEGIES[strategy.name] = strategy
+    return strategy
+
+
+def mixture_strategy(name: str) -> MixtureStrategy:
+    """The registered strategy ``name`` (:class:`ConfigError` naming the known ones)."""
+    try:
+        return _STRATEGIES[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"mixture_strategy must be one of {tuple(_STRATEGIES)}, got {name!r}"
+        ) from None
+
+
+class EnvelopeStrategy(MixtureStrategy):
+    """One Gaussian per obstacle whose half-spaces lie inside every mode's (``"envelope"``)."""
+
+    name = "envelope"
+
+    def rows(
+        self,
+        mixture: MixturePrediction,
+        base: FloatArray,
+        stages: int,
+        *,
+        drop_fraction: float,
+        envelope_delta_max: float | None,
+    ) -> MixtureConstraints:
+        """One row per obstacle with risk ``δ_kj``, valid up to ``δ_max``."""
+        N, M = base.shape
+        S = stages
+        dmax = base.T.copy()  # (M, N)
+        if envelope_delta_max is not None:
+            try:
+                envelope_delta_max = in_range(
+                    "envelope_delta_max",
+                    envelope_delta_max,
+                    0,
+                    0.5,
+                    low_open=True,
+                    high_open=True,
                 )
-            # stage 0 and stages beyond N reuse the nearest constrained stage's δ_max
-            full = np.concatenate(
-                [dmax[:, :1], dmax, np.repeat(dmax[:, -1:], S - N - 1, axis=1)], axis=1
-            )
-            env = self.envelope(full)
-            return MixtureConstraints(
-                env.means,
-                env.covariances,
-                self.radii,
-                deltas=base,
-                delta_upper=full[:, 1 : N + 1].T,
-                risk_weights=np.ones(M),
-                source_obstacle=np.arange(M),
-                source_mode=np.full(M, -1),
-                dropped_risk=np.zeros(M),
-                dropped=[],
-                mode_weights=self.weights,
-                strategy="envelope",
-            )
-        if strategy == "modes":
-            eta = 0.0
-        elif strategy == "budget":
-            eta = _drop_fraction(drop_fraction)
-        else:
+            except ConfigError:
+                envelope_delta_max = float("nan")
+            if not 0.0 < envelope_delta_max < 0.5 or np.any(base > envelope_delta_max):
+                raise ConfigError(
+                    "envelope_delta_max must be in (0, 0.5) and >= every allocated "
+                    f"delta ({float(base.max()) if base.size else 0.0}), "
+                    f"got {envelope_delta_max!r}"
+                )
+            dmax[:] = envelope_delta_max
+        if np.any(dmax >= 0.5):
             raise ConfigError(
-                f"mixture_strategy must be one of ('envelope', 'modes', 'budget'), got {strategy!r}"
+                "the 'envelope' mixture strategy needs delta < 0.5 "
+                "(at delta = 0.5 the modes' half-spaces have no common Gaussian envelope)"
             )
+        # stage 0 and stages beyond N reuse the nearest constrained stage's δ_max
+        full = np.concatenate(
+            [dmax[:, :1], dmax, np.repeat(dmax[:, -1:], S - N - 1, axis=1)], axis=1
+        )
+        env = mixture.envelope(full)
+        return MixtureConstraints(
+            env.means,
+            env.covariances,
+            mixture.radii,
+            deltas=base,
+            delta_upper=full[:, 1 : N + 1].T,
+            risk_weights=np.ones(M),
+            source_obstacle=np.arange(M),
+            source_mode=np.full(M, -1),
+            dropped_risk=np.zeros(M),
+            dropped=[],
+            mode_weights=mixture.weights,
+            strategy="envelope",
+        )
+
+
+class _ModeRows(MixtureStrategy):
+    """One row per mode, with the per-mode risks of :func:`budget_deltas` at ``η``."""
+
+    def fraction(self, drop_fraction: float) -> float:
+        """``η`` of this strategy."""
+        return 0.0
+
+    def rows(
+        self,
+        mixture: MixturePrediction,
+        base: FloatArray,
+        stages: int,
+        *,
+        drop_fraction: float,
+        envelope_delta_max: float | None,
+    ) -> MixtureConstraints:
+        """Rows of the kept modes; the dropped modes' weight is fixed risk."""
+        eta = self.fraction(drop_fraction)
+        strategy = self.name
+        N, M = base.shape
+        K = mixture.num_modes
         rows_j: list[int] = []
         rows_m: list[int] = []
         cols: list[FloatArray] = []
         dropped: list[tuple[int, int]] = []
         D = np.zeros(M)
         for j in range(M):
-            dl, Dj = _budget_deltas(self.weights[j], base[:, j], eta)
+            dl, Dj = _budget_deltas(mixture.weights[j], base[:, j], eta)
             D[j] = float(Dj)
             for m in range(K):
-                if self.weights[j, m] <= 0:
+                if mixture.weights[j, m] <= 0:
                     continue
                 if dl[0, m] >= 1.0:
                     dropped.append((j, m))
@@ -804,19 +943,39 @@ class MixturePrediction:
         mm = np.array(rows_m, dtype=np.int64)
         deltas = np.stack(cols, axis=1) if cols else np.zeros((N, 0))
         return MixtureConstraints(
-            self.means[jj, mm],
-            self.covariances[jj, mm],
-            self.radii[jj],
+            mixture.means[jj, mm],
+            mixture.covariances[jj, mm],
+            mixture.radii[jj],
             deltas=deltas,
             delta_upper=np.full(deltas.shape, 0.5),
-            risk_weights=self.weights[jj, mm],
+            risk_weights=mixture.weights[jj, mm],
             source_obstacle=jj,
             source_mode=mm,
             dropped_risk=D,
             dropped=dropped,
-            mode_weights=self.weights,
+            mode_weights=mixture.weights,
             strategy=strategy,
         )
+
+
+class ModesStrategy(_ModeRows):
+    """Every mode with ``π > 0`` is its own row with risk ``δ_kj`` (``"modes"``)."""
+
+    name = "modes"
+
+
+class BudgetStrategy(_ModeRows):
+    """Per-mode risks with ``Σ π_m δ_m ≤ δ``; the lightest modes dropped (``"budget"``)."""
+
+    name = "budget"
+
+    def fraction(self, drop_fraction: float) -> float:
+        """``η = drop_fraction`` (validated)."""
+        return _drop_fraction(drop_fraction)
+
+
+for _strategy in (EnvelopeStrategy(), ModesStrategy(), BudgetStrategy()):
+    register_strategy(_strategy)
 
 
 def _check_mode_psd(cov: FloatArray) -> None:
