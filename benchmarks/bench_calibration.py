@@ -29,8 +29,8 @@ import time
 
 import numpy as np
 
-from sqpnav.baselines.adapters import CrowdMotionModel
 from sqpnav.prediction.calibration import fit_step_noise, tail_frequency
+from sqpnav.sim.adapters import CrowdMotionModel
 from sqpnav.sim.calibrated import CalibratedCrowdModel, scene_prediction_errors
 from sqpnav.sim.policy import Observation
 from sqpnav.sim.recorded import BUILTIN_SCENES, load_scene

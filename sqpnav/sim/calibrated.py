@@ -1,7 +1,7 @@
 """A policy-side prediction of recorded people, fitted per horizon step and calibrated online.
 
 :class:`CalibratedCrowdModel` is a drop-in for
-:class:`~sqpnav.baselines.adapters.CrowdMotionModel` (``sqp_policy(...,
+:class:`~sqpnav.sim.adapters.CrowdMotionModel` (``sqp_policy(...,
 motion_model=...)``): constant-velocity means from the sensed states, the
 per-step covariance of a :class:`~sqpnav.prediction.calibration.StepNoise`
 (along / across each person's velocity), scaled per step by an online
@@ -185,7 +185,7 @@ class CalibratedCrowdModel:
         Largest distance [m] between a track's estimate and its matched detection.
     robot_radius, robot_speed : float
         For the swept-segment radius inflation of
-        :meth:`sqpnav.baselines.adapters.CrowdMotionModel.inflation` [m], [m/s].
+        :meth:`sqpnav.sim.adapters.CrowdMotionModel.inflation` [m], [m/s].
     static_std : float
         Position standard deviation of static discs [m].
     seed : int
@@ -205,7 +205,7 @@ class CalibratedCrowdModel:
         static_std: float = 0.02,
         seed: int = 0,
     ) -> None:
-        from sqpnav.baselines.adapters import CrowdMotionModel
+        from sqpnav.sim.adapters import CrowdMotionModel
 
         self.noise = noise
         self.online = bool(online)

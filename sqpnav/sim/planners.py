@@ -35,7 +35,7 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
     name = opts.get("motion_model")
     if name not in ("recorded", "recorded_fit"):
         return opts
-    from sqpnav.baselines.adapters import default_horizon
+    from sqpnav.sim.adapters import default_horizon
     from sqpnav.sim.calibrated import CalibratedCrowdModel, recorded_step_noise
 
     horizon = int(opts.get("horizon", default_horizon(sc.dt)))
