@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sqpnav.baselines.adapters import sqp_policy
+from sqpnav.sim.adapters import sqp_policy
 from sqpnav.sim.scenarios import get_scenario
 from sqpnav.sim.world import run_episode
 from sqpnav.solvers import available_solvers
