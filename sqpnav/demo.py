@@ -1,10 +1,10 @@
-"""The built-in demo: the seed's corridor with two crossing pedestrians, in closed loop.
+"""The built-in demo: the corridor demo with two crossing pedestrians, in closed loop.
 
 The robot starts at the origin facing +x, the goal is (6, 0); pedestrian 1
 starts at (3, 1) walking at 0.6 m/s toward −y, pedestrian 2 at (4, −1.2)
-walking at 0.7 m/s toward +y (the seed's demo). The pedestrians move with
+walking at 0.7 m/s toward +y (the corridor demo). The pedestrians move with
 their true constant velocity; every step the robot receives their current
-positions and velocities with the seed's track covariance
+positions and velocities with the demo's track covariance
 (σ_pos = 0.15 m, σ_vel = 0.3 m/s) and predicts them forward with the
 constant-velocity model (``q_pos``, ``q_vel`` per-step noise).
 """
@@ -23,17 +23,17 @@ from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner import Planner, PlanResult
 from sqpnav.prediction.gaussian import GaussianPrediction
 
-__all__ = ["DemoResult", "plot_demo", "run_demo", "seed_scenario"]
+__all__ = ["DemoResult", "demo_scenario", "plot_demo", "run_demo"]
 
-#: the seed demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
+#: the corridor demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
 SEED_PEDESTRIANS = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
 SEED_RADII = np.array([0.35, 0.35])
 SEED_TRACK_COV = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
 SEED_GOAL = np.array([6.0, 0.0])
 
 
-def seed_scenario() -> dict[str, np.ndarray]:
-    """The seed demo's initial robot state, goal, pedestrian states and radii."""
+def demo_scenario() -> dict[str, np.ndarray]:
+    """The corridor demo's initial robot state, goal, pedestrian states and radii."""
     return {
         "state": np.zeros(3),
         "goal": SEED_GOAL.copy(),
@@ -122,7 +122,7 @@ def run_demo(
     cfg = config if config is not None else PlannerConfig()
     planner = Planner(cfg)
     model = Unicycle()
-    sc = seed_scenario()
+    sc = demo_scenario()
     x, goal, peds, radii = sc["state"], sc["goal"], sc["pedestrians"], sc["radii"]
     robot = [x.copy()]
     ped_pos = [peds[:, :2].copy()]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import seed_prediction
+from conftest import corridor_prediction
 
 from sqpnav import (
     ConfigError,
@@ -112,7 +112,7 @@ def _not_a_result(qp):
 @pytest.mark.parametrize("max_iterations", [1, 10])
 def test_a_backend_that_raises_gives_the_shifted_plan_and_the_error_text(max_iterations):
     planner = _planner(max_iterations=max_iterations)
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     first = planner.plan(np.zeros(3), GOAL, pred)
     assert first.status is PlanStatus.SOLVED
     real, broken = planner.backend, _Raising()
@@ -136,7 +136,9 @@ def test_a_backend_that_raises_on_the_first_call_brakes_within_the_rate_limit():
     cfg = PlannerConfig(horizon=N, a_max=1.0, alpha_max=2.0)
     planner = Planner(cfg)
     planner.backend = _Raising()
-    res = planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N), previous_control=[0.9, -0.5])
+    res = planner.plan(
+        np.zeros(3), GOAL, corridor_prediction(horizon=N), previous_control=[0.9, -0.5]
+    )
     assert res.status is PlanStatus.FALLBACK_BRAKE
     # braking: v and ω each move toward 0 by at most the acceleration limit per step
     np.testing.assert_allclose(res.control, [0.9 - 1.0 * cfg.dt, -0.5 + 2.0 * cfg.dt])
@@ -157,7 +159,7 @@ def test_a_backend_that_raises_on_the_first_call_brakes_within_the_rate_limit():
 @pytest.mark.parametrize("max_iterations", [1, 10])
 def test_garbage_from_a_backend_is_rejected_and_a_finite_fallback(make, why, max_iterations):
     planner = _planner(max_iterations=max_iterations)
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     first = planner.plan(np.zeros(3), GOAL, pred)
     planner.backend = _Returning(make)
     res = planner.plan(first.states[1], GOAL, pred)
@@ -175,7 +177,7 @@ def test_garbage_from_a_backend_is_rejected_and_a_finite_fallback(make, why, max
 @pytest.mark.parametrize("max_iterations", [1, 10])
 def test_mutating_a_result_does_not_change_the_next_plan(solver, max_iterations):
     """In RTI the controls were a view of the QP solution kept as the warm start."""
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     a = _planner(solver=solver, max_iterations=max_iterations)
     b = _planner(solver=solver, max_iterations=max_iterations)
     ra, rb = a.plan(np.zeros(3), GOAL, pred), b.plan(np.zeros(3), GOAL, pred)
@@ -190,7 +192,7 @@ def test_mutating_a_result_does_not_change_the_next_plan(solver, max_iterations)
 
 def test_a_result_does_not_change_when_the_planner_plans_again():
     planner = _planner(solver="osqp", max_iterations=1)
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     res = planner.plan(np.zeros(3), GOAL, pred)
     kept = {k: getattr(res, k).copy() for k in ("control", "states", "controls", "margins")}
     x = res.states[1]
@@ -202,7 +204,7 @@ def test_a_result_does_not_change_when_the_planner_plans_again():
 
 def test_memory_snapshots_are_frozen_and_restore_copies():
     planner = _planner(solver="osqp")  # OSQP sessions warm start from the kept solution
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     planner.plan(np.zeros(3), GOAL, pred)
     snap = planner.memory()
     prev = snap.previous_controls.copy()
@@ -254,7 +256,7 @@ def test_restore_rejects_a_malformed_memory(memory, match):
 
 # ------------------------------------------------------------------ inputs
 def test_read_only_inputs_are_accepted_and_nothing_is_mutated():
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     args = {
         "state": _read_only([0.1, -0.1, 0.05]),
         "goal": _read_only(GOAL),
@@ -279,7 +281,7 @@ def test_read_only_inputs_are_accepted_and_nothing_is_mutated():
 
 
 def test_read_only_prediction_inputs_are_accepted_and_copied():
-    base = seed_prediction(horizon=N)
+    base = corridor_prediction(horizon=N)
     means, covs, radii = (_read_only(a) for a in (base.means, base.covariances, base.radii))
     pred = GaussianPrediction(means, covs, radii)
     assert pred.means is not means and pred.means.base is not means
@@ -307,7 +309,7 @@ def _empty_mixture(strategy):
         lambda: GaussianPrediction.constant_velocity(
             np.zeros((0, 4)), np.zeros((0, 4, 4)), [], N, 0.1
         ),
-        lambda: seed_prediction(horizon=N).subset(np.zeros(2, dtype=bool)),
+        lambda: corridor_prediction(horizon=N).subset(np.zeros(2, dtype=bool)),
         lambda: _empty_mixture("envelope"),
     ],
 )
@@ -338,7 +340,7 @@ def test_horizon_one_with_a_single_obstacle():
     from scipy.stats import norm
 
     cfg = PlannerConfig(horizon=1, delta=0.05)
-    pred = seed_prediction(horizon=1).subset([0])
+    pred = corridor_prediction(horizon=1).subset([0])
     res = Planner(cfg).plan(np.zeros(3), GOAL, pred)
     assert res.status is PlanStatus.SOLVED
     assert res.states.shape == (2, 3) and res.controls.shape == (1, 2)
@@ -351,7 +353,7 @@ def test_horizon_one_with_a_single_obstacle():
 
 
 def test_a_longer_prediction_is_used_over_the_planner_horizon_only():
-    long = seed_prediction(horizon=3 * N)
+    long = corridor_prediction(horizon=3 * N)
     res = _planner().plan(np.zeros(3), GOAL, long)
     ref = _planner().plan(np.zeros(3), GOAL, long.truncated(N))
     np.testing.assert_array_equal(res.controls, ref.controls)
@@ -361,12 +363,12 @@ def test_a_longer_prediction_is_used_over_the_planner_horizon_only():
 def test_mismatched_horizons_are_named():
     planner = _planner()
     with pytest.raises(InputError, match=f"prediction covers 4 steps but the horizon is {N}"):
-        planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=4))
-    mix = MixturePrediction.from_gaussian(seed_prediction(horizon=4))
+        planner.plan(np.zeros(3), GOAL, corridor_prediction(horizon=4))
+    mix = MixturePrediction.from_gaussian(corridor_prediction(horizon=4))
     with pytest.raises(InputError, match=f"prediction covers 4 steps but the horizon is {N}"):
         planner.plan(np.zeros(3), GOAL, mix)
     # constraints built for another planner's horizon carry deltas of the wrong length
-    rows = MixturePrediction.from_gaussian(seed_prediction(horizon=2 * N)).as_constraints(
+    rows = MixturePrediction.from_gaussian(corridor_prediction(horizon=2 * N)).as_constraints(
         PlannerConfig(horizon=2 * N)
     )
     with pytest.raises(InputError, match=r"prediction.deltas must have shape \(10, 2\)"):
@@ -408,7 +410,7 @@ def test_bad_plan_inputs_are_named_before_any_solve(kwargs, match):
     planner = _planner()
     rec = _Recorder(planner.backend)
     planner.backend = rec
-    args = {"state": np.zeros(3), "goal": GOAL, "prediction": seed_prediction(horizon=N)}
+    args = {"state": np.zeros(3), "goal": GOAL, "prediction": corridor_prediction(horizon=N)}
     args.update(kwargs)
     with pytest.raises(InputError, match=match):
         planner.plan(**args)
@@ -528,7 +530,7 @@ def test_replace_names_unknown_fields():
 
 def test_delta_one_half_is_the_deterministic_constraint():
     """δ = 0.5 is allowed: z = 0, the margin is the distance to the mean minus R."""
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     res = _planner(delta=0.5).plan(np.zeros(3), GOAL, pred)
     d = np.linalg.norm(res.states[1:, None, :2] - np.swapaxes(pred.means[:, 1:], 0, 1), axis=-1)
     np.testing.assert_allclose(res.margins, d - (pred.radii + 0.25), atol=1e-12)
@@ -566,13 +568,13 @@ def test_a_geometric_ratio_that_over_or_underflows_is_an_error_not_a_zero_risk(g
 
 # ------------------------------------------------------------------ predictions
 def _mixture(horizon=N):
-    a = seed_prediction(horizon=horizon)
+    a = corridor_prediction(horizon=horizon)
     b = GaussianPrediction(a.means + np.array([0.0, 0.4]), 2.0 * a.covariances, a.radii)
     return MixturePrediction.from_components([a, b], [[0.7, 0.3], [0.5, 0.5]])
 
 
 def test_subset_selects_rows_and_rejects_bad_indices():
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     one = pred.subset(1)  # a scalar index keeps the obstacle axis
     assert one.means.shape == (1, N + 1, 2)
     np.testing.assert_array_equal(one.means[0], pred.means[1])
@@ -592,7 +594,7 @@ def test_subset_selects_rows_and_rejects_bad_indices():
             pred.subset(bad)
 
 
-@pytest.mark.parametrize("make", [lambda: seed_prediction(horizon=N), _mixture])
+@pytest.mark.parametrize("make", [lambda: corridor_prediction(horizon=N), _mixture])
 def test_truncated_and_sample_validate_their_arguments(make):
     pred = make()
     short = pred.truncated(0)
@@ -710,9 +712,9 @@ def test_mixture_methods_validate_their_arguments():
         out.covariances - mix.covariances, np.broadcast_to(rc, out.covariances.shape)
     )
     with pytest.raises(InputError, match="components must be a non-empty sequence"):
-        MixturePrediction.from_components(seed_prediction(horizon=N), [1.0])  # type: ignore[arg-type]
+        MixturePrediction.from_components(corridor_prediction(horizon=N), [1.0])  # type: ignore[arg-type]
     with pytest.raises(InputError, match=r"components\[1\] must be a GaussianPrediction, got str"):
-        MixturePrediction.from_components([seed_prediction(horizon=N), "b"], [0.5, 0.5])  # type: ignore[list-item]
+        MixturePrediction.from_components([corridor_prediction(horizon=N), "b"], [0.5, 0.5])  # type: ignore[list-item]
     with pytest.raises(ConfigError, match="config must be a PlannerConfig, got dict"):
         mix.as_constraints({"horizon": N})  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="envelope_delta_max must be in"):
@@ -914,7 +916,7 @@ def test_actual_risks_validates_and_is_the_half_space_probability():
 
     from sqpnav.iterative_risk import actual_risks
 
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     p = np.column_stack([np.linspace(0.1, 3.0, N), np.zeros(N)])
     rc = np.diag([0.01, 0.04])
     risk = actual_risks(p, pred, 0.25, rc)
@@ -958,7 +960,7 @@ def test_iterative_risk_allocator_validates_its_settings_and_options():
     with pytest.raises(ConfigError, match="planner must be a Planner, got PlannerConfig"):
         IterativeRiskAllocator(PlannerConfig(), 0.05)  # type: ignore[arg-type]
     with pytest.raises(InputError, match=r"unknown keyword argument\(s\) \['refrence'\]"):
-        ira.plan(np.zeros(3), GOAL, seed_prediction(horizon=N), refrence=np.zeros((N, 2)))
+        ira.plan(np.zeros(3), GOAL, corridor_prediction(horizon=N), refrence=np.zeros((N, 2)))
     # no obstacles: one plan, nothing to allocate
     out = ira.plan(np.zeros(3), GOAL, GaussianPrediction.empty(N))
     assert out.iterations == 1 and out.deltas.shape == (N, 0)
@@ -1138,9 +1140,9 @@ def test_an_absurd_heading_is_rejected_and_an_unwrapped_one_is_planned_with():
         planner.plan([0.0, 0.0, -2 * MAX_HEADING], GOAL, None)
     assert rec.solves == 0
     theta = 0.3 + 2 * np.pi * 150  # 150 turns of unwrapped odometry
-    unwrapped = _planner().plan([0.0, 0.0, theta], GOAL, seed_prediction(horizon=N))
+    unwrapped = _planner().plan([0.0, 0.0, theta], GOAL, corridor_prediction(horizon=N))
     wrapped = _planner().plan(
-        [0.0, 0.0, float(wrap_angle(theta))], GOAL, seed_prediction(horizon=N)
+        [0.0, 0.0, float(wrap_angle(theta))], GOAL, corridor_prediction(horizon=N)
     )
     assert unwrapped.status is wrapped.status is PlanStatus.SOLVED
     # the same plan up to the SQP stopping tolerances (step_tolerance = 1e-4 per iteration)
@@ -1153,7 +1155,7 @@ def test_copies_of_predictions_stay_frozen(how):
     import pickle
 
     clone = copy.deepcopy if how == "deepcopy" else (lambda o: pickle.loads(pickle.dumps(o)))
-    pred = seed_prediction(horizon=N)
+    pred = corridor_prediction(horizon=N)
     mix = _mixture()
     rows = mix.as_constraints(PlannerConfig(horizon=N), strategy="modes")
     for obj, arrays in [
@@ -1181,8 +1183,8 @@ def test_the_solution_check_is_entrywise_silent_and_passes_verified_results_as_t
     from sqpnav.planner.solve import GuardedBackend as _GuardedBackend
 
     planner = _planner()
-    planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N))
-    qp = planner.plan(np.zeros(3), GOAL, seed_prediction(horizon=N)).qp
+    planner.plan(np.zeros(3), GOAL, corridor_prediction(horizon=N))
+    qp = planner.plan(np.zeros(3), GOAL, corridor_prediction(horizon=N)).qp
     exact = planner.backend.solve(qp)
     assert exact.status is SolveStatus.SOLVED
 

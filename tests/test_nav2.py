@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sqpnav.config import PlannerConfig
-from sqpnav.demo import SEED_TRACK_COV, seed_scenario
+from sqpnav.demo import SEED_TRACK_COV, demo_scenario
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.nav2 import (
@@ -55,7 +55,7 @@ controller_server:
 
 def _drive(ctrl, checker, path, max_steps=200, people=True):
     """Closed loop on the seed demo: the robot follows the commands, the people walk straight."""
-    sc = seed_scenario()
+    sc = demo_scenario()
     x, peds, radii = sc["state"].copy(), sc["pedestrians"].copy(), sc["radii"]
     model, dt, twist = Unicycle(), ctrl.planner_config.dt, Twist()
     clearances, speeds, plans = [], [], []

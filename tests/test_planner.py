@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SOLVERS, random_covariances, seed_prediction
+from conftest import SOLVERS, corridor_prediction, random_covariances
 from scipy.stats import beta
 
 from sqpnav import GaussianPrediction, InputError, Planner, PlannerConfig, PlanStatus
@@ -22,9 +22,9 @@ def _crossing_prediction(rng, M, N, dt, scale=0.08):
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_result_contract_on_seed_scenario(solver):
+def test_result_contract_on_demo_scenario(solver):
     cfg = PlannerConfig(solver=solver)
-    pred = seed_prediction()
+    pred = corridor_prediction()
     res = Planner(cfg).plan(state=np.zeros(3), goal=np.array([6.0, 0.0]), prediction=pred)
     N, M = cfg.horizon, 2
     assert res.status.value == "solved"
@@ -117,7 +117,7 @@ def test_qp_failure_gives_brake_fallback_not_exception():
     planner = Planner(cfg)
     planner.backend = _FailingBackend()
     res = planner.plan(
-        np.zeros(3), np.array([5.0, 0.0]), seed_prediction(), previous_control=[0.8, 0.3]
+        np.zeros(3), np.array([5.0, 0.0]), corridor_prediction(), previous_control=[0.8, 0.3]
     )
     assert res.status is PlanStatus.FALLBACK_BRAKE and res.status.is_fallback
     assert np.all(np.isfinite(res.control))
@@ -140,7 +140,7 @@ def test_inputs_not_mutated_and_bad_inputs_rejected():
     planner = Planner(PlannerConfig(horizon=10))
     state = np.array([0.0, 0.0, 0.1])
     goal = np.array([3.0, 1.0])
-    pred = seed_prediction(horizon=10)
+    pred = corridor_prediction(horizon=10)
     means_before = pred.means.copy()
     planner.plan(state, goal, pred)
     np.testing.assert_array_equal(state, [0.0, 0.0, 0.1])
@@ -151,7 +151,7 @@ def test_inputs_not_mutated_and_bad_inputs_rejected():
     with pytest.raises(InputError, match="goal must be finite"):
         planner.plan(state, [np.nan, 0.0], pred)
     with pytest.raises(InputError, match="prediction covers 5 steps but the horizon is 10"):
-        planner.plan(state, goal, seed_prediction(horizon=5))
+        planner.plan(state, goal, corridor_prediction(horizon=5))
     with pytest.raises(InputError, match="prediction must be a GaussianPrediction"):
         planner.plan(state, goal, prediction="people")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="reference must have shape"):
@@ -173,7 +173,7 @@ def test_capacity_grows_by_doubling_without_losing_correctness(rng):
 
 def test_memory_restore_replays_the_same_plan():
     planner = Planner(PlannerConfig(horizon=12, solver="clarabel"))
-    pred = seed_prediction(horizon=12)
+    pred = corridor_prediction(horizon=12)
     planner.plan(np.zeros(3), np.array([6.0, 0.0]), pred)
     snap = planner.memory()
     x1 = np.array([0.05, 0.0, 0.02])
@@ -249,7 +249,7 @@ def test_rti_without_line_search_takes_the_full_qp_step():
 
     sqp = SQPSettings(multistart=False, line_search=False)
     cfg = PlannerConfig(max_iterations=1, solver="clarabel", sqp=sqp)
-    res = Planner(cfg).plan(np.zeros(3), np.array([6.0, 0.0]), seed_prediction())
+    res = Planner(cfg).plan(np.zeros(3), np.array([6.0, 0.0]), corridor_prediction())
     assert res.start == "rollout" and res.iterations == 1 and res.qp is not None
     z = make_backend("clarabel", "oneshot", "high").solve(res.qp).z
     _, u_qp, _ = res.qp.layout.split(z)

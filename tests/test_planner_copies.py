@@ -12,7 +12,7 @@ import pickle
 
 import numpy as np
 import pytest
-from conftest import SOLVERS, seed_prediction
+from conftest import SOLVERS, corridor_prediction
 
 from sqpnav import Planner, PlannerConfig
 from sqpnav.errors import ConfigError
@@ -25,7 +25,7 @@ def _clone(planner: Planner, how: str) -> Planner:
 @pytest.mark.parametrize("how", ["pickle", "deepcopy"])
 @pytest.mark.parametrize("solver", [*SOLVERS, "scs"])
 def test_a_copy_after_plans_plans_bit_identically(solver, how):
-    pred = seed_prediction(horizon=15)
+    pred = corridor_prediction(horizon=15)
     a = Planner(PlannerConfig(solver=solver, horizon=15))
     x = np.zeros(3)
     for _ in range(2):
@@ -40,7 +40,7 @@ def test_a_copy_after_plans_plans_bit_identically(solver, how):
 
 
 def test_a_copy_is_independent_of_the_original():
-    pred = seed_prediction(horizon=10)
+    pred = corridor_prediction(horizon=10)
     a = Planner(PlannerConfig(horizon=10))
     a.plan([0, 0, 0], [6, 0], pred)
     b = copy.deepcopy(a)

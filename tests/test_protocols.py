@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import seed_prediction
+from conftest import corridor_prediction
 
 from sqpnav import InputError, MixturePrediction, Planner, PlannerConfig
 from sqpnav.config import MIXTURE_STRATEGIES
@@ -28,7 +28,7 @@ N = 25
 
 
 def _mixture() -> MixturePrediction:
-    a = seed_prediction(N)
+    a = corridor_prediction(N)
     b = GaussianPrediction(a.means + np.array([0.0, 0.4]), a.covariances, a.radii)
     return MixturePrediction.from_components([a, b], [0.7, 0.3])
 
@@ -37,7 +37,7 @@ class _HalfRisk:
     """A user's prediction type: the seed's people, each row with δ = 0.02 at every stage."""
 
     def constraint_rows(self, config: PlannerConfig) -> ConstraintRows:
-        pred = seed_prediction(config.horizon)
+        pred = corridor_prediction(config.horizon)
         return ConstraintRows(
             pred,
             np.full((config.horizon, pred.num_obstacles), 0.02),
@@ -51,7 +51,7 @@ def test_a_user_constraint_source_plans_like_its_rows():
     cfg = PlannerConfig()
     res = Planner(cfg).plan(np.zeros(3), [6.0, 0.0], src)
     ref = Planner(cfg).plan(
-        np.zeros(3), [6.0, 0.0], seed_prediction(N), deltas=np.full((N, 2), 0.02)
+        np.zeros(3), [6.0, 0.0], corridor_prediction(N), deltas=np.full((N, 2), 0.02)
     )
     np.testing.assert_array_equal(res.controls, ref.controls)
     np.testing.assert_array_equal(res.deltas, 0.02)

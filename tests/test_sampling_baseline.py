@@ -17,11 +17,11 @@ import pytest
 from sqpnav import GaussianPrediction
 from sqpnav.baselines.sampling import (
     SamplingConfig,
-    SeedSamplingPlanner,
+    SamplingMPCPlanner,
     control_grid,
     rollout_constant_controls,
-    seed_track_prediction,
-    seed_z_value,
+    tabulated_z_value,
+    track_covariance_prediction,
     wrap_angle,
 )
 from sqpnav.errors import ConfigError, InputError
@@ -133,7 +133,7 @@ POS_SIGMA, VEL_SIGMA, OBS_R = 0.15, 0.3, 0.35
 def demo_prediction(horizon=25, dt=0.1):
     states = np.array(DEMO_TRACKS)
     covs = np.stack([np.diag([POS_SIGMA**2, POS_SIGMA**2, VEL_SIGMA**2, VEL_SIGMA**2])] * 2)
-    return seed_track_prediction(states, covs, [OBS_R, OBS_R], horizon, dt)
+    return track_covariance_prediction(states, covs, [OBS_R, OBS_R], horizon, dt)
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +151,7 @@ def test_seed_demo_reproduced(reference):
     assert w_ref == pytest.approx(1.08, abs=1e-12)
     assert j_ref == pytest.approx(760.41, abs=0.005)
 
-    planner = SeedSamplingPlanner(SamplingConfig())
+    planner = SamplingMPCPlanner(SamplingConfig())
     res = planner.plan(np.zeros(3), np.array([6.0, 0.0]), demo_prediction())
     assert res.status.value == "solved"
     np.testing.assert_allclose(res.control, [v_ref, w_ref], rtol=1e-9, atol=1e-12)
@@ -163,7 +163,7 @@ def test_seed_demo_reproduced(reference):
 
 def test_every_candidate_cost_matches_loop_reference():
     cfg = SamplingConfig(n_v=4, n_w=7)
-    planner = SeedSamplingPlanner(cfg)
+    planner = SamplingMPCPlanner(cfg)
     res = planner.plan(np.array([0.3, -0.2, 0.4]), np.array([6.0, 0.5]), demo_prediction())
     tracks = [ref_track(*t, POS_SIGMA, VEL_SIGMA, OBS_R) for t in DEMO_TRACKS]
     for idx, (v, w) in enumerate(planner.candidates):
@@ -190,14 +190,16 @@ def test_rollout_matches_sequential_wrap():
 
 @pytest.mark.parametrize("delta", [0.1, 0.05, 0.01, 0.001, 0.03, 0.007, 0.5, 1e-5])
 def test_z_table_semantics(delta):
-    assert seed_z_value(delta) == pytest.approx(ref_z(delta), rel=1e-15)
+    assert tabulated_z_value(delta) == pytest.approx(ref_z(delta), rel=1e-15)
 
 
 def test_z_interpolation_is_log_linear_and_clamped():
-    assert seed_z_value(0.5) == seed_z_value(0.1)
-    assert seed_z_value(1e-6) == seed_z_value(0.001)
+    assert tabulated_z_value(0.5) == tabulated_z_value(0.1)
+    assert tabulated_z_value(1e-6) == tabulated_z_value(0.001)
     mid = math.sqrt(0.01 * 0.02)  # halfway in log10 between 0.01 and 0.02
-    assert seed_z_value(mid) == pytest.approx(0.5 * (2.326347874041 + 2.053748910631), rel=1e-12)
+    assert tabulated_z_value(mid) == pytest.approx(
+        0.5 * (2.326347874041 + 2.053748910631), rel=1e-12
+    )
 
 
 def test_wrap_angle_range():
@@ -213,11 +215,11 @@ def test_grid_order_is_v_outer_w_inner():
 
 
 def test_no_obstacles_and_errors():
-    planner = SeedSamplingPlanner(SamplingConfig(horizon=5, n_v=3, n_w=5))
+    planner = SamplingMPCPlanner(SamplingConfig(horizon=5, n_v=3, n_w=5))
     res = planner.plan(np.zeros(3), np.array([1.0, 0.0]), GaussianPrediction.empty(5))
     assert res.control.shape == (2,)
     with pytest.raises(InputError, match="prediction covers 5 steps"):
-        SeedSamplingPlanner(SamplingConfig(horizon=6)).plan(
+        SamplingMPCPlanner(SamplingConfig(horizon=6)).plan(
             np.zeros(3), np.zeros(2), GaussianPrediction.empty(5)
         )
     with pytest.raises(InputError, match="state"):

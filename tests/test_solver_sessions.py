@@ -394,3 +394,14 @@ def test_marked_stacking_and_upper_triangle_reproduce_scipy(rng):
     keep, up_indices, up_indptr = upper_triangle(qp.P)
     up = sp.csc_matrix((qp.P.data[keep], up_indices, up_indptr), shape=qp.P.shape)
     np.testing.assert_array_equal(up.toarray(), sp.triu(qp.P).toarray())
+
+
+def test_a_session_without_reset_cannot_be_built() -> None:
+    """``CopyableSession.reset`` is abstract: pickling relies on every session defining it."""
+    from sqpnav.solvers.base import CopyableSession
+
+    class NoReset(CopyableSession):
+        pass
+
+    with pytest.raises(TypeError, match="reset"):
+        NoReset()  # type: ignore[abstract]

@@ -16,7 +16,7 @@ import pickle
 
 import numpy as np
 import pytest
-from conftest import seed_prediction
+from conftest import corridor_prediction
 
 from sqpnav import Planner, PlannerConfig
 from sqpnav.config import CostWeights
@@ -312,7 +312,7 @@ def test_keepout_disc_is_one_file_the_planner_goes_around_it():
 
 def test_named_margins_and_cost_breakdown():
     cfg = PlannerConfig()
-    pred = seed_prediction()
+    pred = corridor_prediction()
     res = Planner(cfg).plan(np.zeros(3), [6.0, 0.0], pred)
     np.testing.assert_array_equal(res.margins["people"], res.margins)
     assert res.margins.names == ("people",)

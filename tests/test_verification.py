@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import qpsolvers
 import scipy.sparse as sp
-from conftest import SOLVERS, seed_prediction
+from conftest import SOLVERS, corridor_prediction
 
 from sqpnav import Planner, PlannerConfig
 from sqpnav.qp import QPLayout, QuadraticProgram
@@ -27,7 +27,9 @@ INSTALLED = [s for s in SOLVERS if s in available_solvers()]
 def _planner_qp(obstacles: bool = True) -> QuadraticProgram:
     """The last QP of one seed-scene plan (N = 10, two people, rate rows)."""
     planner = Planner(PlannerConfig(horizon=10, a_max=1.0, alpha_max=2.0))
-    res = planner.plan(np.zeros(3), [5.0, 0.0], seed_prediction(horizon=10) if obstacles else None)
+    res = planner.plan(
+        np.zeros(3), [5.0, 0.0], corridor_prediction(horizon=10) if obstacles else None
+    )
     assert res.qp is not None
     return res.qp
 

@@ -1,6 +1,6 @@
-"""The seed's prediction-aware sampling MPC (docs/references.md), vectorized with numpy.
+"""The prediction-aware sampling MPC baseline (docs/references.md), vectorized with numpy.
 
-The seed scores every control pair ``u = (v, ω)`` of a regular grid by rolling
+The baseline scores every control pair ``u = (v, ω)`` of a regular grid by rolling
 the unicycle forward for ``N`` steps with that constant control and summing,
 over the steps ``k = 1..N`` (robot position *after* step ``k``),
 
@@ -9,11 +9,11 @@ over the steps ``k = 1..N`` (robot position *after* step ``k``),
 where the obstacle ``j`` is predicted one step further before each evaluation
 (so step ``k`` is scored against the ``k``-step constant-velocity prediction),
 ``m_kj = ‖p_k − μ_kj‖ + ε``, ``n = (p_k − μ_kj)/m_kj``,
-``s_kj = sqrt(max(nᵀ Σ_kj n, 0) + ε)`` with the seed's ``ε = 1e-9``,
-``R_j = robot radius + obstacle radius`` and ``z`` from the seed's six-entry
+``s_kj = sqrt(max(nᵀ Σ_kj n, 0) + ε)`` with ``ε = 1e-9``,
+``R_j = robot radius + obstacle radius`` and ``z`` from a six-entry
 table of ``Φ⁻¹(1 − δ)`` (log-linear interpolation between entries, clamped to
 the table's range for δ outside ``[0.001, 0.1]``). The best candidate is the
-first minimum in the seed's order (``v`` outer, ``ω`` inner).
+first minimum in the baseline's order (``v`` outer, ``ω`` inner).
 
 This module evaluates all candidates and steps at once: no Python loop over
 candidates, steps or obstacles.
@@ -41,22 +41,22 @@ from sqpnav.errors import ConfigError, InputError
 from sqpnav.prediction import GaussianPrediction
 
 __all__ = [
-    "SEED_EPS",
-    "SEED_Z_TABLE",
+    "SAMPLING_EPS",
+    "SAMPLING_Z_TABLE",
     "SamplingConfig",
+    "SamplingMPCPlanner",
     "SamplingResult",
     "SamplingStatus",
-    "SeedSamplingPlanner",
     "control_grid",
     "rollout_constant_controls",
     "sampling_costs",
-    "seed_track_prediction",
-    "seed_z_value",
+    "tabulated_z_value",
+    "track_covariance_prediction",
     "wrap_angle",
 ]
 
-#: ``Φ⁻¹(1 − δ)`` for the seed's tabulated risk levels δ.
-SEED_Z_TABLE: dict[float, float] = {
+#: ``Φ⁻¹(1 − δ)`` for the tabulated risk levels δ.
+SAMPLING_Z_TABLE: dict[float, float] = {
     0.1: 1.281551565545,
     0.05: 1.644853626951,
     0.02: 2.053748910631,
@@ -65,41 +65,41 @@ SEED_Z_TABLE: dict[float, float] = {
     0.001: 3.090232306168,
 }
 
-#: The seed's regularizer added to the distance and to the projected variance.
-SEED_EPS = 1e-9
+#: The baseline's regularizer added to the distance and to the projected variance.
+SAMPLING_EPS = 1e-9
 
 
-def seed_z_value(delta: float) -> float:
-    """The seed's ``z_{1−δ}``: table value, else log10-linear interpolation.
+def tabulated_z_value(delta: float) -> float:
+    """The baseline's ``z_{1−δ}``: table value, else log10-linear interpolation.
 
-    Exactly the Python seed's rule: a δ equal to a table key returns that
+    The tabulated rule (docs/references.md): a δ equal to a table key returns that
     entry; any other δ is clamped to ``[0.001, 0.1]`` and interpolated
     linearly in ``log10(δ)`` between the bracketing entries.
     """
     delta = positive("delta", delta)
-    if delta in SEED_Z_TABLE:
-        return SEED_Z_TABLE[delta]
-    keys = sorted(SEED_Z_TABLE)
+    if delta in SAMPLING_Z_TABLE:
+        return SAMPLING_Z_TABLE[delta]
+    keys = sorted(SAMPLING_Z_TABLE)
     d = min(max(delta, keys[0]), keys[-1])
     lo = max(k for k in keys if k <= d)
     hi = min(k for k in keys if k >= d)
     if lo == hi:
-        return SEED_Z_TABLE[lo]
+        return SAMPLING_Z_TABLE[lo]
     t = (math.log10(d) - math.log10(lo)) / (math.log10(hi) - math.log10(lo))
-    return (1.0 - t) * SEED_Z_TABLE[lo] + t * SEED_Z_TABLE[hi]
+    return (1.0 - t) * SAMPLING_Z_TABLE[lo] + t * SAMPLING_Z_TABLE[hi]
 
 
 def wrap_angle(a: ArrayLike) -> FloatArray:
-    """The seed's angle wrap ``(a + π) mod 2π − π`` (floor modulo), in [−π, π) [rad]."""
+    """The baseline's angle wrap ``(a + π) mod 2π − π`` (floor modulo), in [−π, π) [rad]."""
     return np.asarray(np.mod(np.asarray(a, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi)
 
 
 def control_grid(
     v_range: tuple[float, float], w_range: tuple[float, float], n_v: int, n_w: int
 ) -> FloatArray:
-    """The seed's candidate grid, shape (n_v·n_w, 2) of ``[v, ω]`` [m/s, rad/s].
+    """The baseline's candidate grid, shape (n_v·n_w, 2) of ``[v, ω]`` [m/s, rad/s].
 
-    Row order is the seed's loop order: ``v`` outer, ``ω`` inner, each from
+    Row order is the baseline's loop order: ``v`` outer, ``ω`` inner, each from
     ``np.linspace`` over its range (endpoints included).
     """
     vs = np.linspace(v_range[0], v_range[1], n_v)
@@ -116,7 +116,7 @@ def rollout_constant_controls(
     """Unicycle rollouts under constant controls, all candidates at once.
 
     ``x_{k+1} = x_k + dt·v·cos θ_k``, ``y_{k+1} = y_k + dt·v·sin θ_k``,
-    ``θ_{k+1} = wrap(θ_k + dt·ω)`` (forward Euler with the seed's angle wrap).
+    ``θ_{k+1} = wrap(θ_k + dt·ω)`` (forward Euler with the baseline's angle wrap).
 
     Parameters
     ----------
@@ -161,9 +161,9 @@ def sampling_costs(
     w_goal: float = 1.0,
     w_control: float = 0.05,
     w_risk: float = 10.0,
-    eps: float = SEED_EPS,
+    eps: float = SAMPLING_EPS,
 ) -> FloatArray:
-    """The seed's rollout cost for every candidate (vectorized).
+    """The baseline's rollout cost for every candidate (vectorized).
 
     Parameters
     ----------
@@ -206,7 +206,7 @@ def sampling_costs(
     return goal_cost + ctrl_cost + w_risk * risk
 
 
-def seed_track_prediction(
+def track_covariance_prediction(
     states: ArrayLike,
     covariances: ArrayLike,
     radii: ArrayLike,
@@ -215,9 +215,9 @@ def seed_track_prediction(
     q_pos: float = 0.05,
     q_vel: float = 0.2,
 ) -> GaussianPrediction:
-    """The seed's track prediction as a :class:`GaussianPrediction`.
+    """The baseline's track prediction as a :class:`GaussianPrediction`.
 
-    Stage ``k`` equals ``k`` applications of the seed's one-step
+    Stage ``k`` equals ``k`` applications of the baseline's one-step
     ``ObstacleTrack.predict`` (``x ← F x``, ``P ← F P Fᵀ + Q`` with
     ``Q = diag(q_pos², q_pos², q_vel², q_vel²)``), restricted to positions.
 
@@ -243,24 +243,24 @@ class SamplingStatus(Enum):
 
 @dataclass(frozen=True)
 class SamplingConfig:
-    """Configuration of the seed's sampling MPC (defaults = the seed demo).
+    """Configuration of the sampling MPC baseline (defaults = the corridor demo).
 
     Attributes
     ----------
     dt : float
-        Rollout step [s] (seed demo 0.1).
+        Rollout step [s] (corridor demo 0.1).
     horizon : int
-        Rollout steps ``N`` (seed demo 25).
+        Rollout steps ``N`` (corridor demo 25).
     v_range, w_range : (float, float)
         Candidate speed [m/s] and turn-rate [rad/s] ranges.
     n_v, n_w : int
-        Grid sizes (seed demo 13 × 31).
+        Grid sizes (corridor demo 13 × 31).
     delta : float
-        Per-step risk level for the seed's z table, in (0, 1).
+        Per-step risk level for the tabulated z, in (0, 1).
     robot_radius : float
-        [m] (seed demo 0.25).
+        [m] (corridor demo 0.25).
     w_goal, w_control, w_risk : float
-        The seed's weights 1, 0.05, 10.
+        The baseline's weights 1, 0.05, 10.
     """
 
     dt: float = 0.1
@@ -292,8 +292,8 @@ class SamplingConfig:
 
     @property
     def z(self) -> float:
-        """The seed's ``z_{1−δ}`` for :attr:`delta`."""
-        return seed_z_value(self.delta)
+        """The baseline's ``z_{1−δ}`` for :attr:`delta`."""
+        return tabulated_z_value(self.delta)
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,7 +305,7 @@ class SamplingResult:
     control : ndarray, shape (2,)
         Best ``[v, ω]`` [m/s, rad/s].
     cost : float
-        Its seed cost.
+        Its baseline cost.
     states : ndarray, shape (N+1, 3)
         Its rollout ``x_0..x_N``.
     status : SamplingStatus
@@ -324,16 +324,17 @@ class SamplingResult:
     costs: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
-class SeedSamplingPlanner:
-    """The seed's sampling MPC behind the planner interface.
+class SamplingMPCPlanner:
+    """The sampling MPC baseline behind the planner interface.
 
     ``plan(state, goal, prediction)`` consumes a :class:`GaussianPrediction`
     with at least ``N`` steps at the planner's ``dt`` and scores robot step
     ``k`` (``k = 1..N``) against prediction stage ``k`` (means and full 2×2
-    position covariances); stage 0 is not used. This is the seed's
+    position covariances); stage 0 is not used. This is the baseline's
     "predict one step, then evaluate" order: with a prediction from
-    :func:`seed_track_prediction` (or ``GaussianPrediction.constant_velocity``
-    with the seed's ``q_pos=0.05``, ``q_vel=0.2``) the costs equal the seed's.
+    :func:`track_covariance_prediction` (or ``GaussianPrediction.constant_velocity``
+    with the default ``q_pos=0.05``, ``q_vel=0.2``) the costs are those of the
+    sampling MPC described in docs/references.md.
     A longer prediction is truncated; a shorter one is an :class:`InputError`.
     """
 
@@ -345,7 +346,7 @@ class SeedSamplingPlanner:
 
     @property
     def candidates(self) -> FloatArray:
-        """The candidate grid (n_v·n_w, 2) in seed order."""
+        """The candidate grid (n_v·n_w, 2) in the baseline's order."""
         return self._grid.copy()
 
     def reset(self) -> None:

@@ -196,10 +196,10 @@ def time_closed_loop(
 
 
 def time_sampling(N: int, M: int, steps: int, seed: int = 0) -> float:
-    """Median plan time [ms] of the seed's sampling planner on the same crowd loop."""
-    from sqpnav.baselines.sampling import SamplingConfig, SeedSamplingPlanner
+    """Median plan time [ms] of the sampling MPC baseline on the same crowd loop."""
+    from sqpnav.baselines.sampling import SamplingConfig, SamplingMPCPlanner
 
-    planner = SeedSamplingPlanner(SamplingConfig(horizon=N, dt=DT))
+    planner = SamplingMPCPlanner(SamplingConfig(horizon=N, dt=DT))
     people = crossing_crowd(M, seed=seed)
     x = np.zeros(3)
     model = Unicycle()
@@ -279,7 +279,7 @@ def run_plan_bench(
     Returns ``{"rows": [...], "exponents": [...], "sampling": [...]}``: one row
     per case (see :func:`time_closed_loop`, plus ``mode`` and ``plan_ms_runs``);
     per (solver, mode) the fitted exponents of plan and solver time against
-    ``N·M`` (``nan`` for a single ``N·M``); with ``sampling=True`` the seed
+    ``N·M`` (``nan`` for a single ``N·M``); with ``sampling=True`` the sampling baseline
     sampling planner's median per (N, M) and its ratio to each row.
     ``base``: the :class:`~sqpnav.config.PlannerConfig` every case starts from
     (its weights, risk and SQP settings; see :func:`time_closed_loop`).

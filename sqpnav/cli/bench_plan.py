@@ -109,7 +109,7 @@ def register_plan(bench_subparsers: Any) -> Any:
     p.add_argument(
         "--sampling",
         action="store_true",
-        help="also time the seed's sampling planner on the same crowd and print the ratio",
+        help="also time the sampling MPC baseline on the same crowd and print the ratio",
     )
     p.add_argument(
         "--seed",

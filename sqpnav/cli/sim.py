@@ -89,7 +89,7 @@ SUMMARY_FIELDS = (
 
 _PLANNERS_HELP = (
     "planners: sqp (the chance-constrained SQP planner), deterministic (the same SQP "
-    "with delta -> 0.5: mean-only avoidance), sampling (the seed's sampling MPC), orca "
+    "with delta -> 0.5: mean-only avoidance), sampling (the sampling MPC baseline), orca "
     "(CrowdNav's holonomic ORCA robot), straight (straight to the goal, ignoring everyone)"
 )
 
@@ -246,14 +246,14 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
         type=float_in(0.0, MAX_NOISE),
         default=0.05,
         help=f"position process noise of the prediction [m per step], in [0, {MAX_NOISE:g}] "
-        "(default: %(default)s, the seed's)",
+        "(default: %(default)s, the corridor demo's)",
     )
     p.add_argument(
         "--q-vel",
         type=float_in(0.0, MAX_NOISE),
         default=0.2,
         help=f"velocity process noise of the prediction [m/s per step], in [0, {MAX_NOISE:g}] "
-        "(default: %(default)s, the seed's)",
+        "(default: %(default)s, the corridor demo's)",
     )
 
 

@@ -18,7 +18,7 @@ class Unicycle:
     """Unicycle ``x = [px, py, θ]`` [m, m, rad], ``u = [v, ω]`` [m/s, rad/s].
 
     ``f(x, u) = [px + dt·v·cos θ, py + dt·v·sin θ, θ + dt·ω]`` (forward Euler,
-    as the seed). The heading is not wrapped inside the model so that the
+    as in docs/theory.md). The heading is not wrapped inside the model so that the
     dynamics stay smooth along a horizon; wrap measured headings yourself.
     """
 

@@ -47,7 +47,7 @@ def cv_transition(dt: float) -> FloatArray:
 
 
 def cv_process_noise_diag(q_pos: float, q_vel: float) -> FloatArray:
-    """The seed's diagonal process noise ``Q = diag(q_pos², q_pos², q_vel², q_vel²)`` (4, 4).
+    """The diagonal per-step process noise ``Q = diag(q_pos², q_pos², q_vel², q_vel²)`` (4, 4).
 
     ``q_pos`` [m] and ``q_vel`` [m/s] are per-step standard deviations (finite, ≥ 0).
     """
@@ -141,7 +141,7 @@ class GaussianPrediction:
         dt : float
             Step length [s].
         q_pos, q_vel : float
-            Per-step process-noise standard deviations [m], [m/s] of the seed's
+            Per-step process-noise standard deviations [m], [m/s] of the
             diagonal ``Q``; ignored when ``process_noise`` is given.
         process_noise : array, shape (4, 4), optional
             A full per-step process-noise covariance ``Q`` (symmetric PSD).

@@ -361,7 +361,7 @@ def maneuver_modes(
     deceleration : float
         Braking deceleration of the stop mode [m/s²] (> 0).
     process_noise : (4, 4), optional
-        Per-step process noise; default the seed's ``diag(q_pos², q_pos², q_vel², q_vel²)``.
+        Per-step process noise; default the diagonal ``diag(q_pos², q_pos², q_vel², q_vel²)``.
     q_pos, q_vel : float
         Per-step noise standard deviations [m], [m/s] of the default ``Q``.
 

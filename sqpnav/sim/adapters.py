@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sqpnav._validation import nonnegative
-from sqpnav.baselines.sampling import SamplingConfig, SeedSamplingPlanner
+from sqpnav.baselines.sampling import SamplingConfig, SamplingMPCPlanner
 from sqpnav.errors import ConfigError
 from sqpnav.prediction import GaussianPrediction
 from sqpnav.sim.policy import Decision, Kinematics, Observation, UnicycleCommand
@@ -121,7 +121,7 @@ class PlannerPolicy:
 
 
 def default_horizon(dt: float, lookahead: float = 2.5) -> int:
-    """Steps covering ``lookahead`` seconds (the seed's 25 × 0.1 s) at step ``dt``."""
+    """Steps covering ``lookahead`` seconds (the corridor demo's 25 × 0.1 s) at step ``dt``."""
     return max(1, math.ceil(lookahead / dt - 1e-9))
 
 
@@ -256,10 +256,10 @@ class CrowdMotionModel:
 def sampling_policy(
     dt: float, robot_radius: float, v_max: float, w_max: float, **overrides: Any
 ) -> PlannerPolicy:
-    """The seed's sampling MPC on the simulator's step.
+    """The sampling MPC baseline on the simulator's step.
 
     Grid 13 × 31 over ``[0, v_max] × [−w_max, w_max]``, horizon 2.5 s, δ 0.01, the
-    seed's weights.
+    baseline's weights.
     """
     kw: dict[str, Any] = {
         "dt": dt,
@@ -270,7 +270,7 @@ def sampling_policy(
     }
     kw.update(overrides)
     cfg = SamplingConfig(**kw)
-    return PlannerPolicy(SeedSamplingPlanner(cfg), "sampling", cfg.horizon, cfg.dt)
+    return PlannerPolicy(SamplingMPCPlanner(cfg), "sampling", cfg.horizon, cfg.dt)
 
 
 def _import_planner() -> tuple[Any, Any]:

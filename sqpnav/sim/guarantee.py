@@ -1,7 +1,7 @@
 """Guarantee check: the chance constraints against the model they assume.
 
 Humans move exactly as the predictor assumes — constant velocity with the
-seed's per-step process noise, ``p ← p + dt·v + w_p``, ``v ← v + w_v``,
+default diagonal per-step process noise, ``p ← p + dt·v + w_p``, ``v ← v + w_v``,
 ``w_p ~ N(0, q_pos² I)``, ``w_v ~ N(0, q_vel² I)`` — and the robot senses
 their true states. The prediction handed to the planner is then the exact
 distribution of their future positions (``P_0 = 0``, same ``Q``), so:

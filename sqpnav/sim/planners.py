@@ -5,7 +5,7 @@ name                      policy
 ========================  =================================================
 ``sqp``                   chance-constrained SQP planner (``sqpnav.planner``)
 ``deterministic``         the SQP with δ → 0.5 (z = 0), mean-only avoidance
-``sampling``              the seed's sampling MPC (vectorized)
+``sampling``              the sampling MPC baseline (vectorized)
 ``orca``                  CrowdNav's holonomic ORCA robot
 ``straight``              straight to the goal, ignoring everyone
 ========================  =================================================

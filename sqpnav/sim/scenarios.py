@@ -23,10 +23,10 @@ Built-in scenarios (:data:`SCENARIOS`, :func:`get_scenario`):
     The demo scenario (``sqpnav demo``): robot at the origin facing +x, goal (6, 0), radius
     0.25 m, two pedestrians (radius 0.35 m) crossing the corridor from
     (3, 1) at (0, −0.6) m/s and (4, −1.2) at (0, 0.7) m/s. Episode ``i``
-    draws the pedestrians' true initial states from the seed's track
+    draws the pedestrians' true initial states from the demo's track
     Gaussians (position σ 0.15 m, velocity σ 0.3 m/s) with
     ``default_rng(seed)``, and they move as the predictor's constant-velocity
-    model with the seed's process noise (q_pos 0.05 m, q_vel 0.2 m/s per
+    model with the default diagonal process noise (q_pos 0.05 m, q_vel 0.2 m/s per
     step); dt 0.1 s, time limit 15 s, timeout at the limit. No walls.
 ``narrow_passage``
     A 12 m wall across y = 0 (0.2 m thick) with a 1.4 m gap at x = 0. Robot
@@ -387,7 +387,7 @@ def _init_from_agents(
     )
 
 
-# ------------------------------------------------------------------ the seed's corridor
+# ------------------------------------------------------------------ the corridor demo
 
 SEED_CORRIDOR_TRACKS = ((3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7))
 
@@ -543,7 +543,7 @@ SCENARIOS: dict[str, Scenario] = {
         time_limit=15.0,
         timeout_margin=0.0,
         seed_base=0,
-        description="the seed's corridor: two pedestrians crossing, CV + seed process noise",
+        description="the corridor demo: two pedestrians crossing, CV + diagonal process noise",
     ),
     "narrow_passage": Scenario(
         name="narrow_passage",

@@ -55,7 +55,7 @@ class SensingConfig:
     pos_std, vel_std : float
         Initial standard deviations of the ground-truth prediction [m], [m/s].
     q_pos, q_vel : float
-        Per-step process noise of the prediction [m], [m/s] (the seed's
+        Per-step process noise of the prediction [m], [m/s] (defaults
         0.05, 0.2).
     detection_std : float
         Detection noise of the tracker mode [m].

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any, Protocol
 
 import numpy as np
@@ -46,7 +47,7 @@ class WarmStart:
         self.z, self.y_eq, self.y_ineq, self.y_box = z, y_eq, y_ineq, y_box
 
 
-class CopyableSession:
+class CopyableSession(ABC):
     """Mixin that makes a session backend picklable and deep-copyable.
 
     A session's workspace is a solver's own (C++) object, which cannot be copied.
@@ -57,9 +58,9 @@ class CopyableSession:
     workspace setup (about a millisecond at N = 25, M = 10).
     """
 
-    def reset(self) -> None:  # pragma: no cover - every session defines it
-        """Drop the workspace."""
-        raise NotImplementedError
+    @abstractmethod
+    def reset(self) -> None:
+        """Drop the workspace (a session without one cannot be instantiated)."""
 
     def __getstate__(self) -> dict[str, Any]:
         """The session without its workspace (the original drops its own too)."""

@@ -9,6 +9,7 @@
 ``chance``             :class:`GaussianChanceConstraint`: the people, with slacks
 ``rate_limit``         :class:`RateLimit`: ``|u_k − u_{k−1}| ≤ Δ``
 ``keepout``            :class:`KeepOutDisc`: a static disc, with its own slacks
+``slacked``            :class:`SlackedHalfSpaces`: slacked position rows (base)
 ``base``               :class:`Term`, the interface; :class:`TermContext`
 ``objective``          :class:`Objective`: merit, cost breakdown, named margins
 =====================  =============================================================
@@ -34,6 +35,7 @@ from sqpnav.terms.keepout import KeepOutDisc
 from sqpnav.terms.objective import Objective
 from sqpnav.terms.rate import ControlRate
 from sqpnav.terms.rate_limit import RateLimit
+from sqpnav.terms.slacked import SlackedHalfSpaces
 from sqpnav.terms.terminal import TerminalCost
 from sqpnav.terms.tracking import ReferenceTracking
 
@@ -48,6 +50,7 @@ __all__ = [
     "RateLimit",
     "ReferenceTracking",
     "RowBlock",
+    "SlackedHalfSpaces",
     "Slots",
     "Term",
     "TermContext",

@@ -20,7 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sqpnav._validation import as_array, positive
-from sqpnav.terms.base import Entries, RowBlock, Slots, Term, TermContext
+from sqpnav.terms.base import Slots, TermContext
+from sqpnav.terms.slacked import SlackedHalfSpaces
 
 if TYPE_CHECKING:  # the layout is only read (no import: sqpnav.qp assembles the terms)
     from sqpnav.qp.layout import QPLayout
@@ -28,7 +29,7 @@ if TYPE_CHECKING:  # the layout is only read (no import: sqpnav.qp assembles the
 __all__ = ["KeepOutDisc"]
 
 
-class KeepOutDisc(Term):
+class KeepOutDisc(SlackedHalfSpaces):
     """Keep the robot's centre at least ``radius`` from ``center``.
 
     Parameters
@@ -44,7 +45,6 @@ class KeepOutDisc(Term):
         Key in ``PlanResult.margins`` and ``PlanResult.costs``.
     """
 
-    constrains = True
     margin_columns = 1
 
     def __init__(
@@ -60,41 +60,6 @@ class KeepOutDisc(Term):
         self.slack_linear = positive("slack_linear", slack_linear)
         self.slack_quadratic = positive("slack_quadratic", slack_quadratic)
         self.name = str(name)
-
-    def sizes(self, layout: QPLayout) -> tuple[int, int]:
-        """One slack and one row per stage."""
-        return (layout.horizon, layout.horizon)
-
-    def hessian(self, layout: QPLayout, slots: Slots) -> Entries:
-        """``2μ`` on the slacks."""
-        cols = np.arange(slots.variables.start, slots.variables.stop)
-        return Entries(cols, cols, np.full(cols.size, 2.0 * self.slack_quadratic))
-
-    def variable_bounds(self, layout: QPLayout, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
-        """``σ_k ≥ 0``."""
-        return np.zeros(layout.horizon), np.full(layout.horizon, np.inf)
-
-    def rows(self, layout: QPLayout, slots: Slots) -> RowBlock:
-        """Row ``k``: ``x_k[0]``, ``x_k[1]`` (the normal, written each iteration), ``σ_k``."""
-        N = layout.horizon
-        k = np.arange(1, N + 1)
-        row = slots.rows.start + k - 1
-        slack = slots.variables.start + k - 1
-        values = np.concatenate([np.zeros(2 * N), np.ones(N)])
-        return RowBlock(
-            Entries(
-                np.concatenate([row, row, row]),
-                np.concatenate([layout.state_col(k, 0), layout.state_col(k, 1), slack]),
-                values,
-            ),
-            np.zeros(N),
-            np.full(N, np.inf),
-        )
-
-    def gradient(self, layout: QPLayout, slots: Slots, data: object, q: np.ndarray) -> float:
-        """``λ`` on the slacks."""
-        q[slots.variables] += self.slack_linear
-        return 0.0
 
     def normals(self, positions: np.ndarray, x0_pos: np.ndarray) -> np.ndarray:
         """Unit directions (N, 2) from the centre toward ``positions`` (N, 2)."""
@@ -126,10 +91,3 @@ class KeepOutDisc(Term):
         """``‖p_k − c‖ − r`` (..., N, 1) [m]."""
         d = states[..., 1:, :2] - self.center
         return np.asarray(np.sqrt((d * d).sum(axis=-1)) - self.radius)[..., None]
-
-    def penalty(self, margins: np.ndarray) -> np.ndarray:
-        """``Σ (λ·v + μ·v²)`` (...,) with ``v = max(0, −margin)``."""
-        v = np.maximum(0.0, -margins)
-        return np.asarray(
-            np.sum(self.slack_linear * v + self.slack_quadratic * v**2, axis=(-1, -2))
-        )

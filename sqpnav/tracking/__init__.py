@@ -5,7 +5,7 @@
   :func:`nees` for the constant-velocity state ``[x, y, vx, vy]``
   [m, m, m/s, m/s] with position measurements;
 - :class:`ProcessNoise`: discretized continuous white acceleration
-  (spectral density ``q`` [m²/s³], the default) or the seed's diagonal
+  (spectral density ``q`` [m²/s³], the default) or the diagonal per-step
   per-step ``Q``;
 - :func:`gate_threshold`, :func:`mahalanobis_sq`, :func:`gnn_associate`:
   chi-square gating and global-nearest-neighbour association;

@@ -88,7 +88,7 @@ class ProcessNoise:
         ``"white_acceleration"`` (default): the discretized continuous
         white-acceleration model with spectral density ``q``; its per-step
         ``Q`` scales consistently with the step length. ``"diagonal"``: the
-        seed's ``Q = diag(q_pos², q_pos², q_vel², q_vel²)``, fixed per step
+        diagonal per-step ``Q = diag(q_pos², q_pos², q_vel², q_vel²)``, fixed per step
         whatever the step length.
     q : float
         Acceleration spectral density [m²/s³] (``model="white_acceleration"``).
@@ -121,7 +121,7 @@ class ProcessNoise:
 
     @classmethod
     def diagonal(cls, q_pos: float, q_vel: float) -> ProcessNoise:
-        """The seed's diagonal per-step noise with std-devs ``q_pos`` [m], ``q_vel`` [m/s]."""
+        """The diagonal per-step noise with std-devs ``q_pos`` [m], ``q_vel`` [m/s]."""
         return cls(model="diagonal", q_pos=q_pos, q_vel=q_vel)
 
     def matrix(self, dt: float) -> FloatArray:
