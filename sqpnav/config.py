@@ -29,6 +29,7 @@ __all__ = [
     "CostWeights",
     "PlannerConfig",
     "SQPSettings",
+    "StaticObstacleSettings",
 ]
 
 #: Magnitude bounds of the configuration (beyond them the planner's arithmetic
@@ -252,6 +253,63 @@ class SQPSettings:
 
 
 @dataclass(frozen=True)
+class StaticObstacleSettings:
+    """Settings of the static-obstacle term (a map given to the planner; see ``docs/maps.md``).
+
+    Each stage ``k`` gets ``rows_per_stage`` linearized half-spaces at the
+    nominal position ``p̄_k``: the directions around ``p̄_k`` are split into
+    ``rows_per_stage`` equal sectors, and in every sector the nearest occupied
+    cell (among the ``neighbours`` nearest boundary cells within
+    ``search_radius``) gives the row ``nᵀ p_k + σ_k ≥ nᵀ o + h(|nᵀe_u| + |nᵀe_v|)
+    + robot_radius + margin``, which keeps the robot's disc off the whole cell
+    square. The stage's rows share one slack ``σ_k ≥ 0`` penalized by
+    ``slack_linear·σ + slack_quadratic·σ²``, far above the people's slack
+    weights (:class:`CostWeights`), so that walls are never traded against people
+    or comfort.
+
+    Attributes
+    ----------
+    margin : float
+        Clearance [m] kept beyond ``robot_radius``, ≥ 0.
+    rows_per_stage : int
+        Half-spaces per stage, in 1..16 (1: the nearest cell only, i.e. the
+        distance field's linearization).
+    search_radius : float
+        [m], > 0: cells farther than this from ``p̄_k`` give no row.
+    neighbours : int
+        Candidate boundary cells per stage (the nearest ones), in 1..1024.
+    slack_linear : float
+        [1/m], > 0, and above ``weights.slack_linear``.
+    slack_quadratic : float
+        [1/m²], > 0.
+    """
+
+    margin: float = 0.02
+    rows_per_stage: int = 4
+    search_radius: float = 1.5
+    neighbours: int = 64
+    slack_linear: float = 1e5
+    slack_quadratic: float = 1e3
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "margin", nonnegative("static_obstacles.margin", self.margin, MAX_LENGTH))
+        set_(
+            self,
+            "rows_per_stage",
+            positive_int("static_obstacles.rows_per_stage", self.rows_per_stage, 16),
+        )
+        set_(
+            self,
+            "search_radius",
+            positive("static_obstacles.search_radius", self.search_radius, MAX_LENGTH),
+        )
+        set_(self, "neighbours", positive_int("static_obstacles.neighbours", self.neighbours, 1024))
+        for name in ("slack_linear", "slack_quadratic"):
+            set_(self, name, positive(f"static_obstacles.{name}", getattr(self, name), MAX_WEIGHT))
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Configuration of :class:`~sqpnav.planner.Planner`.
 
@@ -320,6 +378,9 @@ class PlannerConfig:
         manoeuvres under ``"least_risk"``.
     risk_discount : float
         In (0, 1]: per-stage discount of the least-risk rule.
+    static_obstacles : StaticObstacleSettings
+        The static-obstacle term's settings (used when the planner has a map:
+        ``Planner(config, static_map=...)``).
 
     Notes
     -----
@@ -355,6 +416,7 @@ class PlannerConfig:
     no_safe_plan: str = "keep"
     slack_speed: float = 0.3
     risk_discount: float = 0.9
+    static_obstacles: StaticObstacleSettings = field(default_factory=StaticObstacleSettings)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # numbers are stored as Python int / float
@@ -423,6 +485,16 @@ class PlannerConfig:
                 in_range(
                     "qp_time_limit", self.qp_time_limit, 0.0, 3600.0, low_open=True, high_open=False
                 ),
+            )
+        if not isinstance(self.static_obstacles, StaticObstacleSettings):
+            raise ConfigError(
+                f"static_obstacles must be a StaticObstacleSettings, got {self.static_obstacles!r}"
+            )
+        if self.static_obstacles.slack_linear <= self.weights.slack_linear:
+            raise ConfigError(
+                "static_obstacles.slack_linear must exceed weights.slack_linear "
+                f"({self.weights.slack_linear:g}) so that walls are never traded against "
+                f"people, got {self.static_obstacles.slack_linear!r}"
             )
         risk = self.risk  # validates the risk fields; store them as RiskConfig normalized them
         set_(self, "delta", risk.delta)

@@ -7,6 +7,9 @@
 * :class:`SignedDistanceField` — Euclidean signed distance to the obstacles
   [m] with bilinear values and gradients, computed once per map, cropped per
   step (:meth:`SignedDistanceField.crop`).
+* :class:`ObstacleCells` — the boundary obstacle cells in a k-d tree: exact
+  clearance to the occupied cell squares, nearest cells (the planner's
+  static-obstacle term).
 * :func:`plan_route` — shortest route on the map inflated by a clearance
   (Dijkstra on the 8-connected grid graph, then line-of-sight shortcuts);
   :class:`PathReference` — progress along it and a per-stage reference with a
@@ -15,6 +18,7 @@
 See ``docs/maps.md``.
 """
 
+from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from sqpnav.maps.map_server import MAP_MODES, load_map_server, save_map_server
 from sqpnav.maps.route import NoRouteError, PathReference, plan_route, shortcut
@@ -26,6 +30,7 @@ __all__ = [
     "OCCUPIED",
     "UNKNOWN",
     "NoRouteError",
+    "ObstacleCells",
     "OccupancyGrid",
     "PathReference",
     "SignedDistanceField",

@@ -35,6 +35,9 @@ from numpy.typing import ArrayLike
 
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
+from sqpnav.maps.cells import ObstacleCells
+from sqpnav.maps.grid import OccupancyGrid
+from sqpnav.maps.sdf import SignedDistanceField
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner.commands import enforce_limits
 from sqpnav.planner.fallback import fallback_plan
@@ -67,7 +70,7 @@ from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.tolerances import limit_options
 from sqpnav.solvers.warmstart import shift_warm_start
 from sqpnav.sqp import ConstraintData, SQPOutcome, heading_reference, merit
-from sqpnav.terms import Objective, Term, TermContext
+from sqpnav.terms import Objective, StaticObstacles, Term, TermContext
 
 __all__ = ["Planner"]
 
@@ -84,6 +87,12 @@ class Planner:
         Extra cost or constraint terms after the configured ones (e.g.
         :class:`~sqpnav.terms.KeepOutDisc`); their costs and margins appear in
         ``PlanResult.costs`` and ``PlanResult.margins[name]``.
+    static_map : OccupancyGrid, SignedDistanceField or ObstacleCells, optional
+        A map whose occupied cells (unknown ones too, and the world beyond the
+        map) the robot's disc must keep off, by the static-obstacle term
+        (:class:`~sqpnav.terms.StaticObstacles`, settings in
+        ``config.static_obstacles``); preprocessed once here. Its margins are
+        ``PlanResult.margins["static"]`` (N, 1) [m]. See :meth:`set_static_map`.
 
     Raises
     ------
@@ -108,7 +117,13 @@ class Planner:
     is not so, and call :meth:`reset` at the start of a new episode.
     """
 
-    def __init__(self, config: PlannerConfig | None = None, *, terms: Sequence[Term] = ()) -> None:
+    def __init__(
+        self,
+        config: PlannerConfig | None = None,
+        *,
+        terms: Sequence[Term] = (),
+        static_map: OccupancyGrid | SignedDistanceField | ObstacleCells | None = None,
+    ) -> None:
         self.config = config if config is not None else PlannerConfig()
         if not isinstance(self.config, PlannerConfig):
             raise InputError(f"config must be a PlannerConfig, got {type(config).__name__}")
@@ -119,6 +134,11 @@ class Planner:
                     f"terms[{i}] must be a sqpnav.terms.Term, got {type(term).__name__}"
                 )
         cfg = self.config
+        self._static: StaticObstacles | None = None
+        if static_map is not None:
+            self._static = StaticObstacles(
+                _obstacle_cells(static_map), cfg.robot_radius, cfg.static_obstacles
+            )
         self.model = Unicycle()
         # every backend gets an iteration cap and a time limit (PlannerConfig.qp_time_limit)
         self.backend = make_backend(
@@ -180,6 +200,35 @@ class Planner:
         self._backoff = MultistartBackoff(*mem.multistart_backoff)
 
     @property
+    def static_map(self) -> ObstacleCells | None:
+        """The map's obstacle cells the plans keep off (``None``: no map)."""
+        return None if self._static is None else self._static.cells
+
+    def set_static_map(
+        self, static_map: OccupancyGrid | SignedDistanceField | ObstacleCells | None
+    ) -> None:
+        """Plan with another map from the next :meth:`plan` on (``None``: none).
+
+        Replacing a map by another keeps the QP pattern (and the solver
+        session); adding or removing the map rebuilds it. Pass an
+        :class:`~sqpnav.maps.ObstacleCells` to reuse a preprocessed map.
+        """
+        if static_map is None:
+            if self._static is not None:
+                self._static = None
+                self._builder = None
+                self._ensure_capacity(self._capacity)
+            return
+        cells = _obstacle_cells(static_map)
+        if self._static is not None:
+            self._static.cells = cells
+            return
+        cfg = self.config
+        self._static = StaticObstacles(cells, cfg.robot_radius, cfg.static_obstacles)
+        self._builder = None
+        self._ensure_capacity(self._capacity)
+
+    @property
     def capacity(self) -> int:
         """Current obstacle capacity of the QP pattern."""
         return self._capacity
@@ -196,8 +245,9 @@ class Planner:
         cfg = self.config
         lim = self._limits
         layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
+        terms = self.terms if self._static is None else (self._static, *self.terms)
         self._builder = QPBuilder(
-            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate, self.terms
+            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate, terms
         )
         self._capacity = new
         self._warm = None
@@ -305,8 +355,11 @@ class Planner:
         if start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed):
             rollout = goal_rollout(x0, g, u_prev, self._limits, N, cfg.dt)
             phi_r = float(
-                merit(x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights)[0]
-            )
+                merit(
+                    x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights,
+                    builder.objective,
+                )[0]
+            )  # fmt: skip
             if rollout_is_better(outcome, phi_r):
                 alternatives.append(("rollout", rollout))
         multistart = needs_multistart(outcome, cfg)
@@ -404,6 +457,18 @@ class Planner:
         self._warm = None
         GuardedBackend(self.backend, 0.0).reset()
         return result
+
+
+def _obstacle_cells(static_map: object) -> ObstacleCells:
+    """``static_map`` as :class:`ObstacleCells` (:class:`InputError` for another type)."""
+    if isinstance(static_map, ObstacleCells):
+        return static_map
+    if isinstance(static_map, OccupancyGrid | SignedDistanceField):
+        return ObstacleCells(static_map)
+    raise InputError(
+        "static_map must be an OccupancyGrid, a SignedDistanceField or an ObstacleCells, "
+        f"got {type(static_map).__name__}"
+    )
 
 
 def _initial_capacity(config: PlannerConfig) -> int:

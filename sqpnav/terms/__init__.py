@@ -10,6 +10,7 @@
 ``rate_limit``         :class:`RateLimit`: ``|u_k − u_{k−1}| ≤ Δ``
 ``keepout``            :class:`KeepOutDisc`: a static disc, with its own slacks
 ``slacked``            :class:`SlackedHalfSpaces`: slacked position rows (base)
+``static_obstacles``   :class:`StaticObstacles`: a map's occupied cells, with heavy slacks
 ``base``               :class:`Term`, the interface; :class:`TermContext`
 ``objective``          :class:`Objective`: merit, cost breakdown, named margins
 =====================  =============================================================
@@ -36,6 +37,7 @@ from sqpnav.terms.objective import Objective
 from sqpnav.terms.rate import ControlRate
 from sqpnav.terms.rate_limit import RateLimit
 from sqpnav.terms.slacked import SlackedHalfSpaces
+from sqpnav.terms.static_obstacles import StaticObstacles
 from sqpnav.terms.terminal import TerminalCost
 from sqpnav.terms.tracking import ReferenceTracking
 
@@ -52,6 +54,7 @@ __all__ = [
     "RowBlock",
     "SlackedHalfSpaces",
     "Slots",
+    "StaticObstacles",
     "Term",
     "TermContext",
     "TerminalCost",

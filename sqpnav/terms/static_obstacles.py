@@ -1,0 +1,203 @@
+"""Static obstacles of a map: linearized half-spaces per stage, with their own heavy slack.
+
+At every SQP iteration and every stage ``k = 1..N`` the term writes
+``K = rows_per_stage`` rows at the nominal position ``p̄_k``. The directions
+around ``p̄_k`` are split into ``K`` equal sectors; in each sector the nearest
+boundary obstacle cell ``o`` (centre, half-side ``h``, grid axes ``e_u, e_v``)
+within ``search_radius`` gives, with ``n = (p̄_k − o)/‖p̄_k − o‖``,
+
+    nᵀ p_k + σ_k ≥ nᵀ o + h·(|nᵀe_u| + |nᵀe_v|) + r,      σ_k ≥ 0,
+
+``r = robot_radius + margin``. The right-hand side's ``h``-term is the support
+function of the cell square along ``n``: every point of the half-space lies
+at least ``r`` from the *whole square* (not only from its centre), so a QP
+solution with zero slack keeps the robot's disc off every cell that gave a row,
+before SQP converges. With ``K = 1`` the row comes from the nearest cell: the
+linearization ``d(p̄) + ∇d(p̄)ᵀ(p − p̄) ≥ r`` of the exact distance to the
+obstacles. More sectors approximate the free region around ``p̄_k`` by a convex
+polygon, which keeps a single QP step (real-time iteration) from crossing into
+the *other* wall of a corridor or door (``docs/maps.md`` has the measurement).
+A nominal inside an obstacle cell gets one row from the distance field's
+gradient instead, ``∇d̂ᵀ p_k + σ_k ≥ ∇d̂ᵀ p̄_k − d(p̄_k) + r`` (``∇d̂`` the unit
+gradient), pointing out of the obstacle. Sectors without a cell give inactive
+rows (zero coefficients and bound), so the pattern is fixed: ``N·K`` rows and
+``N`` slacks.
+
+The exact margin of stage ``k`` is ``clearance(p_k) − r`` [m] with the exact
+distance to the occupied cell squares (:meth:`~sqpnav.maps.ObstacleCells.clearance`);
+the merit and the QP penalize its violation by ``λ·v + μ·v²`` with the
+weights of :class:`~sqpnav.config.StaticObstacleSettings`, far above the
+people's (walls are never traded against people or comfort).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sqpnav.config import StaticObstacleSettings
+from sqpnav.maps.cells import ObstacleCells
+from sqpnav.terms.base import Entries, RowBlock, Slots, Term, TermContext
+
+if TYPE_CHECKING:  # the layout is only read (no import: sqpnav.qp assembles the terms)
+    from sqpnav.qp.layout import QPLayout
+
+__all__ = ["StaticObstacles"]
+
+
+class StaticObstacles(Term):
+    """Keep every stage's robot disc off the occupied cells of a map.
+
+    Parameters
+    ----------
+    cells : ObstacleCells
+        The map's obstacle cells (built once per map).
+    robot_radius : float
+        [m].
+    settings : StaticObstacleSettings, optional
+        Rows per stage, search radius, margin and slack weights.
+    name : str
+        Key in ``PlanResult.margins`` and ``PlanResult.costs``.
+
+    Attributes
+    ----------
+    clearance : float
+        ``robot_radius + settings.margin`` [m]: the smallest allowed distance
+        of the robot's centre to an occupied cell.
+    """
+
+    constrains = True
+    margin_columns = 1
+
+    def __init__(
+        self,
+        cells: ObstacleCells,
+        robot_radius: float,
+        settings: StaticObstacleSettings | None = None,
+        name: str = "static",
+    ) -> None:
+        if not isinstance(cells, ObstacleCells):
+            raise TypeError(f"cells must be an ObstacleCells, got {type(cells).__name__}")
+        self.cells = cells
+        self.settings = settings if settings is not None else StaticObstacleSettings()
+        self.robot_radius = float(robot_radius)
+        self.clearance = self.robot_radius + self.settings.margin
+        self.name = str(name)
+        K = self.settings.rows_per_stage
+        self._sector_width = 2.0 * np.pi / K
+
+    # --------------------------------------------------------------- declared
+    def sizes(self, layout: QPLayout) -> tuple[int, int]:
+        """One slack per stage, ``rows_per_stage`` rows per stage."""
+        return (layout.horizon, layout.horizon * self.settings.rows_per_stage)
+
+    def hessian(self, layout: QPLayout, slots: Slots) -> Entries:
+        """``2μ`` on the slacks."""
+        cols = np.arange(slots.variables.start, slots.variables.stop)
+        return Entries(cols, cols, np.full(cols.size, 2.0 * self.settings.slack_quadratic))
+
+    def variable_bounds(self, layout: QPLayout, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
+        """``σ_k ≥ 0``."""
+        return np.zeros(layout.horizon), np.full(layout.horizon, np.inf)
+
+    def rows(self, layout: QPLayout, slots: Slots) -> RowBlock:
+        """Row ``(k−1)·K + s``: ``x_k[0]``, ``x_k[1]`` (the normal, written later), ``σ_k``."""
+        N, K = layout.horizon, self.settings.rows_per_stage
+        k = np.repeat(np.arange(1, N + 1), K)
+        row = slots.rows.start + np.arange(N * K)
+        slack = slots.variables.start + k - 1
+        n = row.size
+        values = np.concatenate([np.zeros(2 * n), np.ones(n)])
+        return RowBlock(
+            Entries(
+                np.concatenate([row, row, row]),
+                np.concatenate([layout.state_col(k, 0), layout.state_col(k, 1), slack]),
+                values,
+            ),
+            np.zeros(n),
+            np.full(n, np.inf),
+        )
+
+    # -------------------------------------------------------- each iteration
+    def gradient(self, layout: QPLayout, slots: Slots, data: object, q: np.ndarray) -> float:
+        """``λ`` on the slacks."""
+        q[slots.variables] += self.settings.slack_linear
+        return 0.0
+
+    def halfspaces(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normals (N, K, 2) and right-hand sides (N, K) [m] at nominal positions (N, 2).
+
+        Inactive rows (no cell in the sector within the search radius) have a
+        zero normal and a zero right-hand side.
+        """
+        cfg = self.settings
+        K = cfg.rows_per_stage
+        cells = self.cells
+        N = positions.shape[0]
+        normals = np.zeros((N, K, 2))
+        rhs = np.zeros((N, K))
+        if cells.count == 0:
+            return normals, rhs
+        kk = min(cfg.neighbours, cells.count)
+        dist, idx = cells.nearest(positions, kk, cfg.search_radius)
+        found = np.isfinite(dist) & (dist > 0.0)
+        pts = cells.points[np.minimum(idx, cells.count - 1)]  # (N, kk, 2)
+        away = positions[:, None, :] - pts  # from the cell toward the nominal
+        if K == 1:
+            sector = np.zeros(idx.shape, dtype=np.int64)
+        else:
+            ang = np.arctan2(-away[..., 1], -away[..., 0])  # direction nominal -> cell
+            sector = np.minimum(((ang + np.pi) / self._sector_width).astype(np.int64), K - 1)
+        masked = np.where(
+            found[:, None, :] & (sector[:, None, :] == np.arange(K)[None, :, None]),
+            dist[:, None, :],
+            np.inf,
+        )  # (N, K, kk)
+        best = np.argmin(masked, axis=-1)  # (N, K)
+        d_best = np.take_along_axis(masked, best[..., None], axis=-1)[..., 0]
+        active = np.isfinite(d_best)
+        o = np.take_along_axis(pts, best[..., None].repeat(2, axis=-1), axis=1)  # (N, K, 2)
+        a = np.take_along_axis(away, best[..., None].repeat(2, axis=-1), axis=1)
+        n = a / np.where(active, d_best, 1.0)[..., None]
+        b = (n * o).sum(axis=-1) + cells.support(n) + self.clearance
+        normals = np.where(active[..., None], n, 0.0)
+        rhs = np.where(active, b, 0.0)
+        inside = cells.occupied(positions)
+        if np.any(inside):  # a nominal in an obstacle: one row along the field's gradient
+            val, grad = cells.field.evaluate(positions[inside])
+            gn = np.linalg.norm(grad, axis=-1, keepdims=True)
+            g = np.where(gn > 1e-12, grad / np.maximum(gn, 1e-300), np.array([1.0, 0.0]))
+            normals[inside] = 0.0
+            rhs[inside] = 0.0
+            normals[inside, 0] = g
+            rhs[inside, 0] = (g * positions[inside]).sum(axis=-1) - val + self.clearance
+        return normals, rhs
+
+    def write_rows(
+        self,
+        layout: QPLayout,
+        slots: Slots,
+        data: object,
+        values: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> None:
+        """The half-spaces at the nominal positions of ``data`` (a :class:`~sqpnav.qp.StepData`)."""
+        nominal = data.nominal_states[1:, :2]  # type: ignore[attr-defined]
+        normals, rhs = self.halfspaces(nominal)
+        n = rhs.size
+        values[:n] = normals[..., 0].ravel()
+        values[n : 2 * n] = normals[..., 1].ravel()
+        lower[:] = rhs.ravel()
+
+    # ------------------------------------------------------------------ exact
+    def margins(self, states: np.ndarray, ctx: TermContext) -> np.ndarray:
+        """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``."""
+        return np.asarray(self.cells.clearance(states[..., 1:, :2]) - self.clearance)[..., None]
+
+    def penalty(self, margins: np.ndarray) -> np.ndarray:
+        """``Σ (λ·v + μ·v²)`` (...,) with ``v = max(0, −margin)``."""
+        v = np.maximum(0.0, -margins)
+        s = self.settings
+        return np.asarray(np.sum(s.slack_linear * v + s.slack_quadratic * v**2, axis=(-1, -2)))
