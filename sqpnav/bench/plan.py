@@ -9,6 +9,11 @@ QP solver's own time for the same step (value update + solve in the session,
 as the backend reports it) is recorded beside it, so ``plan / solver`` is the
 Python overhead factor of that step.
 
+With ``static_map=True`` the planner also gets :func:`bench_map` (a 3 m
+corridor along the robot's way with two pillars; the people are not
+constrained by it) and its static-obstacle term: ``static_maps=(False, True)``
+times both in one run, alternating, for the A/B of the term's cost.
+
 ``mode="rti"`` is real-time iteration (``max_iterations = 1``: one QP per step
 unless the multistart runs), ``mode="sqp"`` iterates to convergence
 (``max_iterations = 10``).
@@ -25,6 +30,7 @@ import numpy as np
 from sqpnav._validation import nonnegative_int, positive, positive_int
 from sqpnav.config import MAX_OBSTACLES, TOLERANCE_PRESETS, PlannerConfig, SQPSettings
 from sqpnav.errors import ConfigError
+from sqpnav.maps import ObstacleCells, OccupancyGrid
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
 from sqpnav.prediction import GaussianPrediction
@@ -36,6 +42,7 @@ __all__ = [
     "DT",
     "GOAL",
     "MODES",
+    "bench_map",
     "crossing_crowd",
     "fit_exponent",
     "run_plan_bench",
@@ -55,6 +62,22 @@ PERSON_RADIUS = 0.3
 BOX_DENSITY = 10 / 22.5
 #: benchmark modes and the planner's ``max_iterations`` for each
 MODES: dict[str, int] = {"rti": 1, "sqp": 10}
+
+
+def bench_map(resolution: float = 0.05) -> OccupancyGrid:
+    """The map of ``static_map=True``: a corridor and two pillars (:class:`OccupancyGrid`).
+
+    Walls along ``|y| ≥ 1.5`` m from x = −2 to 10 m (so that every stage's rows
+    are active: the walls are within the term's search radius of the robot's
+    way), pillars of 0.4 m at (3, 1) and (5, −1) m.
+    """
+    boxes = [
+        [(-2.0, 1.5), (10.0, 1.5), (10.0, 1.8), (-2.0, 1.8)],
+        [(-2.0, -1.8), (10.0, -1.8), (10.0, -1.5), (-2.0, -1.5)],
+        [(2.8, 0.8), (3.2, 0.8), (3.2, 1.2), (2.8, 1.2)],
+        [(4.8, -1.2), (5.2, -1.2), (5.2, -0.8), (4.8, -0.8)],
+    ]
+    return OccupancyGrid.from_polygons(boxes, resolution, (-2.0, -2.0, 10.0, 2.0))
 
 
 def crossing_crowd(M: int, seed: int = 0, density: float | None = None) -> np.ndarray:
@@ -102,6 +125,7 @@ def time_closed_loop(
     record: bool = False,
     sqp: SQPSettings | None = None,
     base: PlannerConfig | None = None,
+    static_map: bool = False,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -119,7 +143,10 @@ def time_closed_loop(
     ``sqp``: the planner's :class:`~sqpnav.config.SQPSettings` (default: the
     base's). ``base``: the :class:`~sqpnav.config.PlannerConfig` the case's
     settings (solver, N, dt, iterations, preset, capacity, pruning) replace
-    fields of (default: ``PlannerConfig()``).
+    fields of (default: ``PlannerConfig()``). ``static_map``: plan with
+    :func:`bench_map` (row key ``static_map``; ``min_wall_clearance`` [m], the
+    smallest distance of the robot's disc to the map's cells). ``plan_cpu_ms``:
+    the process CPU time per step (median), beside the wall time.
     """
     start = base if base is not None else PlannerConfig()
     cfg = start.replace(
@@ -133,7 +160,8 @@ def time_closed_loop(
         prune_unreachable=prune,
         sqp=sqp if sqp is not None else start.sqp,
     )
-    planner = Planner(cfg)
+    cells = _bench_cells() if static_map else None
+    planner = Planner(cfg, static_map=cells)
     solve = planner.backend.solve
     step_ms: list[float] = []
     step_its: list[int] = []
@@ -151,15 +179,17 @@ def time_closed_loop(
     people = crossing_crowd(M, seed=seed, density=density)
     x = np.zeros(3)
     model = Unicycle()
-    total, solver_ms, n_qp, n_it = [], [], [], []
+    total, cpu, solver_ms, n_qp, n_it = [], [], [], [], []
     statuses: dict[str, int] = {}
-    clearance = np.inf
+    clearance = wall_clearance = np.inf
     for _ in range(steps):
         step_ms.clear()
         step_its.clear()
+        c0 = time.process_time()
         t0 = time.perf_counter()
         r = planner.plan(x, GOAL, _prediction(people, N))
         total.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)
         solver_ms.append(sum(step_ms))
         n_qp.append(len(step_ms))
         n_it.append(sum(step_its))
@@ -169,6 +199,9 @@ def time_closed_loop(
         if M:
             gap = np.hypot(*(people[:, :2] - x[:2]).T) - PERSON_RADIUS - cfg.robot_radius
             clearance = min(clearance, float(gap.min()))
+        if cells is not None:
+            gap_w = float(cells.clearance(x[:2])) - cfg.robot_radius
+            wall_clearance = min(wall_clearance, gap_w)
     tot, sol = np.array(total), np.array(solver_ms)
     qps, its = np.maximum(np.array(n_qp), 1), np.maximum(np.array(n_it), 1)
     out: dict[str, Any] = {
@@ -180,6 +213,7 @@ def time_closed_loop(
         "plan_ms": float(np.median(tot)),
         "plan_p95_ms": float(np.percentile(tot, 95)),
         "plan_max_ms": float(tot.max()),
+        "plan_cpu_ms": float(np.median(cpu)),
         "solver_ms": float(np.median(sol)),
         "overhead_ratio": float(np.median(tot / np.maximum(sol, 1e-9))),
         "qps_per_step": float(np.median(n_qp)),
@@ -189,10 +223,23 @@ def time_closed_loop(
         "statuses": statuses,
         "goal_distance": float(np.hypot(x[0] - GOAL[0], x[1] - GOAL[1])),
         "min_clearance": clearance,
+        "static_map": bool(static_map),
     }
+    if cells is not None:
+        out["min_wall_clearance"] = wall_clearance
     if record:
         out["calls"] = calls
     return out
+
+
+_CELLS: list[ObstacleCells] = []
+
+
+def _bench_cells() -> ObstacleCells:
+    """:func:`bench_map`'s obstacle cells, built once per process."""
+    if not _CELLS:
+        _CELLS.append(ObstacleCells(bench_map()))
+    return _CELLS[0]
 
 
 def time_sampling(N: int, M: int, steps: int, seed: int = 0) -> float:
@@ -273,6 +320,7 @@ def run_plan_bench(
     progress: Callable[[str], None] | None = None,
     sqp: SQPSettings | None = None,
     base: PlannerConfig | None = None,
+    static_maps: Sequence[bool] = (False,),
 ) -> dict[str, Any]:
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
@@ -283,9 +331,13 @@ def run_plan_bench(
     sampling planner's median per (N, M) and its ratio to each row.
     ``base``: the :class:`~sqpnav.config.PlannerConfig` every case starts from
     (its weights, risk and SQP settings; see :func:`time_closed_loop`).
+    ``static_maps``: without and/or with :func:`bench_map` (one row each; the
+    repeats alternate between them, so both see the same machine load).
     Raises :class:`~sqpnav.errors.ConfigError` for bad arguments before any run.
     """
     _check_cases(solvers, horizons, obstacles, modes, steps, repeats, preset, density)
+    if not static_maps or any(not isinstance(m, bool | np.bool_) for m in static_maps):
+        raise ConfigError(f"static_maps must be a non-empty list of booleans, got {static_maps!r}")
     if sqp is not None and not isinstance(sqp, SQPSettings):
         raise ConfigError(f"sqp must be an SQPSettings, got {type(sqp).__name__}")
     if base is not None and not isinstance(base, PlannerConfig):
@@ -295,24 +347,32 @@ def run_plan_bench(
         for mode in modes:
             for N in horizons:
                 for M in obstacles:
-                    runs = []
+                    by_map: dict[bool, list[dict[str, Any]]] = {m: [] for m in static_maps}
                     for _ in range(repeats):
-                        runs.append(
-                            time_closed_loop(
-                                int(N), int(M), steps, MODES[mode], preset, solver,
-                                density, prune, seed, sqp=sqp, base=base,
-                            )
-                        )  # fmt: skip
-                        if progress is not None:
-                            progress(f"{solver} {mode} N={N} M={M}")
-                    runs.sort(key=lambda r: r["plan_ms"])
-                    row = {"mode": mode, **runs[len(runs) // 2]}
-                    row["plan_ms_runs"] = [r["plan_ms"] for r in runs]
-                    rows.append(row)
+                        for with_map in static_maps:  # alternating: the same load for both
+                            by_map[with_map].append(
+                                time_closed_loop(
+                                    int(N), int(M), steps, MODES[mode], preset, solver,
+                                    density, prune, seed, sqp=sqp, base=base,
+                                    static_map=with_map,
+                                )
+                            )  # fmt: skip
+                            if progress is not None:
+                                progress(f"{solver} {mode} N={N} M={M}")
+                    for runs in by_map.values():
+                        runs.sort(key=lambda r: r["plan_ms"])
+                        row = {"mode": mode, **runs[len(runs) // 2]}
+                        row["plan_ms_runs"] = [r["plan_ms"] for r in runs]
+                        rows.append(row)
     exponents = []
     for solver in solvers:
         for mode in modes:
-            sel = [r for r in rows if r["solver"] == solver and r["mode"] == mode]
+            sel = [
+                r
+                for r in rows
+                if r["solver"] == solver and r["mode"] == mode
+                and r["static_map"] == bool(static_maps[0])
+            ]  # fmt: skip
             exponents.append(
                 {
                     "solver": solver,

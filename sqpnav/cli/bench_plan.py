@@ -47,7 +47,8 @@ def register_plan(bench_subparsers: Any) -> Any:
         "--json: {command, environment: {python, machine, cpus, numpy}, rows: one per case "
         "with solver, mode, N, M, max_iterations, steps, plan_ms, plan_p95_ms, plan_max_ms, "
         "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
-        "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_ms_runs (and "
+        "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_cpu_ms, "
+        "static_map (and min_wall_clearance with the map), plan_ms_runs (and "
         "sampling_ratio with "
         "--sampling); exponents: per (solver, mode) plan and solver_time (null for one N·M); "
         "sampling: per (N, M) the sampling planner's plan_ms}.\n"
@@ -133,6 +134,15 @@ def register_plan(bench_subparsers: Any) -> Any:
         "the planner's default",
     )
     p.add_argument(
+        "--static-map",
+        choices=("off", "on", "ab"),
+        default="off",
+        help="plan with a static map (sqpnav.bench.plan.bench_map: a 3 m corridor along the "
+        "robot's way with two pillars) and its static-obstacle term: on, or ab = every case "
+        "without and with it in one run, alternating (the A/B of the term's cost); "
+        "default off",
+    )
+    p.add_argument(
         "--json",
         dest="json_path",
         metavar="PATH",
@@ -146,7 +156,8 @@ def register_plan(bench_subparsers: Any) -> Any:
 
 def _table(doc: dict[str, Any]) -> list[str]:
     head = (
-        f"{'solver':>9} {'mode':>4} {'N':>4} {'M':>3} {'plan ms':>8} {'p95':>7} "
+        f"{'solver':>9} {'mode':>4} {'N':>4} {'M':>3} {'map':>3} {'plan ms':>8} {'cpu ms':>7} "
+        f"{'p95':>7} "
         f"{'solver ms':>9} {'plan/solver':>11} {'QPs/step':>8} {'iter/QP':>7} "
         f"{'goal m':>6} {'clear m':>7}  statuses"
     )
@@ -154,11 +165,21 @@ def _table(doc: dict[str, Any]) -> list[str]:
     for r in doc["rows"]:
         st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
         lines.append(
-            f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} {r['plan_ms']:8.3f} "
+            f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} "
+            f"{'yes' if r['static_map'] else 'no':>3} {r['plan_ms']:8.3f} {r['plan_cpu_ms']:7.3f} "
             f"{r['plan_p95_ms']:7.2f} {r['solver_ms']:9.3f} {r['overhead_ratio']:11.2f} "
             f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f} "
             f"{r['goal_distance']:6.2f} {r['min_clearance']:7.2f}  {st}"
         )
+    off = {(r["solver"], r["mode"], r["N"], r["M"]): r for r in doc["rows"] if not r["static_map"]}
+    for r in doc["rows"]:
+        a = off.get((r["solver"], r["mode"], r["N"], r["M"]))
+        if r["static_map"] and a is not None:
+            lines.append(
+                f"{r['solver']} {r['mode']} N={r['N']} M={r['M']}: with / without the static "
+                f"map {r['plan_ms'] / a['plan_ms']:.2f}x wall, "
+                f"{r['plan_cpu_ms'] / max(a['plan_cpu_ms'], 1e-9):.2f}x CPU"
+            )
     for e in doc["exponents"]:
         if np.isfinite(e["plan"]):
             lines.append(
@@ -203,6 +224,7 @@ def run_plan(args: Any) -> int:
     args.no_prune = not base.prune_unreachable
     solvers = args.solver or [base.solver]
     total = len(solvers) * len(args.mode) * len(args.horizon) * len(args.obstacles)
+    total *= 2 if args.static_map == "ab" else 1
     total = total * args.repeats + (len(args.horizon) * len(args.obstacles) if args.sampling else 0)
     kwargs: dict[str, Any] = dict(
         solvers=solvers,
@@ -217,6 +239,7 @@ def run_plan(args: Any) -> int:
         sampling=args.sampling,
         seed=args.seed,
         base=base,
+        static_maps={"off": (False,), "on": (True,), "ab": (False, True)}[args.static_map],
     )
     show = not args.no_progress and sys.stderr.isatty()
     with ProgressBar(total, show, "timing", transient=True) as bar:

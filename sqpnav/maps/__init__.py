@@ -13,12 +13,14 @@
 * :func:`plan_route` — shortest route on the map inflated by a clearance
   (Dijkstra on the 8-connected grid graph, then line-of-sight shortcuts);
   :class:`PathReference` — progress along it and a per-stage reference with a
-  carrot for the local planner.
+  carrot for the local planner; :class:`RouteFollower` — both together, the
+  planner's per-stage reference each step, replanned when the robot is blocked.
 
 See ``docs/maps.md``.
 """
 
 from sqpnav.maps.cells import ObstacleCells
+from sqpnav.maps.follow import RouteFollower
 from sqpnav.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from sqpnav.maps.map_server import MAP_MODES, load_map_server, save_map_server
 from sqpnav.maps.route import NoRouteError, PathReference, plan_route, shortcut
@@ -33,6 +35,7 @@ __all__ = [
     "ObstacleCells",
     "OccupancyGrid",
     "PathReference",
+    "RouteFollower",
     "SignedDistanceField",
     "load_map_server",
     "plan_route",

@@ -32,7 +32,7 @@ __all__ = ["ObstacleCells"]
 #: nearest cell centres examined per point by :meth:`ObstacleCells.clearance`; the nearest
 #: square's centre lies within ``‖p − c_1‖ + (√2 − 1)·res/2`` of the point (c_1 the nearest
 #: centre), a shell that holds at most a few cell centres
-_CLEARANCE_CANDIDATES = 8
+_CLEARANCE_CANDIDATES = 6
 #: clearance reported where there is no obstacle cell at all [m]
 FAR = 1e6
 
@@ -83,7 +83,11 @@ class ObstacleCells:
         pts.setflags(write=False)
         self.axes.setflags(write=False)
         self.points: NDArray[np.float64] = pts
+        #: :attr:`points` and one far point at index ``count`` (absent neighbours' index)
+        self.padded_points = np.vstack([pts, np.full((1, 2), FAR)])
+        self.padded_points.setflags(write=False)
         self.half_size = 0.5 * res
+        self._aligned = bool(field.origin[2] == 0.0)
         self._tree = cKDTree(pts) if pts.shape[0] else None
 
     @property
@@ -126,25 +130,32 @@ class ObstacleCells:
         :data:`FAR` when the map has no obstacle cell.
         """
         p = np.asarray(points, dtype=np.float64)
+        lead = p.shape[:-1]
         if self._tree is None:
-            return np.full(p.shape[:-1], FAR)
+            return np.full(lead, FAR)
+        flat = p.reshape(-1, 2)
         k = min(_CLEARANCE_CANDIDATES, self.count)
-        _, idx = self._tree.query(p.reshape(-1, 2), k=k)
-        idx = np.asarray(idx).reshape(*p.shape[:-1], k)
-        rel = (p[..., None, :] - self.points[idx]) @ self.axes.T  # grid-frame offsets
-        gap = np.maximum(np.abs(rel) - self.half_size, 0.0)
-        dist = np.sqrt((gap * gap).sum(axis=-1)).min(axis=-1)
-        inside = self.occupied(p) | (dist <= 0.0)
+        _, idx = self._tree.query(flat, k=k)
+        rel = flat[:, None, :] - self.points[np.reshape(idx, (-1, k))]  # (n, k, 2)
+        if not self._aligned:
+            rel = rel @ self.axes.T  # grid-frame offsets
+        gap = np.abs(rel)
+        gap -= self.half_size
+        np.maximum(gap, 0.0, out=gap)
+        dist = np.sqrt(np.einsum("nkd,nkd->nk", gap, gap).min(axis=1))
+        inside = self.occupied(flat)
         if np.any(inside):
-            dist = np.where(inside, np.minimum(self.field.values(p), 0.0), dist)
-        return np.asarray(dist)
+            dist = np.where(inside, np.minimum(self.field.values(flat), 0.0), dist)
+        return np.asarray(dist.reshape(lead))
 
     def occupied(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether points (..., 2) lie in an obstacle cell (off the lattice counts as one)."""
         p = np.asarray(points, dtype=np.float64)
-        uv = (p - self.field.origin[:2]) @ self.axes.T / self.field.resolution
-        j = np.floor(uv[..., 0]).astype(np.int64)
-        i = np.floor(uv[..., 1]).astype(np.int64)
+        uv = p - self.field.origin[:2]
+        if not self._aligned:
+            uv = uv @ self.axes.T
+        ij = np.floor(uv / self.field.resolution).astype(np.int64)
         h, w = self._occupied.shape
+        j, i = ij[..., 0], ij[..., 1]
         on = (i >= 0) & (i < h) & (j >= 0) & (j < w)
         return np.where(on, self._occupied[np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)], True)

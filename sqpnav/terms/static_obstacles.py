@@ -84,8 +84,6 @@ class StaticObstacles(Term):
         self.robot_radius = float(robot_radius)
         self.clearance = self.robot_radius + self.settings.margin
         self.name = str(name)
-        K = self.settings.rows_per_stage
-        self._sector_width = 2.0 * np.pi / K
 
     # --------------------------------------------------------------- declared
     def sizes(self, layout: QPLayout) -> tuple[int, int]:
@@ -135,34 +133,32 @@ class StaticObstacles(Term):
         K = cfg.rows_per_stage
         cells = self.cells
         N = positions.shape[0]
-        normals = np.zeros((N, K, 2))
-        rhs = np.zeros((N, K))
         if cells.count == 0:
-            return normals, rhs
+            return np.zeros((N, K, 2)), np.zeros((N, K))
         kk = min(cfg.neighbours, cells.count)
+        # the candidates come sorted by distance: a sector's nearest cell is its first one
         dist, idx = cells.nearest(positions, kk, cfg.search_radius)
-        found = np.isfinite(dist) & (dist > 0.0)
-        pts = cells.points[np.minimum(idx, cells.count - 1)]  # (N, kk, 2)
-        away = positions[:, None, :] - pts  # from the cell toward the nominal
+        pts = cells.padded_points[idx]  # (N, kk, 2); absent candidates at the padding point
+        toward = pts - positions[:, None, :]  # from the nominal to the cell
+        valid = idx < cells.count
+        valid &= dist > 0.0
         if K == 1:
-            sector = np.zeros(idx.shape, dtype=np.int64)
+            first = np.argmax(valid, axis=1)[:, None]  # (N, 1)
+            active = valid[np.arange(N), first[:, 0]][:, None]
         else:
-            ang = np.arctan2(-away[..., 1], -away[..., 0])  # direction nominal -> cell
-            sector = np.minimum(((ang + np.pi) / self._sector_width).astype(np.int64), K - 1)
-        masked = np.where(
-            found[:, None, :] & (sector[:, None, :] == np.arange(K)[None, :, None]),
-            dist[:, None, :],
-            np.inf,
-        )  # (N, K, kk)
-        best = np.argmin(masked, axis=-1)  # (N, K)
-        d_best = np.take_along_axis(masked, best[..., None], axis=-1)[..., 0]
-        active = np.isfinite(d_best)
-        o = np.take_along_axis(pts, best[..., None].repeat(2, axis=-1), axis=1)  # (N, K, 2)
-        a = np.take_along_axis(away, best[..., None].repeat(2, axis=-1), axis=1)
-        n = a / np.where(active, d_best, 1.0)[..., None]
-        b = (n * o).sum(axis=-1) + cells.support(n) + self.clearance
+            ang = np.arctan2(toward[..., 1], toward[..., 0])
+            sector = ((ang + np.pi) * (K / (2.0 * np.pi))).astype(np.int64)
+            np.minimum(sector, K - 1, out=sector)
+            match = (sector[..., None] == np.arange(K)) & valid[..., None]  # (N, kk, K)
+            first = np.argmax(match, axis=1)  # (N, K)
+            active = np.take_along_axis(match, first[:, None, :], axis=1)[:, 0, :]
+        d = np.take_along_axis(dist, first, axis=1)  # (N, K)
+        o = np.take_along_axis(pts, first[..., None], axis=1)  # (N, K, 2)
+        t = np.take_along_axis(toward, first[..., None], axis=1)
+        n = t / -np.where(active, d, 1.0)[..., None]  # unit, from the cell to the nominal
+        rhs = np.einsum("nkd,nkd->nk", n, o) + cells.support(n) + self.clearance
         normals = np.where(active[..., None], n, 0.0)
-        rhs = np.where(active, b, 0.0)
+        rhs = np.where(active, rhs, 0.0)
         inside = cells.occupied(positions)
         if np.any(inside):  # a nominal in an obstacle: one row along the field's gradient
             val, grad = cells.field.evaluate(positions[inside])

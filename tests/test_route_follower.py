@@ -1,0 +1,116 @@
+"""RouteFollower: the planner's per-stage reference along a route, replanned when blocked."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from sqpnav import Planner, PlannerConfig
+from sqpnav.errors import ConfigError, InputError
+from sqpnav.maps import ObstacleCells, OccupancyGrid, RouteFollower, SignedDistanceField
+from sqpnav.models import Unicycle
+
+R = 0.25
+
+
+def _wall(doors: list[tuple[float, float]]) -> OccupancyGrid:
+    """A 0.2 m wall along y = 0 across x ∈ [−6, 6] with doors [x_lo, x_hi] [m]."""
+    edges = [-6.0] + [v for d in sorted(doors) for v in d] + [6.0]
+    polys = [
+        [(a, -0.1), (b, -0.1), (b, 0.1), (a, 0.1)]
+        for a, b in zip(edges[::2], edges[1::2], strict=True)
+        if b > a
+    ]
+    return OccupancyGrid.from_polygons(polys, 0.05, (-6.0, -6.0, 6.0, 6.0))
+
+
+def test_reference_runs_along_the_route_at_the_given_speed():
+    sdf = SignedDistanceField.from_grid(_wall([(2.0, 3.4)]))
+    f = RouteFollower(sdf, (0.0, 4.0), clearance=0.35, speed=0.8, horizon=10, lookahead=0.5)
+    ref, carrot = f.reference((0.0, -4.0), 0.1)
+    route = f.route
+    # the route keeps its clearance and passes the door
+    assert sdf.values(route).min() >= 0.35 - 1e-9
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(route)])
+    crossing = dense[np.argmin(np.abs(dense[:, 1]))]
+    assert 2.0 + 0.35 <= crossing[0] <= 3.4 - 0.35
+    # stages are speed·dt apart along the route; the carrot lookahead beyond the last
+    path = f.path
+    assert path is not None
+    s = np.array([path.project(p) for p in ref])
+    path.progress = 0.0
+    np.testing.assert_allclose(np.diff(np.concatenate([[0.0], s])), 0.08, atol=1e-9)
+    np.testing.assert_allclose(carrot, path.point_at(10 * 0.08 + 0.5), atol=1e-12)
+
+
+def test_the_planner_follows_the_route_through_a_door_off_the_straight_line():
+    grid = _wall([(2.0, 3.4)])
+    sdf = SignedDistanceField.from_grid(grid)
+    cells = ObstacleCells(sdf)
+    cfg = PlannerConfig(max_iterations=1, robot_radius=R)
+    model = Unicycle()
+    goal = np.array([0.0, 4.0])
+    reached = {}
+    for use_route in (True, False):
+        planner = Planner(cfg, static_map=cells)
+        follower = RouteFollower(sdf, goal, clearance=R + 0.1, speed=1.0, horizon=cfg.horizon)
+        x = np.array([0.0, -4.0, np.pi / 2])
+        reached[use_route] = None
+        for step in range(200):
+            if use_route:
+                ref, carrot = follower.reference(x[:2], cfg.dt)
+                r = planner.plan(x, carrot, reference=ref)
+            else:
+                r = planner.plan(x, goal)
+            x = model.step(x, r.control, cfg.dt)
+            assert cells.clearance(x[:2]) >= R  # never in a wall
+            if np.hypot(*(x[:2] - goal)) < 0.3:
+                reached[use_route] = step
+                break
+    # straight at the goal, the robot stays stuck at the wall; along the route it gets there
+    assert reached[False] is None
+    assert reached[True] is not None and reached[True] < 150
+
+
+def test_a_blocked_robot_gets_a_route_through_the_other_door():
+    sdf = SignedDistanceField.from_grid(_wall([(-1.0, 0.4), (3.0, 4.4)]))
+    f = RouteFollower(sdf, (0.0, 3.0), clearance=0.35, blocked_time=2.0, progress_epsilon=0.2)
+    stuck = np.array([-0.3, -0.8])  # in front of the near door, not moving
+    ref, _ = f.reference(stuck, 0.1)
+    first = f.route
+    assert np.abs(first[:, 0]).max() < 1.5  # through the near door
+    for _ in range(19):
+        f.reference(stuck, 0.1)
+    assert f.replans == 0  # 2 s are not over yet
+    f.reference(stuck, 0.1)
+    assert f.replans == 1
+    assert np.hypot(*(f.blocked_at[0] - np.array([-0.3, 0.0]))) < 0.8
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(f.route)])
+    crossing = dense[np.argmin(np.abs(dense[:, 1]))]
+    assert 3.0 < crossing[0] < 4.4  # now through the far door
+    # progress resumes: no further replanning while the robot moves along the new route
+    p = stuck.copy()
+    for _ in range(40):
+        ref, _ = f.reference(p, 0.1)
+        p = ref[0]
+    assert f.replans == 1
+    f.reset()
+    np.testing.assert_array_equal(f.route, np.zeros((0, 2)))
+    f.reference(stuck, 0.1)
+    np.testing.assert_allclose(f.route, first)
+
+
+def test_a_given_route_is_followed_as_it_is_and_inputs_are_checked():
+    sdf = SignedDistanceField.from_grid(_wall([(2.0, 3.4)]))
+    route = np.array([[0.0, -4.0], [2.7, -1.0], [2.7, 1.0], [0.0, 4.0]])
+    f = RouteFollower(sdf, (0.0, 4.0), clearance=0.35, route=route)
+    f.reference((0.0, -4.0), 0.1)
+    np.testing.assert_array_equal(f.route, route)
+    with pytest.raises(ConfigError, match="clearance"):
+        RouteFollower(sdf, (0.0, 4.0), clearance=0.0)
+    with pytest.raises(InputError, match="horizon"):
+        RouteFollower(sdf, (0.0, 4.0), clearance=0.3, horizon=0)
+    with pytest.raises(InputError, match="field must be"):
+        RouteFollower(np.zeros((3, 3)), (0.0, 4.0), clearance=0.3)  # type: ignore[arg-type]
