@@ -38,7 +38,8 @@ import numpy as np
 
 from sqpnav.config import StaticObstacleSettings
 from sqpnav.maps.cells import ObstacleCells
-from sqpnav.terms.base import Entries, RowBlock, Slots, Term, TermContext
+from sqpnav.terms.base import Entries, RowBlock, Slots, TermContext
+from sqpnav.terms.slacked import SlackedHalfSpaces
 
 if TYPE_CHECKING:  # the layout is only read (no import: sqpnav.qp assembles the terms)
     from sqpnav.qp.layout import QPLayout
@@ -46,7 +47,7 @@ if TYPE_CHECKING:  # the layout is only read (no import: sqpnav.qp assembles the
 __all__ = ["StaticObstacles"]
 
 
-class StaticObstacles(Term):
+class StaticObstacles(SlackedHalfSpaces):
     """Keep every stage's robot disc off the occupied cells of a map.
 
     Parameters
@@ -83,21 +84,19 @@ class StaticObstacles(Term):
         self.settings = settings if settings is not None else StaticObstacleSettings()
         self.robot_radius = float(robot_radius)
         self.clearance = self.robot_radius + self.settings.margin
+        self.slack_linear = self.settings.slack_linear
+        self.slack_quadratic = self.settings.slack_quadratic
         self.name = str(name)
 
     # --------------------------------------------------------------- declared
     def sizes(self, layout: QPLayout) -> tuple[int, int]:
-        """One slack per stage, ``rows_per_stage`` rows per stage."""
+        """One slack per stage (shared by the stage's rows), ``rows_per_stage`` rows per stage.
+
+        The exact margin is one number per stage (the distance to the nearest
+        cell), so one slack models its violation; the slack's cost and bounds
+        and the merit penalty are :class:`~sqpnav.terms.SlackedHalfSpaces`'.
+        """
         return (layout.horizon, layout.horizon * self.settings.rows_per_stage)
-
-    def hessian(self, layout: QPLayout, slots: Slots) -> Entries:
-        """``2μ`` on the slacks."""
-        cols = np.arange(slots.variables.start, slots.variables.stop)
-        return Entries(cols, cols, np.full(cols.size, 2.0 * self.settings.slack_quadratic))
-
-    def variable_bounds(self, layout: QPLayout, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
-        """``σ_k ≥ 0``."""
-        return np.zeros(layout.horizon), np.full(layout.horizon, np.inf)
 
     def rows(self, layout: QPLayout, slots: Slots) -> RowBlock:
         """Row ``(k−1)·K + s``: ``x_k[0]``, ``x_k[1]`` (the normal, written later), ``σ_k``."""
@@ -118,11 +117,6 @@ class StaticObstacles(Term):
         )
 
     # -------------------------------------------------------- each iteration
-    def gradient(self, layout: QPLayout, slots: Slots, data: object, q: np.ndarray) -> float:
-        """``λ`` on the slacks."""
-        q[slots.variables] += self.settings.slack_linear
-        return 0.0
-
     def halfspaces(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Normals (N, K, 2) and right-hand sides (N, K) [m] at nominal positions (N, 2).
 
@@ -191,9 +185,3 @@ class StaticObstacles(Term):
     def margins(self, states: np.ndarray, ctx: TermContext) -> np.ndarray:
         """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``."""
         return np.asarray(self.cells.clearance(states[..., 1:, :2]) - self.clearance)[..., None]
-
-    def penalty(self, margins: np.ndarray) -> np.ndarray:
-        """``Σ (λ·v + μ·v²)`` (...,) with ``v = max(0, −margin)``."""
-        v = np.maximum(0.0, -margins)
-        s = self.settings
-        return np.asarray(np.sum(s.slack_linear * v + s.slack_quadratic * v**2, axis=(-1, -2)))
