@@ -26,6 +26,7 @@ from sqpnav.risk.allocation import RiskConfig
 __all__ = [
     "MIXTURE_STRATEGIES",
     "TOLERANCE_PRESETS",
+    "ComfortSettings",
     "CostWeights",
     "PlannerConfig",
     "SQPSettings",
@@ -310,6 +311,54 @@ class StaticObstacleSettings:
 
 
 @dataclass(frozen=True)
+class ComfortSettings:
+    """Weights of the comfort and social cost terms (each off at weight 0; ``docs/maps.md``).
+
+    * ``personal_space``: :class:`~sqpnav.terms.PersonalSpace`,
+      ``w·Σ_kj exp(−‖p_k − μ_kj‖/σ)`` with ``σ = personal_space_sigma`` [m];
+    * ``ttc``: :class:`~sqpnav.terms.TimeToCollision`, ``w·dt·Σ_kj (s_kj/g_kj)²``
+      (closing speed over gap: the inverse time to contact), gaps floored at
+      ``ttc_min_gap`` [m];
+    * ``clearance``: :class:`~sqpnav.terms.SpatiotemporalClearance`,
+      ``w·dt·Σ_k max(0, d_c − D(p_k, t_k))²`` with ``d_c = clearance_distance``
+      [m] and ``D`` the gap to the map (when the planner has one) and the
+      predicted people.
+
+    All are costs on the people's predicted means (and the map), linearized at
+    the nominal in the QP; they never relax a constraint.
+
+    Attributes
+    ----------
+    personal_space : float
+        ≥ 0 (dimensionless per stage and person).
+    personal_space_sigma : float
+        [m], > 0.
+    ttc : float
+        [s], ≥ 0.
+    ttc_min_gap : float
+        [m], > 0.
+    clearance : float
+        [1/(m²·s)], ≥ 0.
+    clearance_distance : float
+        [m], > 0.
+    """
+
+    personal_space: float = 0.0
+    personal_space_sigma: float = 0.5
+    ttc: float = 0.0
+    ttc_min_gap: float = 0.05
+    clearance: float = 0.0
+    clearance_distance: float = 0.5
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in ("personal_space", "ttc", "clearance"):
+            set_(self, name, nonnegative(f"comfort.{name}", getattr(self, name), MAX_WEIGHT))
+        for name in ("personal_space_sigma", "ttc_min_gap", "clearance_distance"):
+            set_(self, name, positive(f"comfort.{name}", getattr(self, name), MAX_LENGTH))
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Configuration of :class:`~sqpnav.planner.Planner`.
 
@@ -381,6 +430,9 @@ class PlannerConfig:
     static_obstacles : StaticObstacleSettings
         The static-obstacle term's settings (used when the planner has a map:
         ``Planner(config, static_map=...)``).
+    comfort : ComfortSettings
+        Weights of the comfort terms (personal space, time to collision,
+        spatiotemporal clearance); all off by default.
 
     Notes
     -----
@@ -417,6 +469,7 @@ class PlannerConfig:
     slack_speed: float = 0.3
     risk_discount: float = 0.9
     static_obstacles: StaticObstacleSettings = field(default_factory=StaticObstacleSettings)
+    comfort: ComfortSettings = field(default_factory=ComfortSettings)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__  # numbers are stored as Python int / float
@@ -490,6 +543,8 @@ class PlannerConfig:
             raise ConfigError(
                 f"static_obstacles must be a StaticObstacleSettings, got {self.static_obstacles!r}"
             )
+        if not isinstance(self.comfort, ComfortSettings):
+            raise ConfigError(f"comfort must be a ComfortSettings, got {self.comfort!r}")
         if self.static_obstacles.slack_linear <= self.weights.slack_linear:
             raise ConfigError(
                 "static_obstacles.slack_linear must exceed weights.slack_linear "

@@ -180,6 +180,7 @@ def run_sqp(
                 goal,
                 previous_control,
                 th_ref,
+                cons,
             )
         )
         t2 = time.perf_counter()

@@ -139,3 +139,23 @@ def test_command_line_rejects_bad_values(argv, message, capsys) -> None:  # type
     captured = capsys.readouterr()
     assert captured.out == ""
     assert message in captured.err and captured.err.count("\n") == 1
+
+
+def test_static_map_ab_rows_alternate_and_keep_off_the_walls(capsys) -> None:  # type: ignore[no-untyped-def]
+    from sqpnav.bench.plan import bench_map
+    from sqpnav.maps import ObstacleCells
+
+    argv = ["--mode", "rti", "--horizon", "10", "--obstacles", "4", "--steps", "15"]
+    assert main(["bench", "plan", *argv, "--static-map", "ab", "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    off, on = doc["rows"]
+    assert (off["static_map"], on["static_map"]) == (False, True)
+    assert "min_wall_clearance" in on and "min_wall_clearance" not in off
+    assert on["min_wall_clearance"] >= 0.0  # the robot's disc never touched a wall
+    assert off["plan_cpu_ms"] > 0 and on["plan_cpu_ms"] > 0
+    assert "with / without the static map" in captured.err
+    # the corridor's walls are 1.3 m off the way (an edge on a cell border marks the cells
+    # on both sides: one cell nearer)
+    cells = ObstacleCells(bench_map())
+    assert 1.25 - 1e-9 <= float(cells.clearance([0.0, 0.0])) <= 1.3 + 1e-9

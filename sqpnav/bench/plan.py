@@ -9,10 +9,10 @@ QP solver's own time for the same step (value update + solve in the session,
 as the backend reports it) is recorded beside it, so ``plan / solver`` is the
 Python overhead factor of that step.
 
-With ``static_map=True`` the planner also gets :func:`bench_map` (a 3 m
-corridor along the robot's way with two pillars; the people are not
-constrained by it) and its static-obstacle term: ``static_maps=(False, True)``
-times both in one run, alternating, for the A/B of the term's cost.
+With ``static_map=True`` the planner also gets :func:`bench_map` (a 2.6 m
+corridor along the robot's way; the people are not constrained by it) and its
+static-obstacle term: ``static_maps=(False, True)`` times both in one run,
+alternating, for the A/B of the term's cost.
 
 ``mode="rti"`` is real-time iteration (``max_iterations = 1``: one QP per step
 unless the multistart runs), ``mode="sqp"`` iterates to convergence
@@ -65,17 +65,15 @@ MODES: dict[str, int] = {"rti": 1, "sqp": 10}
 
 
 def bench_map(resolution: float = 0.05) -> OccupancyGrid:
-    """The map of ``static_map=True``: a corridor and two pillars (:class:`OccupancyGrid`).
+    """The map of ``static_map=True``: a 2.6 m corridor on the robot's way (an OccupancyGrid).
 
-    Walls along ``|y| ≥ 1.5`` m from x = −2 to 10 m (so that every stage's rows
-    are active: the walls are within the term's search radius of the robot's
-    way), pillars of 0.4 m at (3, 1) and (5, −1) m.
+    Walls along ``|y| ≥ 1.3`` m from x = −2 to 10 m at ``resolution`` [m]: within
+    the term's search radius of the robot's way, so the rows are written and
+    active, and close enough to bound the robot's dodges round the crowd.
     """
     boxes = [
-        [(-2.0, 1.5), (10.0, 1.5), (10.0, 1.8), (-2.0, 1.8)],
-        [(-2.0, -1.8), (10.0, -1.8), (10.0, -1.5), (-2.0, -1.5)],
-        [(2.8, 0.8), (3.2, 0.8), (3.2, 1.2), (2.8, 1.2)],
-        [(4.8, -1.2), (5.2, -1.2), (5.2, -0.8), (4.8, -0.8)],
+        [(-2.0, 1.3), (10.0, 1.3), (10.0, 1.8), (-2.0, 1.8)],
+        [(-2.0, -1.8), (10.0, -1.8), (10.0, -1.3), (-2.0, -1.3)],
     ]
     return OccupancyGrid.from_polygons(boxes, resolution, (-2.0, -2.0, 10.0, 2.0))
 

@@ -137,8 +137,8 @@ def register_plan(bench_subparsers: Any) -> Any:
         "--static-map",
         choices=("off", "on", "ab"),
         default="off",
-        help="plan with a static map (sqpnav.bench.plan.bench_map: a 3 m corridor along the "
-        "robot's way with two pillars) and its static-obstacle term: on, or ab = every case "
+        help="plan with a static map (sqpnav.bench.plan.bench_map: a 2.6 m corridor along the "
+        "robot's way) and its static-obstacle term: on, or ab = every case "
         "without and with it in one run, alternating (the A/B of the term's cost); "
         "default off",
     )

@@ -100,8 +100,8 @@ class ObstacleCells:
 
         ``normals`` (..., 2) are unit vectors.
         """
-        a = normals @ self.axes.T
-        return np.asarray(self.half_size * (np.abs(a[..., 0]) + np.abs(a[..., 1])))
+        a = normals if self._aligned else normals @ self.axes.T
+        return np.asarray(self.half_size * np.abs(a).sum(axis=-1))
 
     def nearest(
         self, points: ArrayLike, k: int, radius: float

@@ -70,7 +70,15 @@ from sqpnav.solvers.registry import make_backend
 from sqpnav.solvers.tolerances import limit_options
 from sqpnav.solvers.warmstart import shift_warm_start
 from sqpnav.sqp import ConstraintData, SQPOutcome, heading_reference, merit
-from sqpnav.terms import Objective, StaticObstacles, Term, TermContext
+from sqpnav.terms import (
+    Objective,
+    PersonalSpace,
+    SpatiotemporalClearance,
+    StaticObstacles,
+    Term,
+    TermContext,
+    TimeToCollision,
+)
 
 __all__ = ["Planner"]
 
@@ -139,6 +147,8 @@ class Planner:
             self._static = StaticObstacles(
                 _obstacle_cells(static_map), cfg.robot_radius, cfg.static_obstacles
             )
+        self._comfort = _comfort_terms(cfg)
+        self._set_clearance_field()
         self.model = Unicycle()
         # every backend gets an iteration cap and a time limit (PlannerConfig.qp_time_limit)
         self.backend = make_backend(
@@ -216,17 +226,27 @@ class Planner:
         if static_map is None:
             if self._static is not None:
                 self._static = None
+                self._set_clearance_field()
                 self._builder = None
                 self._ensure_capacity(self._capacity)
             return
         cells = _obstacle_cells(static_map)
         if self._static is not None:
             self._static.cells = cells
+            self._set_clearance_field()
             return
         cfg = self.config
         self._static = StaticObstacles(cells, cfg.robot_radius, cfg.static_obstacles)
+        self._set_clearance_field()
         self._builder = None
         self._ensure_capacity(self._capacity)
+
+    def _set_clearance_field(self) -> None:
+        """The spatiotemporal clearance term sees the current map (if any)."""
+        field = None if self._static is None else self._static.cells.field
+        for term in self._comfort:
+            if isinstance(term, SpatiotemporalClearance):
+                term.field = field
 
     @property
     def capacity(self) -> int:
@@ -245,7 +265,8 @@ class Planner:
         cfg = self.config
         lim = self._limits
         layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
-        terms = self.terms if self._static is None else (self._static, *self.terms)
+        static = () if self._static is None else (self._static,)
+        terms = (*static, *self._comfort, *self.terms)
         self._builder = QPBuilder(
             layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate, terms
         )
@@ -457,6 +478,23 @@ class Planner:
         self._warm = None
         GuardedBackend(self.backend, 0.0).reset()
         return result
+
+
+def _comfort_terms(config: PlannerConfig) -> tuple[Term, ...]:
+    """The comfort terms of ``config.comfort`` whose weight is not zero."""
+    c = config.comfort
+    out: list[Term] = []
+    if c.personal_space > 0:
+        out.append(PersonalSpace(c.personal_space, c.personal_space_sigma))
+    if c.ttc > 0:
+        out.append(TimeToCollision(c.ttc, config.dt, c.ttc_min_gap))
+    if c.clearance > 0:
+        out.append(
+            SpatiotemporalClearance(
+                c.clearance, config.dt, c.clearance_distance, config.robot_radius
+            )
+        )
+    return tuple(out)
 
 
 def _obstacle_cells(static_map: object) -> ObstacleCells:

@@ -49,6 +49,9 @@ class StepData:
         ``u_{−1}``, the control applied last [m/s, rad/s].
     heading_reference : float
         ``θ_ref`` [rad] of the heading cost term.
+    obstacles : ConstraintData or None
+        The constrained obstacles (their predicted means, for cost terms that
+        read them, e.g. the comfort terms); ``None``: not given.
     """
 
     x0: np.ndarray
@@ -60,6 +63,7 @@ class StepData:
     goal: np.ndarray
     previous_control: np.ndarray
     heading_reference: float = 0.0
+    obstacles: object | None = None
 
 
 class QPBuilder:

@@ -11,6 +11,9 @@
 ``keepout``            :class:`KeepOutDisc`: a static disc, with its own slacks
 ``slacked``            :class:`SlackedHalfSpaces`: slacked position rows (base)
 ``static_obstacles``   :class:`StaticObstacles`: a map's occupied cells, with heavy slacks
+``personal_space``     :class:`PersonalSpace`: ``w·Σ exp(−‖p_k − μ_kj‖/σ)`` (comfort)
+``ttc``                :class:`TimeToCollision`: inverse time to contact, squared (comfort)
+``spatiotemporal``     :class:`SpatiotemporalClearance`: gap to map and people in (x, y, t)
 ``base``               :class:`Term`, the interface; :class:`TermContext`
 ``objective``          :class:`Objective`: merit, cost breakdown, named margins
 =====================  =============================================================
@@ -34,12 +37,15 @@ from sqpnav.terms.effort import ControlEffort
 from sqpnav.terms.heading import HeadingTracking
 from sqpnav.terms.keepout import KeepOutDisc
 from sqpnav.terms.objective import Objective
+from sqpnav.terms.personal_space import PersonalSpace
 from sqpnav.terms.rate import ControlRate
 from sqpnav.terms.rate_limit import RateLimit
 from sqpnav.terms.slacked import SlackedHalfSpaces
+from sqpnav.terms.spatiotemporal import SpatiotemporalClearance
 from sqpnav.terms.static_obstacles import StaticObstacles
 from sqpnav.terms.terminal import TerminalCost
 from sqpnav.terms.tracking import ReferenceTracking
+from sqpnav.terms.ttc import TimeToCollision
 
 __all__ = [
     "ControlEffort",
@@ -49,15 +55,18 @@ __all__ = [
     "HeadingTracking",
     "KeepOutDisc",
     "Objective",
+    "PersonalSpace",
     "RateLimit",
     "ReferenceTracking",
     "RowBlock",
     "SlackedHalfSpaces",
     "Slots",
+    "SpatiotemporalClearance",
     "StaticObstacles",
     "Term",
     "TermContext",
     "TerminalCost",
+    "TimeToCollision",
     "cost_terms",
     "default_objective",
     "default_terms",

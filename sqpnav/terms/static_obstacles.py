@@ -80,13 +80,26 @@ class StaticObstacles(SlackedHalfSpaces):
     ) -> None:
         if not isinstance(cells, ObstacleCells):
             raise TypeError(f"cells must be an ObstacleCells, got {type(cells).__name__}")
-        self.cells = cells
+        self._cells = cells
         self.settings = settings if settings is not None else StaticObstacleSettings()
         self.robot_radius = float(robot_radius)
         self.clearance = self.robot_radius + self.settings.margin
         self.slack_linear = self.settings.slack_linear
         self.slack_quadratic = self.settings.slack_quadratic
         self.name = str(name)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (positions, margins)
+
+    @property
+    def cells(self) -> ObstacleCells:
+        """The map's obstacle cells (assigning another map forgets the kept margins)."""
+        return self._cells
+
+    @cells.setter
+    def cells(self, cells: ObstacleCells) -> None:
+        if not isinstance(cells, ObstacleCells):
+            raise TypeError(f"cells must be an ObstacleCells, got {type(cells).__name__}")
+        self._cells = cells
+        self._last = None
 
     # --------------------------------------------------------------- declared
     def sizes(self, layout: QPLayout) -> tuple[int, int]:
@@ -121,7 +134,8 @@ class StaticObstacles(SlackedHalfSpaces):
         """Normals (N, K, 2) and right-hand sides (N, K) [m] at nominal positions (N, 2).
 
         Inactive rows (no cell in the sector within the search radius) have a
-        zero normal and a zero right-hand side.
+        zero normal and a zero right-hand side (``0 + σ_k ≥ 0`` always holds;
+        an infinite bound would make PIQP warn on every solve).
         """
         cfg = self.settings
         K = cfg.rows_per_stage
@@ -131,26 +145,27 @@ class StaticObstacles(SlackedHalfSpaces):
             return np.zeros((N, K, 2)), np.zeros((N, K))
         kk = min(cfg.neighbours, cells.count)
         # the candidates come sorted by distance: a sector's nearest cell is its first one
-        dist, idx = cells.nearest(positions, kk, cfg.search_radius)
-        pts = cells.padded_points[idx]  # (N, kk, 2); absent candidates at the padding point
-        toward = pts - positions[:, None, :]  # from the nominal to the cell
+        dist, idx = cells.nearest(positions, kk, cfg.search_radius)  # (N, kk)
         valid = idx < cells.count
-        valid &= dist > 0.0
         if K == 1:
             first = np.argmax(valid, axis=1)[:, None]  # (N, 1)
-            active = valid[np.arange(N), first[:, 0]][:, None]
         else:
+            toward = cells.padded_points[idx] - positions[:, None, :]  # nominal -> cell
             ang = np.arctan2(toward[..., 1], toward[..., 0])
             sector = ((ang + np.pi) * (K / (2.0 * np.pi))).astype(np.int64)
             np.minimum(sector, K - 1, out=sector)
-            match = (sector[..., None] == np.arange(K)) & valid[..., None]  # (N, kk, K)
+            sector[~valid] = K  # no sector
+            match = sector[:, :, None] == np.arange(K)  # (N, kk, K)
             first = np.argmax(match, axis=1)  # (N, K)
-            active = np.take_along_axis(match, first[:, None, :], axis=1)[:, 0, :]
-        d = np.take_along_axis(dist, first, axis=1)  # (N, K)
-        o = np.take_along_axis(pts, first[..., None], axis=1)  # (N, K, 2)
-        t = np.take_along_axis(toward, first[..., None], axis=1)
-        n = t / -np.where(active, d, 1.0)[..., None]  # unit, from the cell to the nominal
-        rhs = np.einsum("nkd,nkd->nk", n, o) + cells.support(n) + self.clearance
+        flat = (np.arange(N)[:, None] * kk + first).ravel()
+        d = dist.ravel()[flat].reshape(N, K)
+        chosen = idx.ravel()[flat].reshape(N, K)
+        active = chosen < cells.count
+        if K > 1:  # argmax of an all-false column is 0: that candidate is not in the sector
+            active &= sector.ravel()[flat].reshape(N, K) == np.arange(K)
+        o = cells.padded_points[chosen]  # (N, K, 2)
+        n = (positions[:, None, :] - o) / np.where(active, d, 1.0)[..., None]  # cell -> nominal
+        rhs = (n * o).sum(axis=-1) + cells.support(n) + self.clearance
         normals = np.where(active[..., None], n, 0.0)
         rhs = np.where(active, rhs, 0.0)
         inside = cells.occupied(positions)
@@ -183,5 +198,15 @@ class StaticObstacles(SlackedHalfSpaces):
 
     # ------------------------------------------------------------------ exact
     def margins(self, states: np.ndarray, ctx: TermContext) -> np.ndarray:
-        """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``."""
-        return np.asarray(self.cells.clearance(states[..., 1:, :2]) - self.clearance)[..., None]
+        """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``.
+
+        The last positions and margins are kept: a plan's margins are asked for
+        several times (line search, result, limits) with the same states.
+        """
+        p = states[..., 1:, :2]
+        last = self._last
+        if last is not None and last[0].shape == p.shape and np.array_equal(last[0], p):
+            return last[1].copy()
+        out = np.asarray(self.cells.clearance(p) - self.clearance)[..., None]
+        self._last = (p.copy(), out.copy())
+        return out
