@@ -50,6 +50,8 @@ MAX_DT = 3600.0
 MAX_RATE = 1e3
 #: robot radius [m]
 MAX_LENGTH = 1e3
+#: wall-time budget of one plan [ms] (one hour)
+MAX_TIME_BUDGET_MS = 3.6e6
 #: cost weights (squared terms of 1e3 m and more stay far from overflow)
 MAX_WEIGHT = 1e12
 
@@ -415,7 +417,16 @@ class PlannerConfig:
         at least 0.5 s (see :attr:`qp_time_limit_s`). Every backend also gets an
         iteration cap (:data:`sqpnav.solvers.tolerances.ITERATION_CAPS`; PIQP and
         ProxQP take no time limit). This bounds each solve, not the whole plan: a
-        plan runs several QPs (SQP iterations and multistarts).
+        plan runs several QPs (SQP iterations and multistarts); ``time_budget_ms``
+        bounds the plan.
+    time_budget_ms : float, "auto" or None
+        Wall-time budget of one :meth:`~sqpnav.planner.Planner.plan` call [ms], in
+        (0, 3.6e6]; ``"auto"`` (default): half of ``dt``; ``None``: no deadline.
+        SQP iterations and multistart are anytime: work that no longer fits is
+        skipped, the best verified plan found so far is returned (status
+        ``deadline`` when it meets every chance constraint) and the QP solvers
+        that take a time limit get the remaining time (see
+        :mod:`sqpnav.planner.deadline` and :attr:`time_budget_s`).
     no_safe_plan : str
         What to do when no plan meets every chance constraint (status
         ``constraints_violated``): ``"keep"`` returns the QP's plan as it is;
@@ -465,6 +476,7 @@ class PlannerConfig:
     max_obstacles: int | None = None
     prune_unreachable: bool = True
     qp_time_limit: float | None = None
+    time_budget_ms: float | str | None = "auto"
     no_safe_plan: str = "keep"
     slack_speed: float = 0.3
     risk_discount: float = 0.9
@@ -551,6 +563,24 @@ class PlannerConfig:
                 f"({self.weights.slack_linear:g}) so that walls are never traded against "
                 f"people, got {self.static_obstacles.slack_linear!r}"
             )
+        if self.time_budget_ms is not None and self.time_budget_ms != "auto":
+            if isinstance(self.time_budget_ms, str):
+                raise ConfigError(
+                    f"time_budget_ms must be a number [ms], 'auto' or None, "
+                    f"got {self.time_budget_ms!r}"
+                )
+            set_(
+                self,
+                "time_budget_ms",
+                in_range(
+                    "time_budget_ms",
+                    self.time_budget_ms,
+                    0.0,
+                    MAX_TIME_BUDGET_MS,
+                    low_open=True,
+                    high_open=False,
+                ),
+            )
         risk = self.risk  # validates the risk fields; store them as RiskConfig normalized them
         set_(self, "delta", risk.delta)
         set_(self, "delta_total", risk.delta_total)
@@ -563,6 +593,18 @@ class PlannerConfig:
         if self.qp_time_limit is not None:
             return self.qp_time_limit
         return min(max(10.0 * self.dt, 0.5), 3600.0)
+
+    @property
+    def time_budget_s(self) -> float | None:
+        """The wall-time budget of one plan [s].
+
+        ``time_budget_ms / 1000``; ``dt / 2`` for ``"auto"``; ``None`` without a deadline.
+        """
+        if self.time_budget_ms is None:
+            return None
+        if self.time_budget_ms == "auto":
+            return 0.5 * self.dt
+        return float(self.time_budget_ms) * 1e-3
 
     @property
     def risk(self) -> RiskConfig:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -39,6 +40,7 @@ from sqpnav.terms import Objective, TermContext, default_objective
 
 __all__ = [
     "ConstraintData",
+    "IterationBudget",
     "SQPOutcome",
     "heading_reference",
     "merit",
@@ -70,6 +72,28 @@ class SQPOutcome:
     qp_result: QPResult | None = None
     slacks: np.ndarray | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    deadline_hit: bool = False
+
+
+class IterationBudget(Protocol):
+    """What :func:`run_sqp` asks of a time budget (see :class:`~sqpnav.planner.deadline.Deadline`).
+
+    Before every iteration after the first, :meth:`allows_iteration` says
+    whether one more fits; every iteration's duration on :meth:`now` [s] is
+    reported to :meth:`record_iteration`.
+    """
+
+    def now(self) -> float:
+        """Clock reading [s]."""
+        ...
+
+    def allows_iteration(self) -> bool:
+        """Whether one more SQP iteration fits in the budget."""
+        ...
+
+    def record_iteration(self, seconds: float) -> None:
+        """One iteration took ``seconds`` [s]."""
+        ...
 
 
 def heading_reference(x0: np.ndarray, goal: np.ndarray) -> float:
@@ -139,8 +163,15 @@ def run_sqp(
     settings: SQPSettings,
     max_iterations: int,
     warm: WarmStart | None = None,
+    budget: IterationBudget | None = None,
 ) -> SQPOutcome:
-    """Run SQP from ``nominal_controls`` (N, 2) and return the last accepted iterate."""
+    """Run SQP from ``nominal_controls`` (N, 2) and return the last accepted iterate.
+
+    With a ``budget``, an iteration after the first runs only when the budget
+    allows it (else the run stops with ``deadline_hit``); the last accepted
+    iterate is a nonlinear rollout with its exact margins, so what is returned
+    is always a verified plan, converged or not.
+    """
     w = builder.weights
     obj = builder.objective
     alphas = np.asarray(settings.backtracking)
@@ -165,7 +196,15 @@ def run_sqp(
     qp_ok = False
     status = SolveStatus.UNKNOWN
     it = 0
+    deadline_hit = False
+    t_it = 0.0
     for it in range(1, max_iterations + 1):
+        if budget is not None:
+            if it > 1 and not budget.allows_iteration():
+                it -= 1
+                deadline_hit = True
+                break
+            t_it = budget.now()
         t0 = time.perf_counter()
         normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
         t1 = time.perf_counter()
@@ -191,6 +230,8 @@ def run_sqp(
         t_sol += t3 - t2
         status = res.status
         if not res.usable:
+            if budget is not None:
+                budget.record_iteration(budget.now() - t_it)
             it -= 1
             break
         qp_ok = True
@@ -207,6 +248,8 @@ def run_sqp(
             )
             phi, J = float(phi_arr), float(J_arr)
             t_ls += time.perf_counter() - t3
+            if budget is not None:
+                budget.record_iteration(budget.now() - t_it)
             if step_max < settings.step_tolerance:
                 converged = True
                 break
@@ -237,6 +280,8 @@ def run_sqp(
         else:
             step_max = 0.0
         t_ls += time.perf_counter() - t3
+        if budget is not None:
+            budget.record_iteration(budget.now() - t_it)
         if pred <= settings.tolerance * (1.0 + abs(phi)) or step_max < settings.step_tolerance:
             converged = True
             break
@@ -264,4 +309,5 @@ def run_sqp(
             "solve": t_sol * 1e3,
             "line_search": t_ls * 1e3,
         },
+        deadline_hit=deadline_hit,
     )

@@ -34,6 +34,19 @@ def random_covariances(rng: np.random.Generator, shape: tuple[int, ...], scale: 
     return R @ D @ np.swapaxes(R, -1, -2)
 
 
+@pytest.fixture(autouse=True)
+def _frozen_planner_clock(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Planners built without a clock read a clock that never advances.
+
+    ``PlannerConfig.time_budget_ms`` defaults to half of ``dt``: on a loaded
+    machine a wall clock would make plans depend on timing. Tests of the
+    deadline pass their own fake clock (``Planner(config, clock=...)``).
+    """
+    import sqpnav.planner.deadline as deadline
+
+    monkeypatch.setattr(deadline, "wall_clock", lambda: 0.0)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

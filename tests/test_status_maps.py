@@ -47,7 +47,7 @@ CLARABEL = {
     "MaxTime": S.TIME_LIMIT,
     "NumericalError": S.NUMERICAL_ERROR,
     "InsufficientProgress": S.NUMERICAL_ERROR,
-    "CallbackTerminated": S.UNKNOWN,
+    "CallbackTerminated": S.TIME_LIMIT,  # the sessions' one callback is the time limit
 }
 PROXQP = {
     "PROXQP_SOLVED": S.SOLVED,

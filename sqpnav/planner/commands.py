@@ -87,5 +87,6 @@ def enforce_limits(
     )
     if not result.status.is_fallback:
         ok = result.margins.min(initial=0.0) >= -config.sqp.margin_tolerance
-        result.status = PlanStatus.SOLVED if ok else PlanStatus.CONSTRAINTS_VIOLATED
+        safe = PlanStatus.DEADLINE if result.status is PlanStatus.DEADLINE else PlanStatus.SOLVED
+        result.status = safe if ok else PlanStatus.CONSTRAINTS_VIOLATED
     return result

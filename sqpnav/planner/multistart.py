@@ -1,9 +1,11 @@
-"""When a planning step tries other initial nominals, and the backoff after fruitless tries.
+"""When a planning step tries other initial nominals, in which order, and the backoff.
 
 :func:`needs_multistart` decides from the first SQP run whether the
 alternatives of :func:`~sqpnav.planner.starts.alternative_starts` are worth
-their cost; :class:`MultistartBackoff` spaces out multistarts that keep
-finding nothing better (``SQPSettings.multistart_backoff``).
+their cost; :class:`StartSchedule` orders them under a time budget (most
+promising first, those the deadline cut in the last step next);
+:class:`MultistartBackoff` spaces out multistarts that keep finding nothing
+better (``SQPSettings.multistart_backoff``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from sqpnav.sqp import SQPOutcome
 
 __all__ = [
     "MultistartBackoff",
+    "StartSchedule",
     "needs_multistart",
     "rest_or_failed",
     "rollout_is_better",
@@ -125,3 +128,49 @@ def rollout_is_better(outcome: SQPOutcome, rollout_merit: float) -> bool:
     optimized) has a lower merit than the run's result.
     """
     return not outcome.qp_ok or rollout_merit < outcome.merit - 1e-6 * (1.0 + abs(rollout_merit))
+
+
+class StartSchedule:
+    """The order in which a step's alternative initial nominals are solved under a deadline.
+
+    Most promising first: the start that gave the plan in the last step, then
+    the starts the deadline cut in the last step (so every start is tried
+    within a few steps although one step has time for few), then by a cheap
+    score (the merit of the start's rollout, lower first). Without a deadline
+    every start is solved and the order cannot change the plan (the best run
+    by :func:`~sqpnav.planner.solve.better` is kept).
+
+    Attributes
+    ----------
+    winner : str or None
+        Name of the start that gave the last plan, when it was an alternative.
+    pending : tuple of str
+        Names of the starts the deadline cut in the last step.
+    """
+
+    __slots__ = ("pending", "winner")
+
+    def __init__(self) -> None:
+        self.winner: str | None = None
+        self.pending: tuple[str, ...] = ()
+
+    def reset(self) -> None:
+        """No history (a new planner's schedule)."""
+        self.winner = None
+        self.pending = ()
+
+    def order(self, names: list[str], scores: np.ndarray) -> list[int]:
+        """Indices of ``names`` in the order to solve them; ``scores`` (n,): lower is better."""
+
+        def key(i: int) -> tuple[int, float, int]:
+            name = names[i]
+            rank = 0 if name == self.winner else 1 if name in self.pending else 2
+            score = float(scores[i])
+            return (rank, score if np.isfinite(score) else np.inf, i)
+
+        return sorted(range(len(names)), key=key)
+
+    def record(self, winner: str, skipped: list[str]) -> None:
+        """After a step: the start that gave the plan and the starts the deadline cut."""
+        self.winner = None if winner == "warm" else winner
+        self.pending = tuple(skipped)

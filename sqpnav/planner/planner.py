@@ -39,7 +39,9 @@ from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.sdf import SignedDistanceField
 from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner import deadline as _deadline
 from sqpnav.planner.commands import enforce_limits
+from sqpnav.planner.deadline import Clock, Deadline, WorkEstimates
 from sqpnav.planner.fallback import fallback_plan
 from sqpnav.planner.limits import ControlLimits
 from sqpnav.planner.memory import (
@@ -50,6 +52,7 @@ from sqpnav.planner.memory import (
 )
 from sqpnav.planner.multistart import (
     MultistartBackoff,
+    StartSchedule,
     needs_multistart,
     rest_or_failed,
     rollout_is_better,
@@ -67,6 +70,7 @@ from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.layout import QPLayout
 from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.registry import make_backend
+from sqpnav.solvers.status import SolveStatus
 from sqpnav.solvers.tolerances import limit_options
 from sqpnav.solvers.warmstart import shift_warm_start
 from sqpnav.sqp import ConstraintData, SQPOutcome, heading_reference, merit
@@ -101,6 +105,10 @@ class Planner:
         (:class:`~sqpnav.terms.StaticObstacles`, settings in
         ``config.static_obstacles``); preprocessed once here. Its margins are
         ``PlanResult.margins["static"]`` (N, 1) [m]. See :meth:`set_static_map`.
+    clock : callable, optional
+        Monotonic clock [s] of the time budget (``PlannerConfig.time_budget_ms``);
+        default :func:`~sqpnav.planner.deadline.wall_clock` (``time.perf_counter``).
+        Tests pass a fake clock to drive the deadline deterministically.
 
     Raises
     ------
@@ -131,6 +139,7 @@ class Planner:
         *,
         terms: Sequence[Term] = (),
         static_map: OccupancyGrid | SignedDistanceField | ObstacleCells | None = None,
+        clock: Clock | None = None,
     ) -> None:
         self.config = config if config is not None else PlannerConfig()
         if not isinstance(self.config, PlannerConfig):
@@ -141,6 +150,10 @@ class Planner:
                 raise InputError(
                     f"terms[{i}] must be a sqpnav.terms.Term, got {type(term).__name__}"
                 )
+        if clock is not None and not callable(clock):
+            raise InputError(f"clock must be a callable returning seconds, got {clock!r}")
+        # looked up here (not bound at import) so that a test session can freeze it
+        self.clock: Clock = clock if clock is not None else _deadline.wall_clock
         cfg = self.config
         self._static: StaticObstacles | None = None
         if static_map is not None:
@@ -162,6 +175,8 @@ class Planner:
         self._builder: QPBuilder | None = None
         self._risk = RiskTable(cfg)
         self._backoff = MultistartBackoff()
+        self._schedule = StartSchedule()
+        self._estimates = WorkEstimates()
         self._ensure_capacity(cfg.max_obstacles or 0)
         self.reset()
 
@@ -178,6 +193,8 @@ class Planner:
         self._previous_control = self._limits.clip(np.zeros(2))
         self._warm: WarmStart | None = None
         self._backoff.reset()
+        self._schedule.reset()
+        self._estimates.reset()
         if self._capacity != _initial_capacity(self.config):
             self._builder = None
             self._ensure_capacity(self.config.max_obstacles or 0)
@@ -334,6 +351,7 @@ class Planner:
         """
         t_start = time.perf_counter()
         cfg = self.config
+        deadline = Deadline(cfg.time_budget_s, self.clock, self._estimates)
         N = cfg.horizon
         req = validate_request(
             cfg,
@@ -366,9 +384,10 @@ class Planner:
             if req.control_from_memory and getattr(self.backend, "uses_warm_start", True)
             else None
         )
-        guard = GuardedBackend(self.backend, verification_tolerance(cfg))  # checks every solution
+        # checks every solution; hands the time left to the solvers that take a limit
+        guard = GuardedBackend(self.backend, verification_tolerance(cfg), deadline)
         outcome = solve_from(
-            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, warm
+            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, warm, deadline
         )
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
@@ -389,15 +408,27 @@ class Planner:
         if multistart:
             people = outcome.margins[:, : cons.num_obstacles]
             alternatives += alternative_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
+        # when they may not all fit, the most promising first (else the order is left as it
+        # is: all of them run, and the best is kept whatever the order)
+        every_run = len(alternatives) * cfg.max_iterations * self._estimates.iteration
+        if len(alternatives) > 1 and not deadline.fits(every_run):
+            alternatives = self._scheduled(alternatives, x0, cons, ref, g, u_prev)
+        skipped: list[str] = []
         for name, controls in alternatives:
+            if skipped or not deadline.allows_iteration(f"start:{name}"):
+                skipped.append(name)  # the rest waits for the next steps
+                deadline.skip(f"start:{name}")
+                continue
             cand = solve_from(
-                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None
+                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None, deadline
             )
             for key, val in cand.timings.items():
                 timings[key] = timings.get(key, 0.0) + val
             if better(cand, best, cfg.sqp.margin_tolerance):
                 best, best_start = cand, name
         self._backoff.record(multistart, best is not outcome, outcome, cfg.sqp)
+        self._schedule.record(best_start, skipped)
+        t_finish = deadline.now()
         timings["prediction"] = (t_pred - t_start) * 1e3
         context = TermContext(x0, ref, g, u_prev, heading_reference(x0, g), obstacles.all)
 
@@ -441,14 +472,43 @@ class Planner:
             result.extras["qp_error"] = guard.errors[0]
         timings["limits"] = (time.perf_counter() - t_limits) * 1e3
         timings["verify"] = guard.verify_s * 1e3
+        hit = deadline.hit  # SQP iterations or starts cut
+        if hit and result.status is PlanStatus.SOLVED:
+            result.status = PlanStatus.DEADLINE
+        if deadline.skipped:
+            result.extras["deadline_skipped"] = list(deadline.skipped)
+        result.deadline_hit = hit
+        result.time_budget_ms = None if deadline.budget is None else deadline.budget * 1e3
         timings["total"] = (time.perf_counter() - t_start) * 1e3
+        result.time_used_ms = deadline.elapsed() * 1e3
         if clipped:
             result.extras["previous_control_clipped"] = u_prev.copy()
         if req.report is not None:  # mixtures: which modes were constrained, with which δ
             result.extras["mixture"] = req.report(result.deltas)
         self._previous_controls = result.controls.copy()
         self._previous_control = result.control.copy()
+        self._estimates.record_finish(deadline.now() - t_finish)
         return result
+
+    def _scheduled(
+        self,
+        alternatives: list[Start],
+        x0: np.ndarray,
+        cons: ConstraintData,
+        reference: np.ndarray,
+        goal: np.ndarray,
+        previous_control: np.ndarray,
+    ) -> list[Start]:
+        """``alternatives`` in the order of :class:`StartSchedule` (scored by rollout merit)."""
+        cfg = self.config
+        stacked = np.stack([c for _, c in alternatives])
+        obj = self._builder.objective if self._builder is not None else None
+        scores = merit(
+            x0, stacked, cons, reference, goal, previous_control, self.model, cfg.dt,
+            cfg.weights, obj,
+        )[0]  # fmt: skip
+        names = [n for n, _ in alternatives]
+        return [alternatives[i] for i in self._schedule.order(names, np.atleast_1d(scores))]
 
     # --------------------------------------------------------------- helpers
     def _fallback(
@@ -476,7 +536,8 @@ class Planner:
             context,
         )
         self._warm = None
-        GuardedBackend(self.backend, 0.0).reset()
+        if outcome.qp_status is not SolveStatus.TIME_LIMIT:  # a time limit broke nothing
+            GuardedBackend(self.backend, 0.0).reset()
         return result
 
 

@@ -99,6 +99,10 @@ class PlanStatus(Enum):
 
     #: every chance constraint of the returned plan holds (all margins ≥ 0)
     SOLVED = "solved"
+    #: the time budget ran out before the planner finished (SQP not converged, or
+    #: initial nominals left untried); the plan is the best verified one found so
+    #: far and every chance constraint holds (as for ``SOLVED``)
+    DEADLINE = "deadline"
     #: the QPs solved, but no plan with all margins ≥ 0 was found (slack active)
     CONSTRAINTS_VIOLATED = "constraints_violated"
     #: the QP failed; the shifted previous plan still satisfies the constraints
@@ -110,6 +114,11 @@ class PlanStatus(Enum):
     def is_fallback(self) -> bool:
         """True for the two fallback statuses."""
         return self in (PlanStatus.FALLBACK_SHIFTED, PlanStatus.FALLBACK_BRAKE)
+
+    @property
+    def is_safe(self) -> bool:
+        """True when the plan meets every chance constraint (``SOLVED`` or ``DEADLINE``)."""
+        return self in (PlanStatus.SOLVED, PlanStatus.DEADLINE)
 
 
 @dataclass
@@ -182,7 +191,17 @@ class PlanResult:
         ``"previous_control_clipped"`` (2,): the previous control planned from
         when the given one lay beyond what one rate-limited step brings back
         within the bounds (see
-        :meth:`~sqpnav.planner.limits.ControlLimits.reachable`).
+        :meth:`~sqpnav.planner.limits.ControlLimits.reachable`);
+        ``"deadline_skipped"``: what the time budget cut (``"sqp_iterations"``,
+        ``"start:<name>"``), present whenever it cut something.
+    time_used_ms : float
+        Wall time of the plan on the planner's clock [ms] (``timings["total"]``).
+    time_budget_ms : float or None
+        The budget it had [ms] (``PlannerConfig.time_budget_s``; ``None``: none).
+    deadline_hit : bool
+        Whether the budget cut some work (SQP iterations or initial nominals);
+        the status is then ``DEADLINE`` for a plan that meets every chance
+        constraint, else ``CONSTRAINTS_VIOLATED`` or a fallback.
     """
 
     control: np.ndarray
@@ -201,6 +220,9 @@ class PlanResult:
     qp_status: SolveStatus
     qp: QuadraticProgram | None = None
     extras: dict = field(default_factory=dict)
+    time_used_ms: float = 0.0
+    time_budget_ms: float | None = None
+    deadline_hit: bool = False
     #: ``(objective, context)`` the cost breakdown is computed from
     cost_source: tuple[Objective, TermContext] | None = field(default=None, repr=False)
 

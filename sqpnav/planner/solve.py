@@ -17,6 +17,7 @@ import numpy as np
 
 from sqpnav.config import PlannerConfig
 from sqpnav.models.unicycle import Unicycle
+from sqpnav.planner.deadline import Deadline
 from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
@@ -50,6 +51,10 @@ class GuardedBackend:
         ``persistent`` optional).
     tolerance : float
         Relative primal tolerance of the check (see :func:`verification_tolerance`).
+    deadline : Deadline, optional
+        The plan's deadline: before every solve, a backend with
+        ``set_time_limit(seconds)`` (OSQP, Clarabel) gets the time left
+        (:meth:`~sqpnav.planner.deadline.Deadline.solver_limit`).
 
     Attributes
     ----------
@@ -59,11 +64,22 @@ class GuardedBackend:
         Time spent in the checks [s].
     """
 
-    __slots__ = ("backend", "errors", "name", "persistent", "tolerance", "verify_s")
+    __slots__ = (
+        "backend",
+        "deadline",
+        "errors",
+        "name",
+        "persistent",
+        "set_time_limit",
+        "tolerance",
+        "verify_s",
+    )
 
-    def __init__(self, backend: object, tolerance: float) -> None:
+    def __init__(self, backend: object, tolerance: float, deadline: Deadline | None = None) -> None:
         self.backend = backend
         self.tolerance = float(tolerance)
+        self.deadline = deadline if deadline is not None and deadline.budget is not None else None
+        self.set_time_limit = getattr(backend, "set_time_limit", None)
         self.name: str = str(getattr(backend, "name", type(backend).__name__))
         self.persistent: bool = bool(getattr(backend, "persistent", False))
         self.errors: list[str] = []
@@ -72,6 +88,10 @@ class GuardedBackend:
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """``backend.solve(qp, warm)`` when verified, else a failed result saying why."""
         try:
+            if self.deadline is not None and self.set_time_limit is not None:
+                limit = self.deadline.solver_limit()
+                if limit is not None:
+                    self.set_time_limit(limit)
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
         except Exception as exc:  # a solver failure is a status, never a crash
             self.reset()
@@ -153,6 +173,7 @@ def solve_from(
     builder: QPBuilder,
     backend: object,
     warm: WarmStart | None,
+    deadline: Deadline | None = None,
 ) -> SQPOutcome:
     """Run SQP from ``nominal_controls`` (N, 2) through the guarded ``backend``.
 
@@ -179,6 +200,8 @@ def solve_from(
     backend : GuardedBackend or SolverBackend
     warm : WarmStart or None
         Warm start for the first QP.
+    deadline : Deadline, optional
+        The plan's deadline (further SQP iterations run only while they fit).
     """
     return run_sqp(
         x0,
@@ -198,6 +221,7 @@ def solve_from(
         config.sqp,
         config.max_iterations,
         warm,
+        deadline if deadline is not None and deadline.budget is not None else None,
     )
 
 

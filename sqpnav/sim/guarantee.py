@@ -194,7 +194,7 @@ def run_guarantee_check(
             )
             res = planner.plan(x, goal, pred)
             steps_total += 1
-            unsolved += int(res.status.value != "solved")
+            unsolved += int(res.status.value not in ("solved", "deadline"))
             if step % cfg.check_every == 0:
                 fut = _futures(humans, N, dt, hq_pos, hq_vel, rng, cfg.samples)
                 d = np.linalg.norm(fut - res.states[None, None, 1:, :2], axis=-1)  # (S, M, N)

@@ -20,8 +20,9 @@ Per episode (:func:`episode_metrics`):
   robot's positions (``Δ²v/dt²`` of the per-step velocities);
 - ``plan_ms_median``, ``plan_ms_p95``, ``plan_ms_max`` [ms]: wall time of
   the policy per step;
-- ``solver_failures``: steps whose planner status was present and not
-  ``"solved"``; ``fallbacks``: steps flagged as fallback.
+- ``solver_failures``: steps whose planner status was present and neither
+  ``"solved"`` nor ``"deadline"`` (a safe plan cut short by the time budget);
+  ``fallbacks``: steps flagged as fallback.
 
 Aggregation (:func:`aggregate`): rates with Wilson score intervals, means
 with Student-t intervals (``mean ± t_{0.975, n−1} s/√n``); planner times are
@@ -108,7 +109,8 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     else:
         jerk = 0.0
     ms = log.plan_ms
-    failures = sum(1 for s in log.statuses if s is not None and s != "solved")
+    # "deadline": a plan cut short by the time budget that meets every chance constraint
+    failures = sum(1 for s in log.statuses if s is not None and s not in ("solved", "deadline"))
     collided = log.outcome == "collision"
     unavoidable = collided and log.collision in ("at_rest", "from_behind")
     return {

@@ -46,7 +46,8 @@ _STATUS = {
     "MaxTime": SolveStatus.TIME_LIMIT,
     "NumericalError": SolveStatus.NUMERICAL_ERROR,
     "InsufficientProgress": SolveStatus.NUMERICAL_ERROR,
-    "CallbackTerminated": SolveStatus.UNKNOWN,
+    # the sessions' only callback is the planner's time limit (set_time_limit)
+    "CallbackTerminated": SolveStatus.TIME_LIMIT,
     "Unsolved": SolveStatus.UNKNOWN,
 }
 
@@ -141,11 +142,22 @@ class ClarabelSession(CopyableSession):
         self.setups = 0
         self._solver: Any = None
         self._pattern: _Pattern | None = None
+        self._extra_limit: float | None = None
 
     def reset(self) -> None:
         """Drop the solver; the next solve builds it again."""
         self._solver = None
         self._pattern = None
+
+    def set_time_limit(self, seconds: float | None) -> None:
+        """Time limit [s] of the next solves, on top of the configured ``time_limit``.
+
+        ``None`` removes it. Clarabel's settings are fixed once the solver is
+        built, so the limit is a termination callback that stops the
+        interior-point iterations once ``seconds`` have passed since the solve
+        began (status ``InsufficientProgress`` or ``MaxTime``-like: a failed solve).
+        """
+        self._extra_limit = None if seconds is None else float(seconds)
 
     def _settings(self) -> Any:
         st = clarabel.DefaultSettings()
@@ -175,6 +187,11 @@ class ClarabelSession(CopyableSession):
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
         t1 = time.perf_counter()
         try:
+            if self._extra_limit is not None:
+                end = t1 + self._extra_limit
+                self._solver.set_termination_callback(lambda _info: time.perf_counter() > end)
+            else:
+                self._solver.unset_termination_callback()
             sol = self._solver.solve()
         except Exception as exc:
             self.reset()

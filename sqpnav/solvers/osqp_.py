@@ -70,6 +70,8 @@ _RENAMED = {"polish": "polishing", "warm_start": "warm_starting"}
 #: settings fixed by the session. OSQP 1.x's defaults are kept otherwise: they
 #: are deterministic (``adaptive_rho=1`` adapts ρ every 50 iterations, not by
 #: time) and give the same iterates as a one-shot solve of the same QP
+#: OSQP's own default time limit [s] (``1e10``: none)
+_NO_TIME_LIMIT = 1e10
 _SESSION_DEFAULTS: dict[str, Any] = {"verbose": False, "warm_starting": True}
 
 
@@ -199,11 +201,29 @@ class OsqpSession(CopyableSession):
         self.setups = 0
         self._solver: Any = None
         self._pattern: _Pattern | None = None
+        tl = self.options.get("time_limit")
+        self._time_limit: float | None = None if tl is None else float(tl)
 
     def reset(self) -> None:
         """Drop the workspace; the next solve runs ``setup`` again."""
         self._solver = None
         self._pattern = None
+
+    def set_time_limit(self, seconds: float | None) -> None:
+        """Time limit [s] of the next solves: ``min(seconds, options' time_limit)``.
+
+        ``None`` restores the configured limit. A solve that reaches it
+        returns OSQP's ``run time limit reached`` (a failed solve). The planner
+        sets it to the time left in its budget before every solve.
+        """
+        configured = self.options.get("time_limit")
+        cap = _NO_TIME_LIMIT if configured is None else float(configured)
+        limit = cap if seconds is None else min(float(seconds), cap)
+        if limit == self._time_limit:
+            return
+        self._time_limit = float(limit)
+        if self._solver is not None:
+            self._solver.update_settings(time_limit=self._time_limit)
 
     def _setup(self, qp: QuadraticProgram) -> None:
         pat = _Pattern(qp)
@@ -211,9 +231,12 @@ class OsqpSession(CopyableSession):
         P = sp.csc_matrix((Px, pat.P_up_indices, pat.P_up_indptr), shape=qp.P.shape)
         K = sp.csc_matrix((Ax, pat.K_indices, pat.K_indptr), shape=pat.K_shape)
         solver = osqp.OSQP()
+        opts = dict(self.options)
+        if self._time_limit is not None:
+            opts["time_limit"] = self._time_limit
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            solver.setup(P, q, K, lo, hi, **self.options)
+            solver.setup(P, q, K, lo, hi, **opts)
         self._solver, self._pattern = solver, pat
         self.setups += 1
 

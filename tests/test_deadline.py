@@ -1,0 +1,266 @@
+"""The time budget of a plan (PlannerConfig.time_budget_ms), on fake clocks only."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from sqpnav import GaussianPrediction, Planner, PlannerConfig
+from sqpnav.bench.plan import TRACK_COVARIANCE, crossing_crowd
+from sqpnav.errors import ConfigError, InputError
+from sqpnav.models import Unicycle
+from sqpnav.planner.deadline import Deadline, WorkEstimates, is_wall_clock
+from sqpnav.planner.multistart import StartSchedule
+from sqpnav.planner.result import PlanStatus
+from sqpnav.planner.solve import GuardedBackend
+
+
+class FakeClock:
+    """Advances by ``tick`` [s] at every reading (deterministic durations)."""
+
+    def __init__(self, tick: float) -> None:
+        self.t = 0.0
+        self.tick = tick
+        self.readings = 0
+
+    def __call__(self) -> float:
+        self.readings += 1
+        self.t += self.tick
+        return self.t
+
+
+def _crowd(M: int, N: int, people: np.ndarray, q_vel: float = 0.2) -> GaussianPrediction:
+    return GaussianPrediction.constant_velocity(
+        people,
+        np.broadcast_to(TRACK_COVARIANCE, (M, 4, 4)),
+        np.full(M, 0.3),
+        N,
+        0.1,
+        q_pos=0.05,
+        q_vel=q_vel,
+    )
+
+
+def _far_person(N: int) -> GaussianPrediction:
+    """One person far behind the robot: every plan meets its constraint."""
+    return _crowd(1, N, np.array([[-20.0, 5.0, 0.0, 0.0]]), q_vel=0.05)
+
+
+# --------------------------------------------------------------------- config
+def test_config_budget_default_is_half_of_dt_and_none_disables_it():
+    assert PlannerConfig().time_budget_ms == "auto"
+    assert PlannerConfig(dt=0.25).time_budget_s == pytest.approx(0.125)
+    assert PlannerConfig(time_budget_ms=20).time_budget_s == pytest.approx(0.02)
+    assert PlannerConfig(time_budget_ms=None).time_budget_s is None
+    assert isinstance(PlannerConfig(time_budget_ms=np.float32(20)).time_budget_ms, float)
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), True, "fast", 1e9])
+def test_config_rejects_a_bad_budget_naming_the_field(bad):
+    with pytest.raises(ConfigError, match="time_budget_ms"):
+        PlannerConfig(time_budget_ms=bad)
+
+
+def test_planner_rejects_a_clock_that_is_not_callable():
+    with pytest.raises(InputError, match="clock"):
+        Planner(PlannerConfig(), clock=3.0)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------- deadline
+def test_deadline_arithmetic_on_a_fake_clock():
+    clock = FakeClock(0.001)
+    est = WorkEstimates()
+    d = Deadline(0.010, clock, est)  # start at t = 1 ms
+    assert d.elapsed() == pytest.approx(0.001)  # one reading later
+    est.finish = 0.002
+    est.iteration = 0.003
+    # remaining before the next reading: 10 − 2·1 ms − ... ; check what allows says
+    assert d.allows_iteration()  # 10 − 3 (elapsed) − 2 (finish) = 5 ≥ 3
+    assert not d.allows(0.006, "start:left")  # 10 − 4 − 2 = 4 < 6
+    assert d.hit and d.skipped == ["start:left"]
+    assert d.solver_limit() is None  # a fake clock's seconds are not handed to a solver
+    none = Deadline(None, clock)
+    assert none.allows(1e9, "x") and none.remaining() == np.inf and not none.hit
+
+
+def test_work_estimates_are_a_decaying_maximum():
+    est = WorkEstimates(decay=0.5)
+    est.record_iteration(0.004)
+    est.record_iteration(0.001)
+    assert est.iteration == pytest.approx(0.002)  # max(0.001, 0.5 · 0.004)
+    est.record_iteration(0.010)
+    assert est.iteration == pytest.approx(0.010)
+    est.reset()
+    assert est.iteration == est.finish == 0.0
+
+
+def test_only_real_clocks_set_solver_time_limits():
+    assert is_wall_clock(time.perf_counter) and is_wall_clock(time.monotonic)
+    assert not is_wall_clock(FakeClock(1.0))
+    d = Deadline(0.02, time.perf_counter)
+    limit = d.solver_limit()
+    assert limit is not None and 1e-3 <= limit <= 0.02
+
+
+class _RecordingBackend:
+    """A backend that solves with PIQP and records the time limits it was given."""
+
+    name = "recording"
+    persistent = True
+    uses_warm_start = False
+
+    def __init__(self) -> None:
+        from sqpnav.solvers.registry import make_backend
+
+        self.inner = make_backend("piqp", "auto", "default", {})
+        self.limits: list[float | None] = []
+
+    def set_time_limit(self, seconds: float | None) -> None:
+        self.limits.append(seconds)
+
+    def solve(self, qp, warm=None):
+        return self.inner.solve(qp, warm)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+def test_guarded_backend_hands_the_time_left_to_a_backend_that_takes_a_limit():
+    cfg = PlannerConfig(time_budget_ms=50.0, max_iterations=3)
+    planner = Planner(cfg, clock=time.perf_counter)
+    rec = _RecordingBackend()
+    planner.backend = rec
+    planner.plan([0.0, 0.0, 0.0], [3.0, 0.0], _far_person(cfg.horizon))
+    assert rec.limits and all(v is not None and 0.0 < v <= 0.05 for v in rec.limits)
+    assert rec.limits == sorted(rec.limits, reverse=True)  # the time left only shrinks
+    # no budget: no limit handed over
+    guard = GuardedBackend(rec, 1e-4, Deadline(None, time.perf_counter))
+    assert guard.deadline is None
+
+
+# --------------------------------------------------------------------- anytime
+def test_a_tiny_budget_returns_the_first_iterate_with_the_deadline_status():
+    N = 25
+    pred = _far_person(N)
+    x0, goal = np.array([0.0, 0.0, 0.0]), np.array([4.0, 1.0])
+    cut = Planner(PlannerConfig(time_budget_ms=1e-6, max_iterations=10), clock=FakeClock(1e-3))
+    r = cut.plan(x0, goal, pred)
+    one = Planner(PlannerConfig(time_budget_ms=None, max_iterations=1)).plan(x0, goal, pred)
+    full = Planner(PlannerConfig(time_budget_ms=None, max_iterations=10)).plan(x0, goal, pred)
+    assert r.status is PlanStatus.DEADLINE and r.status.is_safe
+    assert r.deadline_hit and r.extras["deadline_skipped"] == ["sqp_iterations"]
+    assert r.iterations == 1 and full.iterations > 1
+    # the best-so-far plan: SQP's first accepted iterate, exactly
+    np.testing.assert_array_equal(r.controls, one.controls)
+    assert r.min_margin >= 0.0  # verified: every chance constraint holds
+    assert r.time_budget_ms == pytest.approx(1e-6)
+    assert r.time_used_ms > r.time_budget_ms  # the first QP always runs
+    assert not np.array_equal(r.controls, full.controls)
+
+
+def test_an_expired_budget_cuts_the_multistart_and_schedules_the_cut_starts_first():
+    N, M = 25, 10
+    people = crossing_crowd(M, 0)
+    cfg = PlannerConfig(time_budget_ms=1e-6, max_iterations=1, max_obstacles=M)
+    planner = Planner(cfg, clock=FakeClock(1e-3))
+    model = Unicycle()
+    x = np.zeros(3)
+    cut_steps = 0
+    for _ in range(30):
+        r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
+        assert np.all(np.isfinite(r.control))
+        skipped = r.extras.get("deadline_skipped", [])
+        if any(s.startswith("start:") for s in skipped):
+            cut_steps += 1
+            assert r.deadline_hit and r.status is not PlanStatus.SOLVED
+            # nothing but the first run was solved: the plan is the warm start's
+            assert r.start in ("warm", "rollout") or r.status.is_fallback
+            assert planner._schedule.pending == tuple(s[6:] for s in skipped if s[:6] == "start:")
+        x = model.step(x, r.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    assert cut_steps > 0
+
+
+def test_start_schedule_orders_winner_then_pending_then_score():
+    sch = StartSchedule()
+    names = ["stop", "left", "right", "rollout"]
+    scores = np.array([3.0, 1.0, 2.0, np.nan])
+    assert sch.order(names, scores) == [1, 2, 0, 3]  # by score, NaN last
+    sch.record("right", ["stop"])
+    assert sch.order(names, scores) == [2, 0, 1, 3]
+    sch.record("warm", [])
+    assert sch.winner is None and sch.pending == ()
+
+
+@pytest.mark.parametrize("max_iterations", [1, 10])
+def test_a_generous_budget_plans_exactly_as_no_budget(max_iterations):
+    N, M = 25, 10
+    model = Unicycle()
+    runs = []
+    for budget, clock in ((None, None), (1e6, FakeClock(1e-4))):
+        cfg = PlannerConfig(
+            time_budget_ms=budget, max_iterations=max_iterations, max_obstacles=M, horizon=N
+        )
+        planner = Planner(cfg, clock=clock)
+        people = crossing_crowd(M, 3)
+        x = np.zeros(3)
+        plans = []
+        for _ in range(12):
+            r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
+            assert not r.deadline_hit
+            plans.append((r.status, r.start, r.controls.copy()))
+            x = model.step(x, r.control, 0.1)
+            people[:, :2] += 0.1 * people[:, 2:]
+        runs.append(plans)
+    starts = {p[1] for p in runs[0]}
+    for (s0, st0, u0), (s1, st1, u1) in zip(*runs, strict=True):
+        assert (s0, st0) == (s1, st1)
+        np.testing.assert_array_equal(u0, u1)
+    assert len(runs[0]) == 12 and starts  # the loop ran (multistarts included when needed)
+
+
+def test_reset_planner_equals_a_fresh_one_under_a_fake_clock_deadline():
+    N, M = 25, 10
+    cfg = PlannerConfig(time_budget_ms=5.0, max_iterations=10, max_obstacles=M)
+    people0 = crossing_crowd(M, 1)
+
+    def episode(planner: Planner) -> list[np.ndarray]:
+        people, x, out = people0.copy(), np.zeros(3), []
+        for _ in range(8):
+            r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
+            out.append(r.controls.copy())
+            x = Unicycle().step(x, r.control, 0.1)
+            people[:, :2] += 0.1 * people[:, 2:]
+        return out
+
+    clock = FakeClock(5e-4)
+    used = Planner(cfg, clock=clock)
+    episode(used)
+    used.reset()
+    clock.t = 0.0
+    a = episode(used)
+    b = episode(Planner(cfg, clock=FakeClock(5e-4)))
+    for u, v in zip(a, b, strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+# ------------------------------------------------------------- solver limits
+@pytest.mark.parametrize("solver", ["osqp", "clarabel"])
+def test_solver_time_limit_stops_a_solve_as_a_failed_status(solver):
+    pytest.importorskip(solver)
+    from sqpnav.solvers.registry import make_backend
+    from sqpnav.solvers.status import SolveStatus
+
+    N, M = 25, 10
+    planner = Planner(PlannerConfig(solver=solver, time_budget_ms=None, max_obstacles=M))
+    r = planner.plan(np.zeros(3), (12.0, 0.0), _crowd(M, N, crossing_crowd(M, 0)))
+    assert r.qp is not None
+    backend = make_backend(solver, "auto", "default", {})
+    backend.set_time_limit(1e-7)
+    out = backend.solve(r.qp)
+    assert out.status is SolveStatus.TIME_LIMIT and not out.usable
+    backend.set_time_limit(None)
+    again = backend.solve(r.qp)
+    assert again.usable
