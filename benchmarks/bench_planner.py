@@ -4,6 +4,20 @@ Run::
 
     python benchmarks/bench_planner.py [--solver piqp|osqp|clarabel|proxqp] [--preset default]
         [--steps 60] [--scaling-steps 5] [--repeats 3] [--json out.json]
+    python benchmarks/bench_planner.py --deadline [--solvers piqp,osqp,clarabel,proxqp]
+        [--budget-ms 20] [--deadline-steps 150] [--json out.json]
+    python benchmarks/bench_planner.py --discount-sweep
+
+``--discount-sweep``: the deadline case's scene without a budget, crowd seeds 0-2,
+``CostWeights.slack_discount`` 1, 0.9, 0.8, 0.7: the step at which the robot is
+within 1 m of the goal, its distance at the end and the smallest clearance.
+
+``--deadline`` runs only the deadline case of issue 13 (N = 25, M = 10, people's
+velocity noise ``q_vel = 0.2``, goal 12 m ahead, ``time_budget_ms = 20``,
+converged-SQP mode, 150 steps) for every solver, with and without the budget, in
+one run: p50 / p95 / p99 wall time of ``plan()``, median and p99 CPU time of the
+planning thread (wall above CPU is the machine's load), the steps the budget cut,
+the statuses and the distance to the goal at the end.
 
 All figures are medians over closed-loop steps of a seeded crossing crowd
 (``M`` people, the robot driving to a goal 7 m ahead). "solver" is the time
@@ -21,8 +35,107 @@ import json
 
 import numpy as np
 
-from sqpnav.bench.plan import BOX_DENSITY, fit_exponent, time_closed_loop, time_sampling
+from sqpnav.bench.plan import (
+    BOX_DENSITY,
+    DEADLINE_CASE,
+    MODES,
+    fit_exponent,
+    time_closed_loop,
+    time_sampling,
+)
 from sqpnav.config import PlannerConfig, SQPSettings
+
+
+def deadline_rows(
+    solvers: list[str], budget_ms: float | None, steps: int, mode: str = "sqp"
+) -> list[dict]:
+    """The deadline case per solver (see the module docstring); ``budget_ms=None``: none."""
+    rows = []
+    for solver in solvers:
+        r = time_closed_loop(
+            int(DEADLINE_CASE["N"]),
+            int(DEADLINE_CASE["M"]),
+            steps,
+            MODES[mode],
+            solver=solver,
+            base=PlannerConfig(time_budget_ms=budget_ms),
+            goal_distance=DEADLINE_CASE["goal_distance"],
+            q_vel=DEADLINE_CASE["q_vel"],
+        )
+        r["mode"] = mode
+        rows.append(r)
+        print_deadline_row(r)
+    return rows
+
+
+def print_deadline_row(r: dict) -> None:
+    """One line of the deadline table."""
+    budget = "none" if r["time_budget_ms"] is None else f"{r['time_budget_ms']:g}"
+    st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+    print(
+        f"{r['solver']:>9} {r['mode']:>4} budget {budget:>5} ms: wall p50 {r['plan_ms']:7.2f} "
+        f"p95 {r['plan_p95_ms']:7.2f} p99 {r['plan_p99_ms']:7.2f} max {r['plan_max_ms']:7.2f}"
+        f" | cpu p50 {r['plan_cpu_ms']:6.2f} p99 {r['plan_cpu_p99_ms']:6.2f}"
+        f" | cut {r['deadline_steps']:3d}"
+        f" | p95/p50 {r['p95_over_median']:4.2f} | goal {r['goal_distance']:5.2f} m, "
+        f"clearance {r['min_clearance']:4.2f} m | {st}",
+        flush=True,
+    )
+
+
+def discount_sweep(steps: int = 150, seeds: tuple[int, ...] = (0, 1, 2)) -> int:
+    """Progress and clearance per stage discount (see the module docstring)."""
+    from sqpnav.bench.plan import DT, PERSON_RADIUS, _prediction, crossing_crowd
+    from sqpnav.config import CostWeights
+    from sqpnav.models import Unicycle
+    from sqpnav.planner import Planner
+
+    N, M = int(DEADLINE_CASE["N"]), int(DEADLINE_CASE["M"])
+    gd, qv = DEADLINE_CASE["goal_distance"], DEADLINE_CASE["q_vel"]
+    for seed in seeds:
+        for gamma in (1.0, 0.9, 0.8, 0.7):
+            cfg = PlannerConfig(
+                horizon=N,
+                max_obstacles=M,
+                time_budget_ms=None,
+                weights=CostWeights(slack_discount=gamma),
+            )
+            planner, model = Planner(cfg), Unicycle()
+            people, x = crossing_crowd(M, seed), np.zeros(3)
+            reached, clearance, statuses = None, np.inf, {}
+            for step in range(steps):
+                r = planner.plan(x, (gd, 0.0), _prediction(people, N, qv))
+                statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
+                x = model.step(x, r.control, DT)
+                people[:, :2] += DT * people[:, 2:]
+                gap = np.hypot(*(people[:, :2] - x[:2]).T) - PERSON_RADIUS - cfg.robot_radius
+                clearance = min(clearance, float(gap.min()))
+                if reached is None and np.hypot(x[0] - gd, x[1]) < 1.0:
+                    reached = step + 1
+            print(
+                f"seed {seed} slack_discount {gamma}: within 1 m of the goal at step {reached}, "
+                f"{np.hypot(x[0] - gd, x[1]):.2f} m away at the end, smallest clearance "
+                f"{clearance:.2f} m, {statuses}",
+                flush=True,
+            )
+    return 0
+
+
+def deadline_main(args: argparse.Namespace) -> int:
+    """``--deadline``: every solver with the budget, then without, in one run."""
+    import os
+
+    solvers = [s for s in args.solvers.split(",") if s]
+    print(f"load average {os.getloadavg()[0]:.2f} before the run ({os.cpu_count()} CPUs)")
+    with_budget = deadline_rows(solvers, args.budget_ms, args.deadline_steps, args.mode)
+    without = deadline_rows(solvers, None, args.deadline_steps, args.mode)
+    print(f"load average {os.getloadavg()[0]:.2f} after the run")
+    if args.json_path:
+        for r in with_budget + without:
+            r.pop("calls", None)
+        with open(args.json_path, "w") as fh:
+            json.dump({"budget": with_budget, "no_budget": without}, fh, indent=1)
+    return 0
 
 
 def closed_loop(
@@ -129,7 +242,17 @@ def main() -> int:
         "plan time is reported (this VM has noisy neighbours)",
     )
     ap.add_argument("--json", dest="json_path")
+    ap.add_argument("--deadline", action="store_true", help="only the deadline case (see above)")
+    ap.add_argument("--discount-sweep", action="store_true", help="see above")
+    ap.add_argument("--solvers", default="piqp,osqp,clarabel,proxqp")
+    ap.add_argument("--budget-ms", type=float, default=DEADLINE_CASE["time_budget_ms"])
+    ap.add_argument("--deadline-steps", type=int, default=int(DEADLINE_CASE["steps"]))
+    ap.add_argument("--mode", choices=("sqp", "rti"), default="sqp")
     args = ap.parse_args()
+    if args.deadline:
+        return deadline_main(args)
+    if args.discount_sweep:
+        return discount_sweep()
 
     rti = median_run(25, 10, args.steps, 1, args.preset, args.solver, args.repeats)
     full = median_run(

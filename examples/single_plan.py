@@ -45,9 +45,12 @@ def main(argv: list[str] | None = None) -> None:
         TRACKS, [TRACK_COV] * len(TRACKS), [PERSON_RADIUS] * len(TRACKS),
         horizon=HORIZON, dt=DT, q_pos=Q_POS, q_vel=Q_VEL,
     )  # fmt: skip
+    # one plan, iterated to convergence: no time budget (the default, dt / 2, would cut a
+    # first plan that also builds the solver on a slow machine; see docs/planner.md)
     config = sqpnav.PlannerConfig(
-        horizon=HORIZON, dt=DT, robot_radius=ROBOT_RADIUS, delta=args.delta, solver=args.solver
-    )
+        horizon=HORIZON, dt=DT, robot_radius=ROBOT_RADIUS, delta=args.delta, solver=args.solver,
+        time_budget_ms=None,
+    )  # fmt: skip
     result = sqpnav.Planner(config).plan(np.zeros(3), np.array(GOAL), people)
     v, w = result.control
     print(f"status {result.status.value}, {result.iterations} SQP iterations")

@@ -138,7 +138,12 @@ def main(argv: list[str] | None = None) -> None:
     plans = {}
     for strategy in STRATEGY_STYLES:
         cfg = PlannerConfig(
-            horizon=HORIZON, dt=DT, solver=args.solver, mixture_strategy=strategy, delta=0.05
+            horizon=HORIZON,
+            dt=DT,
+            solver=args.solver,
+            mixture_strategy=strategy,
+            delta=0.05,
+            time_budget_ms=None,  # converged plans to compare the strategies (no deadline)
         )
         res = Planner(cfg).plan(x_robot, GOAL, mix0)
         plans[strategy] = res
@@ -151,7 +156,12 @@ def main(argv: list[str] | None = None) -> None:
 
     # -------------------------------------------------- closed loop, one strategy
     cfg = PlannerConfig(
-        horizon=HORIZON, dt=DT, solver=args.solver, mixture_strategy=args.strategy, delta=0.05
+        horizon=HORIZON,
+        dt=DT,
+        solver=args.solver,
+        mixture_strategy=args.strategy,
+        delta=0.05,
+        time_budget_ms=None,
     )
     planner = Planner(cfg)
     path = [x_robot.copy()]

@@ -70,7 +70,7 @@ class CostWeights:
         Σ_{k=1..N} position·‖p_k − r_k‖² + terminal·‖p_N − g‖²
         + Σ_k (control[0]·v_k² + control[1]·ω_k²)
         + Σ_k (rate[0]·(v_k − v_{k−1})² + rate[1]·(ω_k − ω_{k−1})²)
-        + Σ_kj (slack_linear·σ_kj + slack_quadratic·σ_kj²)
+        + Σ_kj γ^(k−1)·(slack_linear·σ_kj + slack_quadratic·σ_kj²)
         + Σ_{k=1..N} heading·(θ_k − θ_ref)²
 
     with ``p_k`` the planned position [m], ``r_k`` the reference (the goal
@@ -79,7 +79,12 @@ class CostWeights:
     current position to the goal (unwrapped next to the current heading): it
     keeps a waiting robot facing its goal. ``slack_linear`` is the
     exact-penalty weight: it must exceed the constraint multipliers for the
-    slack to vanish whenever the chance constraints can be met.
+    slack to vanish whenever the chance constraints can be met. ``γ =
+    slack_discount`` in (0, 1] weighs near stages above far ones (1: every
+    stage alike): a violation 2 s ahead, which the next plans can still
+    avoid, then costs less than one now, so that far-horizon uncertainty
+    does not push the robot to flee or freeze (the merit function uses the
+    same weights).
 
     Attributes
     ----------
@@ -95,6 +100,9 @@ class CostWeights:
         [1/m²]
     heading : float
         [1/rad²]
+    slack_discount : float
+        ``γ`` in (0, 1]: stage ``k``'s slack weights are ``γ^(k−1)`` times
+        ``slack_linear`` and ``slack_quadratic``.
     """
 
     position: float = 1.0  # [1/m²]
@@ -104,9 +112,18 @@ class CostWeights:
     slack_linear: float = 1e3  # [1/m]
     slack_quadratic: float = 10.0  # [1/m²]
     heading: float = 0.05  # [1/rad²]
+    slack_discount: float = 1.0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        set_(
+            self,
+            "slack_discount",
+            in_range(
+                "weights.slack_discount", self.slack_discount, 0.0, 1.0, low_open=True,
+                high_open=False,
+            ),
+        )  # fmt: skip
         for name in ("position", "terminal", "heading"):
             set_(self, name, nonnegative(f"weights.{name}", getattr(self, name), MAX_WEIGHT))
         for name in ("control", "rate"):

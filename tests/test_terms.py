@@ -227,9 +227,16 @@ def test_chance_rows_are_first_order_models_of_the_exact_margins(isotropic, rng)
             assert np.all(term.margins(m, ctx)[:, j] >= row - 1e-12)
 
 
-def test_slack_cost_is_the_model_of_the_merit_penalty():
-    """QP slack cost λσ + μσ² (P = 2μ, q = λ) equals the merit penalty of margin −σ."""
-    term = GaussianChanceConstraint(7.0, 3.0)
+@pytest.mark.parametrize("discount", [1.0, 0.8])
+def test_slack_cost_is_the_model_of_the_merit_penalty(discount):
+    """QP slack cost λσ + μσ² (P = 2μ, q = λ) equals the merit penalty of margin −σ.
+
+    With a stage discount γ both are ``Σ_kj γ^(k−1)(λσ + μσ²)`` (closed form below).
+    """
+    term = GaussianChanceConstraint(7.0, 3.0, discount=discount)
+    sig = np.linspace(0.0, 0.4, LAYOUT.n_slacks).reshape(N, CAP)
+    closed = sum(discount**k * float(np.sum(7.0 * sig[k] + 3.0 * sig[k] ** 2)) for k in range(N))
+    assert float(term.penalty(-sig)) == pytest.approx(closed, rel=1e-12)
     slots = Slots(LAYOUT.slack_slice, slice(0, LAYOUT.n_chance))
     sigma = np.linspace(0.0, 0.4, LAYOUT.n_slacks)
     P = _dense(term.hessian(LAYOUT, slots), LAYOUT.n_variables)

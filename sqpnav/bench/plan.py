@@ -2,7 +2,7 @@
 
 One case is a closed loop of ``steps`` control steps of :class:`~sqpnav.Planner`
 with horizon ``N`` among ``M`` people of a seeded crossing crowd, the robot
-driving from the origin to a goal 7 m ahead at ``dt = 0.1`` s. Each step is
+driving from the origin to a goal 7 m ahead (``goal_distance``) at ``dt = 0.1`` s. Each step is
 timed from the constant-velocity prediction to the returned control
 (prediction, linearization, assembly, solves, line search, fallback), and the
 QP solver's own time for the same step (value update + solve in the session,
@@ -17,6 +17,12 @@ alternating, for the A/B of the term's cost.
 ``mode="rti"`` is real-time iteration (``max_iterations = 1``: one QP per step
 unless the multistart runs), ``mode="sqp"`` iterates to convergence
 (``max_iterations = 10``).
+
+The deadline case of issue 13 is ``N = 25``, ``M = 10``, ``q_vel = 0.2``, a goal
+12 m ahead and ``PlannerConfig(time_budget_ms=20)`` (:data:`DEADLINE_CASE`); its
+rows report the 99th percentile of the wall time (``plan_p99_ms``) beside the
+process CPU time (``plan_cpu_ms``, ``plan_cpu_p99_ms``), so that a loaded
+machine shows as wall time above CPU time.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from sqpnav._validation import nonnegative_int, positive, positive_int
+from sqpnav._validation import nonnegative, nonnegative_int, positive, positive_int
 from sqpnav.config import MAX_OBSTACLES, TOLERANCE_PRESETS, PlannerConfig, SQPSettings
 from sqpnav.errors import ConfigError
 from sqpnav.maps import ObstacleCells, OccupancyGrid
@@ -39,6 +45,7 @@ from sqpnav.solvers.base import QPResult, WarmStart
 
 __all__ = [
     "BOX_DENSITY",
+    "DEADLINE_CASE",
     "DT",
     "GOAL",
     "MODES",
@@ -62,6 +69,18 @@ PERSON_RADIUS = 0.3
 BOX_DENSITY = 10 / 22.5
 #: benchmark modes and the planner's ``max_iterations`` for each
 MODES: dict[str, int] = {"rti": 1, "sqp": 10}
+#: process noise of the people's constant-velocity prediction [m²/s, m²/s³] (default rows)
+Q_POS, Q_VEL = 0.05, 0.05
+#: the deadline case of issue 13: horizon, people, velocity noise [m²/s³], goal
+#: distance [m], time budget [ms], closed-loop steps
+DEADLINE_CASE: dict[str, float] = {
+    "N": 25,
+    "M": 10,
+    "q_vel": 0.2,
+    "goal_distance": 12.0,
+    "time_budget_ms": 20.0,
+    "steps": 150,
+}
 
 
 def bench_map(resolution: float = 0.05) -> OccupancyGrid:
@@ -97,7 +116,7 @@ def crossing_crowd(M: int, seed: int = 0, density: float | None = None) -> np.nd
     )
 
 
-def _prediction(people: np.ndarray, N: int) -> GaussianPrediction:
+def _prediction(people: np.ndarray, N: int, q_vel: float = Q_VEL) -> GaussianPrediction:
     M = people.shape[0]
     return GaussianPrediction.constant_velocity(
         people,
@@ -105,8 +124,8 @@ def _prediction(people: np.ndarray, N: int) -> GaussianPrediction:
         np.full(M, PERSON_RADIUS),
         N,
         DT,
-        q_pos=0.05,
-        q_vel=0.05,
+        q_pos=Q_POS,
+        q_vel=q_vel,
     )
 
 
@@ -124,6 +143,8 @@ def time_closed_loop(
     sqp: SQPSettings | None = None,
     base: PlannerConfig | None = None,
     static_map: bool = False,
+    goal_distance: float = GOAL[0],
+    q_vel: float = Q_VEL,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -138,6 +159,11 @@ def time_closed_loop(
     a person's disc over the steps, the people moving exactly at their
     predicted mean velocity). With ``record=True`` also ``calls``: every
     ``(qp, warm_start, iterations)`` the backend was given, in order.
+    Also ``plan_p99_ms``, ``p95_over_median`` (wall time), ``plan_cpu_p99_ms``
+    (99th percentile of the process CPU time per step), ``time_budget_ms``
+    (the planner's budget, ``None``: none) and ``deadline_steps`` (steps the budget
+    cut short). ``goal_distance`` [m]: the goal is ``(goal_distance, 0)``;
+    ``q_vel`` [m²/s³]: velocity process noise of the people's prediction.
     ``sqp``: the planner's :class:`~sqpnav.config.SQPSettings` (default: the
     base's). ``base``: the :class:`~sqpnav.config.PlannerConfig` the case's
     settings (solver, N, dt, iterations, preset, capacity, pruning) replace
@@ -175,19 +201,23 @@ def time_closed_loop(
 
     planner.backend.solve = timed  # type: ignore[method-assign]
     people = crossing_crowd(M, seed=seed, density=density)
+    goal = (float(goal_distance), 0.0)
     x = np.zeros(3)
     model = Unicycle()
     total, cpu, solver_ms, n_qp, n_it = [], [], [], [], []
     statuses: dict[str, int] = {}
     clearance = wall_clearance = np.inf
+    cut = 0
     for _ in range(steps):
         step_ms.clear()
         step_its.clear()
+        pred = _prediction(people, N, q_vel)
         c0 = time.process_time()
         t0 = time.perf_counter()
-        r = planner.plan(x, GOAL, _prediction(people, N))
+        r = planner.plan(x, goal, pred)
         total.append((time.perf_counter() - t0) * 1e3)
         cpu.append((time.process_time() - c0) * 1e3)
+        cut += int(r.deadline_hit)
         solver_ms.append(sum(step_ms))
         n_qp.append(len(step_ms))
         n_it.append(sum(step_its))
@@ -212,6 +242,11 @@ def time_closed_loop(
         "plan_p95_ms": float(np.percentile(tot, 95)),
         "plan_max_ms": float(tot.max()),
         "plan_cpu_ms": float(np.median(cpu)),
+        "plan_p99_ms": float(np.percentile(tot, 99)),
+        "p95_over_median": float(np.percentile(tot, 95) / max(float(np.median(tot)), 1e-9)),
+        "plan_cpu_p99_ms": float(np.percentile(cpu, 99)),
+        "time_budget_ms": cfg.time_budget_s * 1e3 if cfg.time_budget_s is not None else None,
+        "deadline_steps": cut,
         "solver_ms": float(np.median(sol)),
         "overhead_ratio": float(np.median(tot / np.maximum(sol, 1e-9))),
         "qps_per_step": float(np.median(n_qp)),
@@ -219,7 +254,7 @@ def time_closed_loop(
         "iterations_per_qp": float(np.median(np.array(n_it) / qps)),
         "solver_ms_per_iteration": float(np.median(sol / its)),
         "statuses": statuses,
-        "goal_distance": float(np.hypot(x[0] - GOAL[0], x[1] - GOAL[1])),
+        "goal_distance": float(np.hypot(x[0] - goal[0], x[1] - goal[1])),
         "min_clearance": clearance,
         "static_map": bool(static_map),
     }
@@ -281,6 +316,8 @@ def _check_cases(
     repeats: int,
     preset: str,
     density: float | None,
+    goal_distance: float = GOAL[0],
+    q_vel: float = Q_VEL,
 ) -> None:
     from sqpnav.solvers.registry import available_solvers
 
@@ -301,6 +338,8 @@ def _check_cases(
         raise ConfigError(f"preset must be one of {', '.join(TOLERANCE_PRESETS)}, got {preset!r}")
     if density is not None:
         positive("density", density)
+    positive("goal_distance", goal_distance, 1e4)
+    nonnegative("q_vel", q_vel, 1e3)
 
 
 def run_plan_bench(
@@ -319,6 +358,8 @@ def run_plan_bench(
     sqp: SQPSettings | None = None,
     base: PlannerConfig | None = None,
     static_maps: Sequence[bool] = (False,),
+    goal_distance: float = GOAL[0],
+    q_vel: float = Q_VEL,
 ) -> dict[str, Any]:
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
@@ -328,12 +369,15 @@ def run_plan_bench(
     ``N·M`` (``nan`` for a single ``N·M``); with ``sampling=True`` the sampling baseline
     sampling planner's median per (N, M) and its ratio to each row.
     ``base``: the :class:`~sqpnav.config.PlannerConfig` every case starts from
-    (its weights, risk and SQP settings; see :func:`time_closed_loop`).
+    (its weights, risk and SQP settings, its ``time_budget_ms``; see
+    :func:`time_closed_loop`); ``goal_distance`` [m] and ``q_vel`` [m²/s³] as there.
     ``static_maps``: without and/or with :func:`bench_map` (one row each; the
     repeats alternate between them, so both see the same machine load).
     Raises :class:`~sqpnav.errors.ConfigError` for bad arguments before any run.
     """
-    _check_cases(solvers, horizons, obstacles, modes, steps, repeats, preset, density)
+    _check_cases(
+        solvers, horizons, obstacles, modes, steps, repeats, preset, density, goal_distance, q_vel
+    )
     if not static_maps or any(not isinstance(m, bool | np.bool_) for m in static_maps):
         raise ConfigError(f"static_maps must be a non-empty list of booleans, got {static_maps!r}")
     if sqp is not None and not isinstance(sqp, SQPSettings):
@@ -352,7 +396,8 @@ def run_plan_bench(
                                 time_closed_loop(
                                     int(N), int(M), steps, MODES[mode], preset, solver,
                                     density, prune, seed, sqp=sqp, base=base,
-                                    static_map=with_map,
+                                    static_map=with_map, goal_distance=goal_distance,
+                                    q_vel=q_vel,
                                 )
                             )  # fmt: skip
                             if progress is not None:

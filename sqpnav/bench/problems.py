@@ -158,7 +158,13 @@ def _closed_loop(scenario: str, N: int, M: int, seed: int, steps: int) -> tuple:
         goal = np.array([7.0, 0.0])
     m = ped.shape[0]
     planner = Planner(
-        PlannerConfig(solver="clarabel", horizon=N, max_obstacles=min(max(m, 1), MAX_OBSTACLES))
+        # no time budget: the recorded QP sequence must not depend on the machine's load
+        PlannerConfig(
+            solver="clarabel",
+            horizon=N,
+            max_obstacles=min(max(m, 1), MAX_OBSTACLES),
+            time_budget_ms=None,
+        )
     )
     calls: list[tuple[QuadraticProgram, WarmStart | None]] = []
     solve = planner.backend.solve

@@ -34,18 +34,21 @@ def register_plan(bench_subparsers: Any) -> Any:
         formatter_class=ParagraphFormatter,
         description="Time the planner in closed loop. Each case runs --steps control steps "
         "(dt = 0.1 s) of a robot driving from the origin to (7, 0) m through a seeded crowd "
-        "crossing its way, and reports per step the wall time of Planner.plan (constant-"
-        "velocity prediction to returned control) and the QP solver's own time for the same "
+        "crossing its way (--goal-distance, --q-vel), and reports per step the wall time of "
+        "Planner.plan (constant-velocity prediction to returned control), its CPU time and "
+        "the QP solver's own time for the same "
         "step (value update + solve), medians over the steps; plan/solver is the Python "
         "overhead factor. Cases: every --solver x --mode x --horizon x --obstacles. With "
         "several N·M values the fitted exponent of time vs N·M is printed.\n"
         "\n"
-        "stdout: one table row per case (solver, mode, N, M, plan ms median and p95, solver "
+        "stdout: one table row per case (solver, mode, N, M, plan ms median, p95 and p99, CPU "
+        "ms median, budget ms, steps cut by the budget, solver "
         "ms, plan/solver, QPs per step, solver iterations per QP, distance to the goal "
         "after the last step [m], smallest robot-person clearance [m], plan statuses).\n"
         "\n"
         "--json: {command, environment: {python, machine, cpus, numpy}, rows: one per case "
         "with solver, mode, N, M, max_iterations, steps, plan_ms, plan_p95_ms, plan_max_ms, "
+        "plan_p99_ms, p95_over_median, plan_cpu_p99_ms, time_budget_ms, deadline_steps, "
         "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
         "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_cpu_ms, "
         "static_map (and min_wall_clearance with the map), plan_ms_runs (and "
@@ -127,6 +130,30 @@ def register_plan(bench_subparsers: Any) -> Any:
         "(default 0: the planner's default, off)",
     )
     p.add_argument(
+        "--goal-distance",
+        type=float_in(0.0, 1e4, low_open=True),
+        default=7.0,
+        metavar="M",
+        help="the goal lies this far ahead of the robot's start [m], in (0, 1e4] (default 7)",
+    )
+    p.add_argument(
+        "--q-vel",
+        type=float_in(0.0, 1e3),
+        default=0.05,
+        help="velocity process noise of the people's constant-velocity prediction "
+        "[m²/s³], in [0, 1e3] (default 0.05; the deadline case of issue 13 uses 0.2)",
+    )
+    p.add_argument(
+        "--time-budget",
+        type=float_in(0.0, 3.6e6, low_open=True),
+        default=None,
+        metavar="MS",
+        help="PlannerConfig.time_budget_ms: wall-time budget of one plan [ms], in (0, 3.6e6] "
+        "(default: the planner's, half of dt = 50 ms; --set planner.time_budget_ms=null for "
+        "none). The deadline case: --mode sqp --time-budget 20 --q-vel 0.2 "
+        "--goal-distance 12 --steps 150",
+    )
+    p.add_argument(
         "--line-search",
         choices=("on", "off"),
         default="on",
@@ -157,17 +184,19 @@ def register_plan(bench_subparsers: Any) -> Any:
 def _table(doc: dict[str, Any]) -> list[str]:
     head = (
         f"{'solver':>9} {'mode':>4} {'N':>4} {'M':>3} {'map':>3} {'plan ms':>8} {'cpu ms':>7} "
-        f"{'p95':>7} "
+        f"{'p95':>7} {'p99':>7} {'budget':>6} {'cut':>4} "
         f"{'solver ms':>9} {'plan/solver':>11} {'QPs/step':>8} {'iter/QP':>7} "
         f"{'goal m':>6} {'clear m':>7}  statuses"
     )
     lines = [head, "-" * len(head)]
     for r in doc["rows"]:
         st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+        budget = "none" if r["time_budget_ms"] is None else f"{r['time_budget_ms']:g}"
         lines.append(
             f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} "
             f"{'yes' if r['static_map'] else 'no':>3} {r['plan_ms']:8.3f} {r['plan_cpu_ms']:7.3f} "
-            f"{r['plan_p95_ms']:7.2f} {r['solver_ms']:9.3f} {r['overhead_ratio']:11.2f} "
+            f"{r['plan_p95_ms']:7.2f} {r['plan_p99_ms']:7.2f} {budget:>6} {r['deadline_steps']:4d} "
+            f"{r['solver_ms']:9.3f} {r['overhead_ratio']:11.2f} "
             f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f} "
             f"{r['goal_distance']:6.2f} {r['min_clearance']:7.2f}  {st}"
         )
@@ -218,6 +247,7 @@ def run_plan(args: Any) -> int:
             "sqp.line_search": ("line_search", lambda v: v == "on"),
             "tolerance": "preset",
             "prune_unreachable": ("no_prune", lambda v: not v),
+            "time_budget_ms": "time_budget",
         },
     )
     args.line_search = "off" if base.sqp.line_search is False else "on"  # report what ran
@@ -240,6 +270,8 @@ def run_plan(args: Any) -> int:
         seed=args.seed,
         base=base,
         static_maps={"off": (False,), "on": (True,), "ab": (False, True)}[args.static_map],
+        goal_distance=args.goal_distance,
+        q_vel=args.q_vel,
     )
     show = not args.no_progress and sys.stderr.isatty()
     with ProgressBar(total, show, "timing", transient=True) as bar:

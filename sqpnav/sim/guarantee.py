@@ -164,6 +164,7 @@ def run_guarantee_check(
         w_bounds=(-1.8, 1.8),
         a_max=1.0 / dt,
         solver=cfg.solver,
+        time_budget_ms=None,  # converged plans: the check must not depend on the load
     )
     scenario = get_scenario("circle_crossing", humans=cfg.humans)
     model = Unicycle()

@@ -86,7 +86,9 @@ def _cost_terms(weights: CostWeights) -> tuple[Term, ...]:
         ControlEffort(weights.control),
         ControlRate(weights.rate),
         HeadingTracking(weights.heading),
-        GaussianChanceConstraint(weights.slack_linear, weights.slack_quadratic),
+        GaussianChanceConstraint(
+            weights.slack_linear, weights.slack_quadratic, discount=weights.slack_discount
+        ),
     )
 
 

@@ -3,7 +3,8 @@
 For stage ``k = 1..N`` and obstacle ``j`` the row is the half-space
 ``n_kjᵀ p_k + σ_kj ≥ n_kjᵀ μ_kj + R_j + z_kj·s_kj`` (linearized at the nominal,
 see :func:`~sqpnav.risk.linearize_chance_constraints`), with its slack
-``σ_kj ≥ 0`` penalized by ``λ·σ + μ·σ²`` (the rows, slacks and penalty are
+``σ_kj ≥ 0`` penalized by ``γ^(k−1)·(λ·σ + μ·σ²)`` (``γ`` the stage discount,
+1 by default; the rows, slacks and penalty are
 :class:`~sqpnav.terms.slacked.SlackedHalfSpaces`). Its exact margin is
 ``‖p_k − μ_kj‖ − R_j − z_kj·sqrt(nᵀΣ_kj n)`` and the merit function penalizes
 ``v = max(0, −margin)`` with the same ``λ, μ``, so the QP's slack cost is the
@@ -21,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sqpnav._validation import in_range
 from sqpnav.risk.constraints import ConstraintData, nonlinear_margins
 from sqpnav.terms.base import Slots, TermContext
 from sqpnav.terms.slacked import SlackedHalfSpaces
@@ -42,12 +44,22 @@ class GaussianChanceConstraint(SlackedHalfSpaces):
         ``μ`` [1/m²].
     name : str
         Key in ``PlanResult.margins`` and ``PlanResult.costs``.
+    discount : float
+        ``γ`` in (0, 1]: stage ``k`` (1..N) weighs its slacks by ``γ^(k−1)``
+        (``CostWeights.slack_discount``).
     """
 
-    def __init__(self, slack_linear: float, slack_quadratic: float, name: str = "people") -> None:
+    def __init__(
+        self,
+        slack_linear: float,
+        slack_quadratic: float,
+        name: str = "people",
+        discount: float = 1.0,
+    ) -> None:
         self.slack_linear = float(slack_linear)
         self.slack_quadratic = float(slack_quadratic)
         self.name = name
+        self.discount = in_range("discount", discount, 0.0, 1.0, low_open=True, high_open=False)
 
     def rows_per_stage(self, layout: QPLayout) -> int:
         """The QP's obstacle capacity (slots beyond ``M`` stay zero: always met)."""

@@ -3,8 +3,9 @@
 A term of this kind owns ``m`` rows per stage ``k = 1..N`` of the form
 ``n_kiᵀ p_k + σ_ki ≥ b_ki`` on the robot position ``p_k = x_k[0:2]``, each
 with its own slack ``σ_ki ≥ 0``. The slack enters the QP cost as
-``λ·σ + μ·σ²`` and the merit function penalizes the exact violation
-``v = max(0, −margin)`` by the same ``λ·v + μ·v²`` (an exact penalty for
+``γ^(k−1)·(λ·σ + μ·σ²)`` (``γ`` = :attr:`SlackedHalfSpaces.discount`, 1 unless
+a subclass sets it) and the merit function penalizes the exact violation
+``v = max(0, −margin)`` by the same ``γ^(k−1)·(λ·v + μ·v²)`` (an exact penalty for
 ``λ`` above the constraint's multiplier, see docs/theory.md, "Slack and exact
 penalty"), so the QP's slack cost is the model of the merit's penalty.
 
@@ -44,11 +45,21 @@ class SlackedHalfSpaces(Term):
         ``λ`` [1/m] of the violation penalty.
     slack_quadratic : float
         ``μ`` [1/m²].
+    discount : float
+        ``γ`` in (0, 1]: stage ``k``'s slack weights are ``γ^(k−1)·λ`` and
+        ``γ^(k−1)·μ`` (1: every stage alike).
     """
 
     constrains = True
     slack_linear: float
     slack_quadratic: float
+    discount: float = 1.0
+
+    def stage_weights(self, horizon: int) -> np.ndarray:
+        """``γ^(k−1)`` for ``k = 1..N`` (N,)."""
+        if self.discount == 1.0:
+            return np.ones(horizon)
+        return self.discount ** np.arange(horizon, dtype=np.float64)
 
     def rows_per_stage(self, layout: QPLayout) -> int:
         """Rows ``m`` per stage (default 1)."""
@@ -60,9 +71,10 @@ class SlackedHalfSpaces(Term):
         return (n, n)
 
     def hessian(self, layout: QPLayout, slots: Slots) -> Entries:
-        """``2μ`` on the slack diagonal."""
+        """``2μ·γ^(k−1)`` on the slack diagonal."""
         cols = np.arange(slots.variables.start, slots.variables.stop)
-        return Entries(cols, cols, np.full(cols.size, 2.0 * self.slack_quadratic))
+        w = np.repeat(self.stage_weights(layout.horizon), self.rows_per_stage(layout))
+        return Entries(cols, cols, 2.0 * self.slack_quadratic * w)
 
     def variable_bounds(self, layout: QPLayout, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
         """``σ ≥ 0``."""
@@ -92,13 +104,18 @@ class SlackedHalfSpaces(Term):
         )
 
     def gradient(self, layout: QPLayout, slots: Slots, data: object, q: np.ndarray) -> float:
-        """``λ`` on every slack."""
-        q[slots.variables] += self.slack_linear
+        """``λ·γ^(k−1)`` on every slack of stage ``k``."""
+        if self.discount == 1.0:
+            q[slots.variables] += self.slack_linear
+        else:
+            w = np.repeat(self.stage_weights(layout.horizon), self.rows_per_stage(layout))
+            q[slots.variables] += self.slack_linear * w
         return 0.0
 
     def penalty(self, margins: np.ndarray) -> np.ndarray:
-        """``Σ (λ·v + μ·v²)`` (...,) with ``v = max(0, −margin)`` over margins (..., N, m)."""
+        """``Σ γ^(k−1)·(λ·v + μ·v²)`` (...,), ``v = max(0, −margin)``, margins (..., N, m)."""
         v = np.maximum(0.0, -margins)
-        return np.asarray(
-            np.sum(self.slack_linear * v + self.slack_quadratic * v**2, axis=(-1, -2))
-        )
+        per = self.slack_linear * v + self.slack_quadratic * v**2
+        if self.discount != 1.0:
+            per = per * self.stage_weights(margins.shape[-2])[:, None]
+        return np.asarray(np.sum(per, axis=(-1, -2)))
