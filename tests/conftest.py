@@ -34,9 +34,14 @@ def random_covariances(rng: np.random.Generator, shape: tuple[int, ...], scale: 
     return R @ D @ np.swapaxes(R, -1, -2)
 
 
+def frozen_clock() -> float:
+    """A clock that never advances [s] (module level: planners holding it pickle)."""
+    return 0.0
+
+
 @pytest.fixture(autouse=True)
 def _frozen_planner_clock(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Planners built without a clock read a clock that never advances.
+    """Planners built without a clock, or with the CPU clock, read one that never advances.
 
     ``PlannerConfig.time_budget_ms`` defaults to half of ``dt``: on a loaded
     machine a wall clock would make plans depend on timing. Tests of the
@@ -44,7 +49,8 @@ def _frozen_planner_clock(monkeypatch: pytest.MonkeyPatch) -> None:
     """
     import sqpnav.planner.deadline as deadline
 
-    monkeypatch.setattr(deadline, "wall_clock", lambda: 0.0)
+    monkeypatch.setattr(deadline, "wall_clock", frozen_clock)
+    monkeypatch.setattr(deadline, "cpu_clock", frozen_clock)
 
 
 @pytest.fixture

@@ -21,7 +21,7 @@ import math
 import time
 from collections.abc import Callable
 
-__all__ = ["Clock", "Deadline", "WorkEstimates", "is_wall_clock", "wall_clock"]
+__all__ = ["Clock", "Deadline", "WorkEstimates", "cpu_clock", "is_wall_clock", "wall_clock"]
 
 #: a monotonic clock [s], e.g. :func:`time.perf_counter`
 Clock = Callable[[], float]
@@ -30,6 +30,16 @@ Clock = Callable[[], float]
 def wall_clock() -> float:
     """The planner's default clock: :func:`time.perf_counter` [s]."""
     return time.perf_counter()
+
+
+def cpu_clock() -> float:
+    """CPU time of the calling thread, :func:`time.thread_time` [s].
+
+    A budget on this clock bounds the planner's own work as on a dedicated
+    core, whatever else the machine runs: the crowd benchmark's planners use
+    it, so that a loaded machine does not change the episodes' outcomes.
+    """
+    return time.thread_time()
 
 
 _WALL_CLOCK = wall_clock  # the original, also when a test session replaces the module's name

@@ -296,7 +296,9 @@ def sqp_policy(
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
 
     ``PlannerConfig(horizon=⌈2.5 s/dt⌉, dt, robot_radius, v_bounds=(0,
-    v_max), w_bounds=(−w_max, w_max), a_max=v_max/dt, **overrides)``.
+    v_max), w_bounds=(−w_max, w_max), a_max=v_max/dt, **overrides)``; its time
+    budget (``time_budget_ms``, default ``dt / 2``) is measured on the planning
+    thread's CPU time (:func:`sqpnav.planner.deadline.cpu_clock`).
     ``a_max = v_max/dt``: the simulated robot sets its velocity directly (no
     inertia, as in CrowdNav), so the planner may stop from full speed in one step.
 
@@ -331,7 +333,12 @@ def sqp_policy(
             "motion_model must be 'default', 'sensing', None, a CrowdMotionModel or a callable, "
             f"got {motion_model!r}"
         )
-    return PlannerPolicy(planner_cls(cfg), name, cfg.horizon, cfg.dt, predictor)
+    # the time budget on the planning thread's CPU time: a shared machine's load must not
+    # change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock)
+    from sqpnav.planner import deadline
+
+    planner = planner_cls(cfg, clock=deadline.cpu_clock)
+    return PlannerPolicy(planner, name, cfg.horizon, cfg.dt, predictor)
 
 
 def deterministic_policy(
