@@ -55,6 +55,11 @@ class SlackedHalfSpaces(Term):
     slack_quadratic: float
     discount: float = 1.0
 
+    def _slack_weights(self, layout: QPLayout, slots: Slots) -> np.ndarray:
+        """``γ^(k−1)`` per slack variable (stage-major: each stage's slacks side by side)."""
+        n = slots.variables.stop - slots.variables.start
+        return np.repeat(self.stage_weights(layout.horizon), n // layout.horizon)
+
     def stage_weights(self, horizon: int) -> np.ndarray:
         """``γ^(k−1)`` for ``k = 1..N`` (N,)."""
         if self.discount == 1.0:
@@ -73,8 +78,7 @@ class SlackedHalfSpaces(Term):
     def hessian(self, layout: QPLayout, slots: Slots) -> Entries:
         """``2μ·γ^(k−1)`` on the slack diagonal."""
         cols = np.arange(slots.variables.start, slots.variables.stop)
-        w = np.repeat(self.stage_weights(layout.horizon), self.rows_per_stage(layout))
-        return Entries(cols, cols, 2.0 * self.slack_quadratic * w)
+        return Entries(cols, cols, 2.0 * self.slack_quadratic * self._slack_weights(layout, slots))
 
     def variable_bounds(self, layout: QPLayout, slots: Slots) -> tuple[np.ndarray, np.ndarray]:
         """``σ ≥ 0``."""
@@ -108,8 +112,7 @@ class SlackedHalfSpaces(Term):
         if self.discount == 1.0:
             q[slots.variables] += self.slack_linear
         else:
-            w = np.repeat(self.stage_weights(layout.horizon), self.rows_per_stage(layout))
-            q[slots.variables] += self.slack_linear * w
+            q[slots.variables] += self.slack_linear * self._slack_weights(layout, slots)
         return 0.0
 
     def penalty(self, margins: np.ndarray) -> np.ndarray:
