@@ -264,3 +264,14 @@ def test_solver_time_limit_stops_a_solve_as_a_failed_status(solver):
     backend.set_time_limit(None)
     again = backend.solve(r.qp)
     assert again.usable
+
+
+def test_crowd_policies_measure_their_budget_on_cpu_time():
+    import sqpnav.planner.deadline as deadline
+    from sqpnav.sim.planners import make_policy
+    from sqpnav.sim.scenarios import get_scenario
+
+    policy = make_policy("sqp", get_scenario("circle_crossing", humans=5), {})
+    planner = policy.planner  # type: ignore[attr-defined]
+    assert planner.clock is deadline.cpu_clock  # (the test session's frozen stand-in)
+    assert planner.config.time_budget_s == pytest.approx(0.5 * planner.config.dt)
