@@ -31,72 +31,11 @@ import numpy as np
 
 from sqpnav.prediction.calibration import fit_step_noise, tail_frequency
 from sqpnav.sim.adapters import CrowdMotionModel
-from sqpnav.sim.calibrated import CalibratedCrowdModel, scene_prediction_errors
+from sqpnav.sim.calibrated import online_calibration_run, scene_prediction_errors
 from sqpnav.sim.policy import Observation
 from sqpnav.sim.recorded import BUILTIN_SCENES, load_scene
-from sqpnav.sim.sensing import SensingConfig, TrackerSensor
 
 DT, HORIZON = 0.25, 10
-
-
-def _online_covariances(scene_name: str, noise, seed: int = 0):
-    """Replay the scene through the tracker and the online-calibrated model.
-
-    Returns the errors (S, N+1, 2) and the covariances (S, N+1, 2, 2) of the
-    calibrated predictions, matched to the truth as in scene_prediction_errors.
-    """
-    scene = load_scene(scene_name, DT)
-    cfg = SensingConfig(mode="tracker", detection_std=0.1, miss_probability=0.05)
-    sensor = TrackerSensor(cfg)
-    sensor.reset(DT, np.random.default_rng(seed))
-    model = CalibratedCrowdModel(noise, online=True, robot_speed=0.0)
-    pos, vel = scene.positions, scene.velocities
-    p_count, t_count = pos.shape[0], pos.shape[1]
-    radii = np.full(p_count, 0.3)
-    errs, covs = [], []
-    for t in range(t_count):
-        s = sensor.observe(pos[:, t], vel[:, t], radii, np.zeros(2), np.zeros((0, 3)))
-        obs = Observation(
-            time=t * DT,
-            step=t,
-            dt=DT,
-            robot_state=np.zeros(3),
-            robot_velocity=np.zeros(2),
-            robot_radius=0.3,
-            v_max=1.0,
-            w_max=1.0,
-            goal=np.zeros(2),
-            human_positions=s.positions,
-            human_velocities=s.velocities,
-            human_radii=s.radii,
-            human_ids=s.ids,
-            human_covariances=s.covariances,
-            detections=s.detections,
-        )
-        pred = model(obs, HORIZON, DT)
-        m = s.positions.shape[0]
-        if m == 0:
-            continue
-        d = np.hypot(*(s.positions[:, None, :] - pos[None, :, t]).transpose(2, 0, 1))
-        d = np.where(np.isfinite(d), d, np.inf)
-        person = np.full(m, -1)
-        used: set[int] = set()
-        for flat in np.argsort(d, axis=None):
-            i, j = divmod(int(flat), p_count)
-            if d[i, j] > 0.5:
-                break
-            if person[i] >= 0 or j in used:
-                continue
-            person[i] = j
-            used.add(j)
-        ok = np.flatnonzero(person >= 0)
-        steps = t + np.arange(HORIZON + 1)
-        inside = steps < t_count
-        fut = np.full((ok.size, HORIZON + 1, 2), np.nan)
-        fut[:, inside] = pos[person[ok]][:, steps[inside]]
-        errs.append(fut - pred.means[ok])
-        covs.append(pred.covariances[ok])
-    return np.concatenate(errs), np.concatenate(covs), model.calibration.scale.copy()
 
 
 def _cv_default_covariances(pe) -> np.ndarray:
@@ -155,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             tail_delta=0.01,
         )
         pe = errors[scene]
-        e_on, c_on, scales = _online_covariances(scene, noise)
+        e_on, c_on, scales = online_calibration_run(load_scene(scene, DT), noise, horizon=HORIZON)
         r = 0.1**2 * np.eye(2)
         models = {
             "tracker": (pe.errors, _tracker_covariances(pe)),

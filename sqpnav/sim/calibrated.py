@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sqpnav._validation import FloatArray, nonnegative, positive
+from sqpnav.errors import ConfigError
 from sqpnav.prediction import GaussianPrediction
 from sqpnav.prediction.calibration import (
     ConformalScale,
@@ -36,6 +37,13 @@ from sqpnav.prediction.calibration import (
     fit_step_noise,
     random_directions,
 )
+from sqpnav.prediction.fitted import (
+    FEATURE_NAMES,
+    FittedMotion,
+    VelocityHistory,
+    fit_motion,
+    motion_features,
+)
 from sqpnav.sim.policy import Observation
 from sqpnav.sim.recorded import BUILTIN_SCENES, RecordedScene, load_scene
 from sqpnav.sim.sensing import SensingConfig, TrackerSensor
@@ -43,6 +51,10 @@ from sqpnav.sim.sensing import SensingConfig, TrackerSensor
 __all__ = [
     "CalibratedCrowdModel",
     "PredictionErrors",
+    "match_tracks",
+    "motion_errors",
+    "online_calibration_run",
+    "recorded_motion",
     "recorded_step_noise",
     "scene_prediction_errors",
 ]
@@ -62,12 +74,53 @@ class PredictionErrors:
         The tracker's state covariance at prediction time.
     times : ndarray of int, shape (S,)
         Scene step of each prediction.
+    features : ndarray, shape (S, 4, 2)
+        :func:`~sqpnav.prediction.fitted.motion_features` of each prediction
+        (velocity lag ``lag`` steps, the other confirmed tracks as neighbours).
+    displacements : ndarray, shape (S, N+1, 2)
+        True future position minus the estimated position [m] (NaN: absent);
+        ``errors = displacements − ℓ·dt·velocities``.
     """
 
     errors: FloatArray
     velocities: FloatArray
     track_covariances: FloatArray
     times: np.ndarray
+    features: FloatArray
+    displacements: FloatArray
+
+
+def match_tracks(estimates: FloatArray, truth: FloatArray, match_distance: float) -> np.ndarray:
+    """Greedy nearest-first matching of track estimates to true people.
+
+    Parameters
+    ----------
+    estimates : ndarray, shape (M, 2)
+        Track positions [m].
+    truth : ndarray, shape (P, 2)
+        True positions [m] (NaN rows: absent).
+    match_distance : float
+        Largest matched distance [m].
+
+    Returns
+    -------
+    ndarray of int, shape (M,)
+        The person of each track, −1 when unmatched (one track per person).
+    """
+    m, p_count = estimates.shape[0], truth.shape[0]
+    d = np.hypot(*(estimates[:, None, :] - truth[None, :, :]).transpose(2, 0, 1))
+    d = np.where(np.isfinite(d), d, np.inf)
+    person = np.full(m, -1)
+    used: set[int] = set()
+    for flat in np.argsort(d, axis=None):
+        i, j = divmod(int(flat), p_count)
+        if d[i, j] > match_distance:
+            break
+        if person[i] >= 0 or j in used:
+            continue
+        person[i] = j
+        used.add(j)
+    return person
 
 
 def scene_prediction_errors(
@@ -76,6 +129,7 @@ def scene_prediction_errors(
     sensing: SensingConfig | None = None,
     seed: int = 0,
     match_distance: float = 0.5,
+    lag: int = 2,
 ) -> PredictionErrors:
     """Track a whole recorded scene and collect the CV prediction errors (see the module docstring).
 
@@ -94,6 +148,8 @@ def scene_prediction_errors(
         Seeds the detection noise and the misses.
     match_distance : float
         [m].
+    lag : int
+        Steps back to the previous velocity estimate of the same track (features).
     """
     cfg = sensing or SensingConfig(mode="tracker", detection_std=0.1, miss_probability=0.05)
     sensor = TrackerSensor(cfg)
@@ -107,24 +163,18 @@ def scene_prediction_errors(
     vels: list[FloatArray] = []
     covs: list[FloatArray] = []
     times: list[np.ndarray] = []
+    feats: list[FloatArray] = []
+    disps: list[FloatArray] = []
+    history = VelocityHistory(lag)
     for t in range(t_count):
         sensed = sensor.observe(pos[:, t], vel[:, t], radii, np.zeros(2), np.zeros((0, 3)))
         m = sensed.positions.shape[0]
+        assert sensed.ids is not None
+        previous = history.update(sensed.ids, sensed.velocities)
         if m == 0:
             continue
-        truth_now = pos[:, t]
-        d = np.hypot(*(sensed.positions[:, None, :] - truth_now[None, :, :]).transpose(2, 0, 1))
-        d = np.where(np.isfinite(d), d, np.inf)
-        person = np.full(m, -1)
-        used: set[int] = set()
-        for flat in np.argsort(d, axis=None):
-            i, j = divmod(int(flat), p_count)
-            if d[i, j] > match_distance:
-                break
-            if person[i] >= 0 or j in used:
-                continue
-            person[i] = j
-            used.add(j)
+        features = motion_features(sensed.positions, sensed.velocities, previous, lag * scene.dt)
+        person = match_tracks(sensed.positions, pos[:, t], match_distance)
         ok = np.flatnonzero(person >= 0)
         if ok.size == 0:
             continue
@@ -132,34 +182,86 @@ def scene_prediction_errors(
         inside = steps < t_count
         fut = np.full((ok.size, n + 1, 2), np.nan)
         fut[:, inside] = pos[person[ok]][:, steps[inside]]
-        mean = sensed.positions[ok, None, :] + ell[None, :, None] * sensed.velocities[ok, None, :]
-        errs.append(fut - mean)
+        disp = fut - sensed.positions[ok, None, :]
+        errs.append(disp - ell[None, :, None] * sensed.velocities[ok, None, :])
+        disps.append(disp)
+        feats.append(features[ok])
         vels.append(sensed.velocities[ok])
         assert sensed.covariances is not None
         covs.append(sensed.covariances[ok])
         times.append(np.full(ok.size, t))
     if not errs:
         z = np.zeros((0, n + 1, 2))
-        return PredictionErrors(z, np.zeros((0, 2)), np.zeros((0, 4, 4)), np.zeros(0, dtype=int))
+        return PredictionErrors(
+            z,
+            np.zeros((0, 2)),
+            np.zeros((0, 4, 4)),
+            np.zeros(0, dtype=int),
+            np.zeros((0, len(FEATURE_NAMES), 2)),
+            z.copy(),
+        )
     return PredictionErrors(
-        np.concatenate(errs), np.concatenate(vels), np.concatenate(covs), np.concatenate(times)
+        np.concatenate(errs),
+        np.concatenate(vels),
+        np.concatenate(covs),
+        np.concatenate(times),
+        np.concatenate(feats),
+        np.concatenate(disps),
     )
 
 
 @functools.lru_cache(maxsize=8)
+def _scene_errors(name: str, dt: float, horizon: int) -> PredictionErrors:
+    return scene_prediction_errors(load_scene(name, dt), horizon)
+
+
+@functools.lru_cache(maxsize=8)
+def recorded_motion(exclude: str = "", dt: float = 0.25, horizon: int = 10) -> FittedMotion:
+    """:class:`~sqpnav.prediction.fitted.FittedMotion` fitted on the shipped scenes except one.
+
+    The same tracked scenes as :func:`recorded_step_noise` (tracker, 0.1 m, 5 %
+    misses); cached per arguments.
+    """
+    train = [_scene_errors(s, dt, horizon) for s in BUILTIN_SCENES if s != exclude]
+    return fit_motion(
+        np.concatenate([pe.features for pe in train]),
+        np.concatenate([pe.displacements for pe in train]),
+        dt,
+    )
+
+
+def motion_errors(pe: PredictionErrors, motion: FittedMotion | None) -> FloatArray:
+    """Prediction errors (S, N+1, 2) [m] of ``motion``'s means (``None``: constant velocity)."""
+    if motion is None:
+        return pe.errors
+    n = pe.errors.shape[1] - 1
+    pred = np.einsum("lf,sfd->sld", motion.coefficients[: n + 1], pe.features)
+    return np.asarray(pe.displacements - pred)
+
+
+@functools.lru_cache(maxsize=8)
 def recorded_step_noise(
-    exclude: str = "", dt: float = 0.25, horizon: int = 10, tail_delta: float = 0.01
+    exclude: str = "",
+    dt: float = 0.25,
+    horizon: int = 10,
+    tail_delta: float = 0.01,
+    mean: str = "cv",
 ) -> StepNoise:
     """:class:`StepNoise` fitted on the shipped scenes except ``exclude`` (tracker, 0.1 m, 5 %).
 
-    Cached per arguments (a fit tracks two or three whole scenes: seconds).
+    ``mean``: the errors of which mean prediction are fitted, ``"cv"``
+    (constant velocity) or ``"fitted"`` (:func:`recorded_motion` on the same
+    scenes). Cached per arguments (a fit tracks two or three whole scenes: seconds).
     """
+    if mean not in ("cv", "fitted"):
+        raise ConfigError(f"mean must be 'cv' or 'fitted', got {mean!r}")
+    motion = recorded_motion(exclude, dt, horizon) if mean == "fitted" else None
     errors, velocities = [], []
     for name in BUILTIN_SCENES:
         if name == exclude:
             continue
-        pe = scene_prediction_errors(load_scene(name, dt), horizon)
-        errors.append(pe.errors)
+        pe = _scene_errors(name, dt, horizon)
+        errors.append(motion_errors(pe, motion))
         velocities.append(pe.velocities)
     return fit_step_noise(
         np.concatenate(errors), np.concatenate(velocities), dt, tail_delta=tail_delta
@@ -190,6 +292,10 @@ class CalibratedCrowdModel:
         Position standard deviation of static discs [m].
     seed : int
         Seeds the random score directions (reset with the episode).
+    motion : FittedMotion, optional
+        The mean prediction (:func:`recorded_motion`); default constant velocity.
+        ``noise`` should then be fitted to its errors
+        (``recorded_step_noise(..., mean="fitted")``).
     """
 
     def __init__(
@@ -204,9 +310,12 @@ class CalibratedCrowdModel:
         robot_speed: float = 1.0,
         static_std: float = 0.02,
         seed: int = 0,
+        motion: FittedMotion | None = None,
     ) -> None:
         from sqpnav.sim.adapters import CrowdMotionModel
 
+        self.motion = motion
+        self._velocities = VelocityHistory(motion.lag if motion is not None else 2)
         self.noise = noise
         self.online = bool(online)
         self.measurement_std = nonnegative("measurement_std", measurement_std)
@@ -226,6 +335,7 @@ class CalibratedCrowdModel:
         """Forget the episode: initial scales, no stored predictions, same directions."""
         self.calibration.reset()
         self._history.clear()
+        self._velocities.reset()
         self._rng = np.random.default_rng(self.seed)
 
     def _learn(self, observation: Observation) -> None:
@@ -266,7 +376,15 @@ class CalibratedCrowdModel:
         t = np.arange(n1) * dt
         means = np.empty((m + k, n1, 2))
         covs = np.empty((m + k, n1, 2, 2))
-        means[:m] = pos[:, None, :] + t[None, :, None] * vel[:, None, :]
+        if self.motion is None:
+            means[:m] = pos[:, None, :] + t[None, :, None] * vel[:, None, :]
+        else:
+            ids = observation.human_ids
+            if ids is None:
+                previous = np.full((m, 2), np.nan)
+            else:
+                previous = self._velocities.update(np.asarray(ids), vel)
+            means[:m] = self.motion.means(pos, vel, previous, int(horizon))
         base = np.empty((m, n1, 2, 2))
         base[:, : n + 1] = self.noise.covariances(vel, n)
         base[:, n + 1 :] = base[:, n : n + 1]  # beyond the fitted steps: the last one
@@ -285,3 +403,77 @@ class CalibratedCrowdModel:
         if m + k == 0:
             return GaussianPrediction.empty(int(horizon))
         return GaussianPrediction(means, covs, radii)
+
+
+def online_calibration_run(
+    scene: RecordedScene,
+    noise: StepNoise,
+    motion: FittedMotion | None = None,
+    horizon: int = 10,
+    seed: int = 0,
+    match_distance: float = 0.5,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Replay a whole scene through the tracker and an online-calibrated model.
+
+    The people are detected every step (0.1 m noise, 5 % misses, no range
+    limit) and tracked; :class:`CalibratedCrowdModel` (``online=True``, no
+    radius inflation) predicts every confirmed track, learning its scales from
+    the detections only; each prediction matched to a true person (as in
+    :func:`scene_prediction_errors`) is compared with the recording.
+
+    Returns
+    -------
+    errors : ndarray, shape (S, N+1, 2)
+        True minus predicted position [m] (NaN: absent).
+    covariances : ndarray, shape (S, N+1, 2, 2)
+        The calibrated predicted covariances [m²].
+    scales : ndarray, shape (N+1,)
+        The online scales at the end of the scene.
+    """
+    dt = scene.dt
+    cfg = SensingConfig(mode="tracker", detection_std=0.1, miss_probability=0.05)
+    sensor = TrackerSensor(cfg)
+    sensor.reset(dt, np.random.default_rng(seed))
+    model = CalibratedCrowdModel(noise, online=True, robot_speed=0.0, motion=motion)
+    pos, vel = scene.positions, scene.velocities
+    p_count, t_count = pos.shape[0], pos.shape[1]
+    radii = np.full(p_count, 0.3)
+    errs: list[FloatArray] = []
+    covs: list[FloatArray] = []
+    for t in range(t_count):
+        s = sensor.observe(pos[:, t], vel[:, t], radii, np.zeros(2), np.zeros((0, 3)))
+        obs = Observation(
+            time=t * dt,
+            step=t,
+            dt=dt,
+            robot_state=np.zeros(3),
+            robot_velocity=np.zeros(2),
+            robot_radius=0.3,
+            v_max=1.0,
+            w_max=1.0,
+            goal=np.zeros(2),
+            human_positions=s.positions,
+            human_velocities=s.velocities,
+            human_radii=s.radii,
+            human_ids=s.ids,
+            human_covariances=s.covariances,
+            detections=s.detections,
+        )
+        pred = model(obs, horizon, dt)
+        if s.positions.shape[0] == 0:
+            continue
+        person = match_tracks(s.positions, pos[:, t], match_distance)
+        ok = np.flatnonzero(person >= 0)
+        steps = t + np.arange(horizon + 1)
+        inside = steps < t_count
+        fut = np.full((ok.size, horizon + 1, 2), np.nan)
+        fut[:, inside] = pos[person[ok]][:, steps[inside]]
+        errs.append(fut - pred.means[ok])
+        covs.append(pred.covariances[ok])
+    if not errs:
+        return (
+            np.zeros((0, horizon + 1, 2)),
+            np.zeros((0, horizon + 1, 2, 2)),
+            model.calibration.scale.copy(),
+        )
+    return np.concatenate(errs), np.concatenate(covs), model.calibration.scale.copy()

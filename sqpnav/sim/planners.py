@@ -20,31 +20,45 @@ from sqpnav.errors import ConfigError
 from sqpnav.sim.policy import RobotPolicy
 from sqpnav.sim.scenarios import Scenario
 
-__all__ = ["PLANNER_NAMES", "available_planners", "make_policy", "parse_planners"]
+__all__ = [
+    "PLANNER_NAMES",
+    "RECORDED_MODELS",
+    "available_planners",
+    "make_policy",
+    "parse_planners",
+]
 
 PLANNER_NAMES = ("sqp", "deterministic", "sampling", "orca", "straight")
+#: ``motion_model`` names of the recorded-people predictions (see :func:`_motion_model`)
+RECORDED_MODELS = ("recorded", "recorded_fit", "recorded_motion")
 
 
 def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
-    """Resolve ``motion_model="recorded"`` / ``"recorded_fit"`` (recorded-people models).
+    """Resolve the recorded-people models (:data:`RECORDED_MODELS`).
 
     ``recorded``: :class:`~sqpnav.sim.calibrated.CalibratedCrowdModel` fitted on the
     shipped recorded scenes except the scenario's own (leave-one-scene-out), with
-    online calibration; ``recorded_fit``: the same without the online part.
+    online calibration; ``recorded_fit``: the same without the online part;
+    ``recorded_motion``: the fitted mean prediction
+    (:class:`~sqpnav.prediction.fitted.FittedMotion`, same scenes) instead of
+    constant velocity, its own residual fit, online calibration.
     """
     name = opts.get("motion_model")
-    if name not in ("recorded", "recorded_fit"):
+    if name not in RECORDED_MODELS:
         return opts
     from sqpnav.sim.adapters import default_horizon
-    from sqpnav.sim.calibrated import CalibratedCrowdModel, recorded_step_noise
+    from sqpnav.sim.calibrated import CalibratedCrowdModel, recorded_motion, recorded_step_noise
 
     horizon = int(opts.get("horizon", default_horizon(sc.dt)))
-    noise = recorded_step_noise(sc.replay_scene if sc.layout == "replay" else "", sc.dt, horizon)
+    exclude = sc.replay_scene if sc.layout == "replay" else ""
+    fitted = name == "recorded_motion"
+    noise = recorded_step_noise(exclude, sc.dt, horizon, mean="fitted" if fitted else "cv")
     model = CalibratedCrowdModel(
         noise,
-        online=name == "recorded",
+        online=name != "recorded_fit",
         robot_radius=sc.robot_radius,
         robot_speed=sc.v_max,
+        motion=recorded_motion(exclude, sc.dt, horizon) if fitted else None,
     )
     return {**opts, "motion_model": model}
 
