@@ -6,6 +6,8 @@ and 5 % misses, through sqpnav's tracker. Arms (name: planner and options):
 - ``sqp``: the SQP policy with the recorded-people prediction (leave-one-scene-out fit
   + online conformal scale, ``motion_model="recorded"``) and the least-risk rule when
   no plan meets every constraint (``no_safe_plan="least_risk"``);
+- ``sqp_motion``: ``sqp`` with the fitted mean prediction instead of constant velocity
+  (``motion_model="recorded_motion"``, :mod:`sqpnav.prediction.fitted`);
 - ``sqp_keep``: the same prediction, slack plans executed as they are;
 - ``sqp_crowd``: the crowd benchmark's SQP policy unchanged (ORCA-fitted prediction);
 - ``sqp_backup``: ``sqp`` allowed to reverse (``v_bounds = (−0.5, 1)``);
@@ -17,7 +19,10 @@ and 5 % misses, through sqpnav's tracker. Arms (name: planner and options):
         --json replay.json [--workers 2] [--scene eth,hotel,zara1]
 
 Prints one table per scene and pooled (success, collision, of which unavoidable,
-timeout, nav time, path length, min clearance, plan ms median / p95).
+timeout, nav time, path length, min clearance, plan ms median / p95), and the
+collisions with a person who had been in the recording for less than
+``APPEARED_TIME`` (1 s) before (``appeared``: the tracker needs 3 detections, 0.5 s,
+to confirm a track, and the robot at least one more step to react).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from sqpnav.sim.runner import public_rows
 
 ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp": ("sqp", {"motion_model": "recorded", "no_safe_plan": "least_risk"}),
+    "sqp_motion": ("sqp", {"motion_model": "recorded_motion", "no_safe_plan": "least_risk"}),
     "sqp_keep": ("sqp", {"motion_model": "recorded"}),
     "sqp_crowd": ("sqp", {}),
     "sqp_backup": (
@@ -59,8 +65,60 @@ COLUMNS = (
 )
 
 
+#: a collision with a person present for less than this [s] counts as ``appeared``
+APPEARED_TIME = 1.0
+
+
+def appeared_counts(rows: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[int, int]]:
+    """Per (planner, scenario): collisions with a person that had just appeared, and of
+    those the ones classified avoidable."""
+    out: dict[tuple[str, str], tuple[int, int]] = {}
+    for r in rows:
+        key = (r["planner"], r["scenario"])
+        a, b = out.get(key, (0, 0))
+        t = r.get("collider_present_time")
+        if r.get("collision") and t is not None and t < APPEARED_TIME:
+            a += 1
+            b += int(bool(r.get("avoidable_collision")))
+        out[key] = (a, b)
+    return out
+
+
 def _fmt(v: Any) -> str:
     return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+
+
+def _report(
+    rows: list[dict[str, Any]], sensing: SensingConfig, path: str | None, final: bool
+) -> None:
+    """Print the table (``final``) and write the JSON (after every arm: a long run keeps
+    what it has)."""
+    summary = summarize(rows)
+    pooled_rows = [dict(r, scenario="pooled") for r in rows]
+    summary += summarize(pooled_rows)
+    appeared = appeared_counts(rows + pooled_rows)
+    if final:
+        print("| planner | scene | " + " | ".join(COLUMNS) + " | appeared (avoidable) |")
+        print("| --- | --- |" + " --- |" * (len(COLUMNS) + 1))
+    for s in summary:
+        a, b = appeared.get((s["planner"], s["scenario"]), (0, 0))
+        s["appeared_collisions"], s["appeared_avoidable"] = a, b
+        if final:
+            cells = [_fmt(s.get(c)) for c in COLUMNS]
+            print(f"| {s['planner']} | {s['scenario']} | " + " | ".join(cells) + f" | {a} ({b}) |")
+    if path:
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(
+                {
+                    "summary": summary,
+                    "episodes": public_rows(rows),
+                    "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
+                    "sensing": sensing.to_dict() | {"detection_range": 6.0},
+                },
+                f,
+                indent=1,
+                default=str,
+            )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,27 +144,8 @@ def main(argv: list[str] | None = None) -> int:
             r["planner"] = arm
         rows += arm_rows
         print(f"{arm}: {len(arm_rows)} episodes in {time.perf_counter() - t0:.0f} s", flush=True)
-    summary = summarize(rows)
-    pooled_rows = [dict(r, scenario="pooled") for r in rows]
-    summary += summarize(pooled_rows)
-    print("| planner | scene | " + " | ".join(COLUMNS) + " |")
-    print("| --- | --- |" + " --- |" * len(COLUMNS))
-    for s in summary:
-        cells = [_fmt(s.get(c)) for c in COLUMNS]
-        print(f"| {s['planner']} | {s['scenario']} | " + " | ".join(cells) + " |")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(
-                {
-                    "summary": summary,
-                    "episodes": public_rows(rows),
-                    "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
-                    "sensing": sensing.to_dict() | {"detection_range": 6.0},
-                },
-                f,
-                indent=1,
-                default=str,
-            )
+        _report(rows, sensing, args.json, final=False)
+    _report(rows, sensing, args.json, final=True)
     return 0
 
 

@@ -9,7 +9,12 @@ from scipy.stats import norm
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import ConfigError
 from sqpnav.planner import Planner
-from sqpnav.planner.no_safe_plan import candidate_risk
+from sqpnav.planner.no_safe_plan import (
+    ESCAPE_HEADINGS,
+    RISK_TOLERANCE,
+    candidate_risk,
+    escape_controls,
+)
 from sqpnav.prediction import GaussianPrediction
 from sqpnav.sim.geometry import swept_clearance
 from sqpnav.sim.policy import UnicycleCommand
@@ -61,9 +66,11 @@ def test_head_on_person_no_safe_plan_least_risk() -> None:
     assert res.start.startswith("least_risk:")
     risks = res.extras["no_safe_plan"]
     chosen = res.start.split(":", 1)[1]
-    assert risks[chosen] == min(risks.values())
+    # the documented rule: within the relative tolerance of the least risk ...
+    assert risks[chosen] <= (1 + RISK_TOLERANCE) * min(risks.values()) + 1e-9
     assert set(risks) >= {"brake", "slow_plan", "yield_left", "yield_right", "dodge_left"}
-    if chosen not in ("dodge_left", "dodge_right"):
+    assert {f"escape_{d}" for d in ESCAPE_HEADINGS} <= set(risks)
+    if not chosen.startswith(("dodge", "escape")):
         assert abs(res.control[0]) <= 0.3 + 1e-9  # a slack plan is never run at speed
     # the returned plan is the candidate's own rollout, with its margins
     assert np.isfinite(res.control).all()
@@ -89,7 +96,7 @@ def test_head_on_closed_loop_never_drives_a_slack_plan_at_speed() -> None:
         u = res.control
         if res.status.value == "constraints_violated":
             violated += 1
-            if not res.start.startswith("least_risk:dodge"):
+            if not res.start.startswith(("least_risk:dodge", "least_risk:escape")):
                 assert abs(u[0]) <= 0.3 + 1e-9
         x_next, vel, _ = apply_command(x, UnicycleCommand(*u), 0.25, 1.0, 1.8)
         gap = swept_clearance((p - x[:2])[None], (v_h - vel)[None], 0.25, np.array([0.6]))[0]
@@ -105,3 +112,62 @@ def test_no_safe_plan_config_errors() -> None:
         PlannerConfig(risk_discount=0.0)
     with pytest.raises(ConfigError, match="slack_speed"):
         PlannerConfig(slack_speed=-1.0)
+
+
+def test_escape_controls_turn_then_drive_straight() -> None:
+    u = escape_controls(np.pi / 2, 10, 0.25, 0.3, 1.0, 1.8)
+    # π/2 at 1.8 rad/s over 0.25 s steps: 3 full steps (1.35 rad) and 0.2208 rad left
+    np.testing.assert_allclose(u[:3], [[0.3, 1.8]] * 3)
+    assert u[3, 1] == pytest.approx((np.pi / 2 - 3 * 0.45) / 0.25)
+    np.testing.assert_allclose(u[4:], [[1.0, 0.0]] * 6)
+    assert np.sum(u[:, 1]) * 0.25 == pytest.approx(np.pi / 2)
+    np.testing.assert_allclose(escape_controls(0.0, 4, 0.25, 0.3, 1.0, 1.8), [[1.0, 0.0]] * 4)
+
+
+def _from_behind_closed_loop(person_x: float, person_speed: float, steps: int = 24):
+    """A person walks along the robot's line from behind, faster than the robot."""
+    pl = Planner(_config("least_risk"))
+    x, p = np.array([0.0, 0.0, 0.0]), np.array([person_x, 0.02])
+    v_h, u_prev = np.array([person_speed, 0.0]), np.array([1.0, 0.0])
+    chosen, min_gap = [], np.inf
+    for _ in range(steps):
+        t = np.arange(11) * 0.25
+        means = p[None, None, :] + t[None, :, None] * v_h
+        covs = np.broadcast_to(SIGMA**2 * np.eye(2), (1, 11, 2, 2)).copy()
+        res = pl.plan(
+            x,
+            np.array([20.0, 0.0]),
+            GaussianPrediction(means, covs, np.array([0.3])),
+            previous_control=u_prev,
+        )
+        chosen.append(res.start)
+        u = res.control
+        x_next, vel, _ = apply_command(x, UnicycleCommand(*u), 0.25, 1.0, 1.8)
+        gap = swept_clearance((p - x[:2])[None], (v_h - vel)[None], 0.25, np.array([0.6]))[0]
+        min_gap = min(min_gap, gap)
+        x, p, u_prev = x_next, p + 0.25 * v_h, u
+    return chosen, min_gap
+
+
+def test_person_from_behind_faster_than_the_robot_is_escaped() -> None:
+    # first seen 3 m behind at 1.6 m/s: driving on at 1 m/s it catches up in 5 s; braking
+    # or arcs at ω_max leave the robot in its path; a straight escape across it does not
+    chosen, min_gap = _from_behind_closed_loop(-3.0, 1.6)
+    assert min_gap >= 0.0, f"collision: {chosen}"
+    assert any(c.startswith("least_risk:") for c in chosen)
+
+
+def test_least_risk_keeps_the_manoeuvre_under_way() -> None:
+    # a head-on person exactly on the robot's line: left and right are equally risky;
+    # the side of the turn under way (the last control) is kept, whichever it is
+    x0 = np.array([0.0, 0.0, 0.0])
+    pred = _head_on(np.array([2.0, 0.0]))
+    for w_prev in (1.0, -1.0):
+        res = Planner(_config("least_risk")).plan(
+            x0, np.array([8.0, 0.0]), pred, previous_control=[0.8, w_prev]
+        )
+        assert res.start.startswith("least_risk:"), res.start
+        risks = res.extras["no_safe_plan"]
+        chosen = res.start.split(":", 1)[1]
+        assert risks[chosen] <= (1 + RISK_TOLERANCE) * min(risks.values()) + 1e-9
+        assert np.sign(res.control[1]) == np.sign(w_prev), (chosen, risks)

@@ -95,3 +95,20 @@ def test_aggregate_nav_time_over_successes_only():
     assert s["success_ci"][0] == pytest.approx(wilson_interval(1, 2)[0])
     assert s["plan_ms_median"] == 2.0 and s["plan_ms_max"] == 3.0
     assert s["fallbacks"] == 2 and s["total_steps"] == 10
+
+
+def test_collider_present_time_counts_from_the_persons_appearance():
+    from dataclasses import replace
+
+    log = _log("collision")
+    # two people: the nearest one at the colliding step (step 4, robot at (3, 1)) appeared
+    # at step 2 (absent before); the other has been there all along
+    hp = np.full((6, 2, 2), 10.0)
+    hp[:2, 0] = np.nan
+    hp[2:, 0] = [3.2, 1.0]
+    log = replace(log, human_positions=hp)
+    assert episode_metrics(log)["collider_present_time"] == pytest.approx(2.0)
+    hp2 = hp.copy()
+    hp2[:, 0] = [3.2, 1.0]
+    assert episode_metrics(replace(log, human_positions=hp2))["collider_present_time"] == 4.0
+    assert episode_metrics(_log("success"))["collider_present_time"] is None

@@ -19,7 +19,14 @@ least risk:
     speed across their path opens the gap);
 ``back_off``, ``back_left``, ``back_right``
     only with ``v_min < 0``: ``v = max(v_min, −slack_speed)`` straight or
-    turning at ``±ω_max``.
+    turning at ``±ω_max``;
+``escape_<φ>`` for ``φ`` in ``0, ±45, ±90, ±135, 180`` degrees
+    turn at ``ω_max`` (at ``slack_speed``) until the heading is ``θ_0 + φ``,
+    then drive straight at ``v_max``: a fast straight line out of a person's
+    path. An arc at ``ω_max`` (``dodge``) comes back round within the horizon
+    (a full circle takes ``2π/ω_max`` ≈ 3.5 s at 1.8 rad/s); against a person
+    closing in from behind or from the side, a straight line across or away
+    from their path is what opens the gap.
 
 Risk of a candidate (the documented rule): per stage ``k`` and obstacle
 ``j``, the half-space bound on the collision probability at the candidate's
@@ -27,8 +34,13 @@ own positions, ``p_kj = Φ(−(nᵀ(p_k − μ_kj) − R_j) / sqrt(nᵀΣ_kj n))
 ``n`` along ``p_k − μ_kj`` (the chance constraint's geometry: ``p_kj ≤ δ``
 is exactly a zero-slack constraint); the candidate's risk is
 ``max_k γ^(k−1) max_j p_kj`` with ``γ = risk_discount`` (a risk later in the
-horizon weighs less: the robot replans before it comes). Least risk wins;
-within ``1e-9`` the slower first command wins (then the order above). The
+horizon weighs less: the robot replans before it comes). The candidates
+within :data:`RISK_TOLERANCE` (relative) of the least risk ``r*`` (risk ≤
+``(1 + 0.25) r* + 1e-9``) are equally good; among them the one whose first
+command is closest to the last control wins (``|Δv|/v_range +
+|Δω|/ω_range``: the manoeuvre under way is kept instead of flip-flopping
+between left and right from one step to the next), then the slower first
+command, then the order above. The
 result keeps the status ``constraints_violated``; its ``start`` is
 ``"least_risk:<name>"`` and ``extras["no_safe_plan"]`` maps every candidate to
 its risk.
@@ -48,10 +60,41 @@ from sqpnav.planner.result import PlanResult
 from sqpnav.risk.chance import stage_directions
 from sqpnav.sqp import ConstraintData, nonlinear_margins
 
-__all__ = ["NO_SAFE_PLAN_RULES", "candidate_risk", "least_risk_plan"]
+__all__ = [
+    "ESCAPE_HEADINGS",
+    "NO_SAFE_PLAN_RULES",
+    "RISK_TOLERANCE",
+    "candidate_risk",
+    "escape_controls",
+    "least_risk_plan",
+]
 
 #: Values of ``PlannerConfig.no_safe_plan``.
 NO_SAFE_PLAN_RULES = ("keep", "least_risk")
+#: Relative risk within which candidates count as equally good (module docstring).
+RISK_TOLERANCE = 0.25
+#: Heading changes [deg] of the ``escape_<φ>`` candidates.
+ESCAPE_HEADINGS = (0, 45, -45, 90, -90, 135, -135, 180)
+
+
+def escape_controls(
+    turn: float, horizon: int, dt: float, turn_speed: float, speed: float, w_max: float
+) -> np.ndarray:
+    """Controls (N, 2) that turn by ``turn`` [rad] at ``w_max``, then drive straight.
+
+    While turning the speed is ``turn_speed`` [m/s]; the last turning step
+    turns by what is left (``|ω| ≤ w_max``); then ``[speed, 0]``.
+    """
+    out = np.zeros((horizon, 2))
+    left = float(turn)
+    for k in range(horizon):
+        if abs(left) > 1e-12:
+            w = float(np.clip(left / dt, -w_max, w_max))
+            out[k] = (turn_speed, w)
+            left -= w * dt
+        else:
+            out[k] = (speed, 0.0)
+    return out
 
 
 def candidate_risk(
@@ -106,6 +149,9 @@ def least_risk_plan(
     if v_hi > slow:
         cands["dodge_left"] = np.tile([v_hi, w_hi], (N, 1))
         cands["dodge_right"] = np.tile([v_hi, -w_hi], (N, 1))
+    if v_hi > slow and w_hi > 0:
+        for deg in ESCAPE_HEADINGS:
+            cands[f"escape_{deg}"] = escape_controls(np.deg2rad(deg), N, dt, slow, v_hi, w_hi)
     if v_lo < 0:
         back = max(v_lo, -config.slack_speed)
         cands["back_off"] = np.tile([back, 0.0], (N, 1))
@@ -119,7 +165,14 @@ def least_risk_plan(
         rolled[name] = (u, states)
         risks[name] = candidate_risk(states, obstacles, x0[:2], config.risk_discount)
     order = list(cands)
-    best = min(order, key=lambda n: (round(risks[n], 9), abs(rolled[n][0][0, 0]), order.index(n)))
+    least = min(risks.values())
+    good = [n for n in order if risks[n] <= (1.0 + RISK_TOLERANCE) * least + 1e-9]
+    span = np.maximum(limits.upper - limits.lower, 1e-9)
+
+    def change(name: str) -> float:
+        return float(np.sum(np.abs(rolled[name][0][0] - previous_control) / span))
+
+    best = min(good, key=lambda n: (round(change(n), 9), abs(rolled[n][0][0, 0]), order.index(n)))
     u, states = rolled[best]
     extras = dict(result.extras)
     extras["no_safe_plan"] = dict(risks)

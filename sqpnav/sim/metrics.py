@@ -22,7 +22,12 @@ Per episode (:func:`episode_metrics`):
   the policy per step;
 - ``solver_failures``: steps whose planner status was present and neither
   ``"solved"`` nor ``"deadline"`` (a safe plan cut short by the time budget);
-  ``fallbacks``: steps flagged as fallback.
+  ``fallbacks``: steps flagged as fallback;
+- ``collider_present_time`` [s]: for a collision, how long the person nearest
+  to the robot at the colliding step had been present in the episode before
+  it (recorded people enter and leave; a person who appears next to the robot
+  could not be seen in time: the tracker confirms a track after 3 detections),
+  else ``None``.
 
 Aggregation (:func:`aggregate`): rates with Wilson score intervals, means
 with Student-t intervals (``mean ± t_{0.975, n−1} s/√n``); planner times are
@@ -114,6 +119,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     collided = log.outcome == "collision"
     unavoidable = collided and log.collision in ("at_rest", "from_behind")
     return {
+        "collider_present_time": _collider_present_time(log) if collided else None,
         "outcome": log.outcome,
         "success": success,
         "collision": collided,
@@ -136,6 +142,21 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "fallbacks": int(np.count_nonzero(log.fallbacks)),
         "has_status": any(s is not None for s in log.statuses),
     }
+
+
+def _collider_present_time(log: EpisodeLog) -> float:
+    """Time [s] the person nearest the robot at the last step had been present before it."""
+    k = max(log.steps - 1, 0)
+    hp = log.human_positions
+    if hp.shape[1] == 0 or k >= hp.shape[0]:
+        return math.nan
+    d = np.hypot(*(hp[k] - log.robot_states[k, :2]).T)
+    if not np.any(np.isfinite(d)):
+        return math.nan
+    j = int(np.nanargmin(d))
+    absent = np.flatnonzero(~np.isfinite(hp[: k + 1, j, 0]))
+    first = int(absent[-1]) + 1 if absent.size else 0
+    return float((k - first) * log.dt)
 
 
 def _clean(v: float) -> float | None:
