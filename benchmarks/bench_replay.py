@@ -28,6 +28,7 @@ to confirm a track, and the robot at least one more step to react).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -88,6 +89,21 @@ def _fmt(v: Any) -> str:
     return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
 
 
+def _save_partial(
+    arm: str,
+    before: list[dict[str, Any]],
+    done: dict[int, dict[str, Any]],
+    sensing: SensingConfig,
+    path: str | None,
+    indices: list[int],
+    chunk: list[dict[str, Any]],
+) -> None:
+    """``run_sweep``'s ``on_rows``: write what the run has so far."""
+    for i, r in zip(indices, chunk, strict=True):
+        done[i] = dict(r, planner=arm)
+    _report(before + [done[i] for i in sorted(done)], sensing, path, final=False)
+
+
 def _report(
     rows: list[dict[str, Any]], sensing: SensingConfig, path: str | None, final: bool
 ) -> None:
@@ -139,7 +155,8 @@ def main(argv: list[str] | None = None) -> int:
         planner, opts = ARMS[arm]
         t0 = time.perf_counter()
         tasks = make_tasks(scenarios, [planner], args.episodes, 0, sensing, {planner: opts})
-        arm_rows = run_sweep(tasks, workers=args.workers)
+        save = functools.partial(_save_partial, arm, list(rows), {}, sensing, args.json)
+        arm_rows = run_sweep(tasks, workers=args.workers, on_rows=save)
         for r in arm_rows:
             r["planner"] = arm
         rows += arm_rows
