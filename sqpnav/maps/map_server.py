@@ -142,7 +142,7 @@ def load_map_server(path: str | os.PathLike[str], frame_id: str = "map") -> Occu
 
     Parameters
     ----------
-    path : str or path
+    path : str or os.PathLike
         The YAML file.
     frame_id : str
         World frame name of the grid.

@@ -442,7 +442,7 @@ def write_recording(
 
     Parameters
     ----------
-    path : path
+    path : str or os.PathLike
         Output ``.mcap`` file; written to a temporary file beside it, then renamed.
     steps : sequence of StepRecord
         From :class:`RecordingPolicy` (one per control step).

@@ -57,7 +57,7 @@ def render_episode(
     ----------
     log : EpisodeLog
         Recorded with ``record_decisions=True`` to show plans and predictions.
-    out : path
+    out : str or os.PathLike
         Output file; the suffix selects the writer.
     fps : int, optional
         Frames per second (default: real time, ``1/dt``).
@@ -178,7 +178,7 @@ def plot_metrics(summary: Sequence[dict[str, Any]], out: str | Path) -> Path:
     ----------
     summary : sequence of dict
         The ``summary`` list of a ``bench crowd`` JSON report.
-    out : path
+    out : str or os.PathLike
         Image file (any matplotlib format, e.g. ``.png``).
     """
     plt = _pyplot()
