@@ -18,8 +18,6 @@ import json
 import sys
 from pathlib import Path
 
-from bench_replay import ARMS
-
 from sqpnav.sim import SensingConfig, get_scenario
 from sqpnav.sim.planners import make_policy
 from sqpnav.sim.render import render_episode
@@ -28,6 +26,9 @@ from sqpnav.sim.world import run_episode
 
 def main(argv: list[str] | None = None) -> int:
     """Pick and render; exit 1 when the run has no episode of the arm."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_replay import ARMS  # the arms of the run, from the script beside this one
+
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("report")
     p.add_argument("--arm", default="sqp")
