@@ -307,7 +307,7 @@ class StaticObstacleSettings:
     margin: float = 0.02
     rows_per_stage: int = 4
     search_radius: float = 1.5
-    neighbours: int = 64
+    neighbours: int = 32
     slack_linear: float = 1e5
     slack_quadratic: float = 1e3
 

@@ -32,7 +32,7 @@ __all__ = ["ObstacleCells"]
 #: nearest cell centres examined per point by :meth:`ObstacleCells.clearance`; the nearest
 #: square's centre lies within ``‖p − c_1‖ + (√2 − 1)·res/2`` of the point (c_1 the nearest
 #: centre), a shell that holds at most a few cell centres
-_CLEARANCE_CANDIDATES = 6
+_CLEARANCE_CANDIDATES = 4
 #: clearance reported where there is no obstacle cell at all [m]
 FAR = 1e6
 
