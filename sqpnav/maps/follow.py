@@ -43,6 +43,9 @@ __all__ = ["RouteFollower"]
 class RouteFollower:
     """A global route turned into the planner's per-stage reference, replanned when blocked.
 
+    The route being followed is ``self.path``, a :class:`~sqpnav.maps.PathReference`
+    (``None`` until the first route exists); :attr:`route` is its polyline.
+
     Parameters
     ----------
     field : SignedDistanceField or OccupancyGrid
@@ -80,8 +83,6 @@ class RouteFollower:
 
     Attributes
     ----------
-    path : PathReference
-        The route being followed (``None`` until the first route exists).
     replans : int
         Routes planned after the first one.
     blocked_at : list of ndarray, shape (2,)
