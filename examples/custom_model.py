@@ -5,8 +5,11 @@
 sqpnav's ``Unicycle`` is forward Euler: it moves along the current heading for ``dt``,
 then turns. A real differential-drive robot driving ``(v, ω)`` for ``dt`` follows a
 circular arc. This script writes that model against the ``sqpnav.models.DynamicsModel``
-protocol (``nx``, ``nu``, ``step``, ``jacobians``, ``a_pattern``, ``b_pattern``; the
-position first in the state), checks its exact Jacobians against central finite
+protocol by subclassing ``sqpnav.models.VelocityUnicycle`` (which supplies the limits,
+projection, braking and pursuit rollouts of a ``[v, ω]`` unicycle) with ``name``,
+``step``, ``jacobians``, ``a_pattern``, ``b_pattern`` (the position first in the
+state; sqpnav ships the same model as ``sqpnav.models.ArcUnicycle``, see
+docs/models.md), checks its exact Jacobians against central finite
 differences (the derivation is the same as for the Euler unicycle in docs/theory.md,
 "Linearization and the SQP loop"), and compares both models on one constant turn: at
 ``dt = 0.25`` s the Euler rollout drifts from the arc the robot really drives. When the
@@ -22,7 +25,7 @@ import inspect
 import numpy as np
 
 import sqpnav
-from sqpnav.models import DynamicsModel
+from sqpnav.models import DynamicsModel, VelocityUnicycle
 
 # ---------------------------------------------------------------- parameters
 STEPS = 12  # rollout length of the comparison
@@ -42,7 +45,7 @@ def _arc_functions(a: np.ndarray) -> tuple[np.ndarray, ...]:
     return S, C, dS, dC
 
 
-class ExactArcUnicycle:
+class ExactArcUnicycle(VelocityUnicycle):
     """Unicycle ``[px, py, θ]``, ``[v, ω]``, integrated exactly for constant controls.
 
     ``Δp = v·dt·[cos θ·S − sin θ·C, sin θ·S + cos θ·C]`` with ``a = ω·dt``,
@@ -50,6 +53,7 @@ class ExactArcUnicycle:
     straight line, and for small ``dt`` to the Euler unicycle.
     """
 
+    name = "example_exact_arc"
     nx = 3
     nu = 2
 

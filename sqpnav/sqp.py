@@ -30,7 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from sqpnav.config import CostWeights, SQPSettings
-from sqpnav.models.unicycle import Unicycle
+from sqpnav.models.base import DynamicsModel
 from sqpnav.qp.builder import QPBuilder, StepData
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.risk.constraints import ConstraintData, nonlinear_margins
@@ -96,13 +96,20 @@ class IterationBudget(Protocol):
         ...
 
 
-def heading_reference(x0: np.ndarray, goal: np.ndarray) -> float:
-    """Direction [rad] from ``x0``'s position to ``goal``, unwrapped next to ``x0[2]``."""
+def heading_reference(x0: np.ndarray, goal: np.ndarray, heading_index: int | None = 2) -> float:
+    """Direction [rad] from ``x0``'s position to ``goal``, unwrapped next to its heading.
+
+    The heading is ``x0[heading_index]`` [rad]; ``heading_index=None`` (a model
+    without a heading) gives 0.0 (no heading term uses it).
+    """
+    if heading_index is None:
+        return 0.0
+    th = float(x0[heading_index])
     d = goal - x0[:2]
     if float(np.hypot(d[0], d[1])) < 1e-9:
-        return float(x0[2])
-    err = float(np.arctan2(d[1], d[0]) - x0[2])
-    return float(x0[2] + (err + np.pi) % (2.0 * np.pi) - np.pi)
+        return th
+    err = float(np.arctan2(d[1], d[0]) - th)
+    return float(th + (err + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 def plan_cost(
@@ -112,16 +119,20 @@ def plan_cost(
     goal: np.ndarray,
     previous_control: np.ndarray,
     weights: CostWeights,
+    heading_index: int | None = 2,
 ) -> np.ndarray:
-    """Planner cost without slack for (..., N+1, 3) states and (..., N, 2) controls.
+    """Planner cost without slack for (..., N+1, nx) states and (..., N, 2) controls.
 
     The sum of the cost terms of :func:`~sqpnav.terms.cost_terms` (the very
     terms the QP is assembled from). The heading reference is taken from the
-    first state (see :func:`heading_reference`).
+    first state (see :func:`heading_reference`); the heading term acts on
+    ``states[..., heading_index]`` and is left out for ``heading_index=None``
+    (a model without a heading).
     """
     flat0 = states.reshape(-1, *states.shape[-2:])[0, 0]
-    ctx = TermContext(flat0, reference, goal, previous_control, heading_reference(flat0, goal))
-    return default_objective(weights).cost(states, controls, ctx)
+    th_ref = heading_reference(flat0, goal, heading_index)
+    ctx = TermContext(flat0, reference, goal, previous_control, th_ref)
+    return default_objective(weights, heading_index).cost(states, controls, ctx)
 
 
 def merit(
@@ -131,20 +142,21 @@ def merit(
     reference: np.ndarray,
     goal: np.ndarray,
     previous_control: np.ndarray,
-    model: Unicycle,
+    model: DynamicsModel,
     dt: float,
     weights: CostWeights,
     objective: Objective | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Merit ``φ``, cost ``J``, margins (..., N, m) and states of controls (..., N, 2).
+    """Merit ``φ``, cost ``J``, margins (..., N, m), states (..., N+1, nx) of controls (..., N, 2).
 
     ``objective`` (default: the terms of ``weights``) gives the terms summed:
     ``φ = J + Σ penalty(margins)``; the margins are every constraint term's,
     side by side (the chance constraints' ``(…, N, M)`` first).
     """
     states = model.rollout(x0, controls, dt)
-    obj = default_objective(weights) if objective is None else objective
-    ctx = TermContext(x0, reference, goal, previous_control, heading_reference(x0, goal), cons)
+    h = model.heading_index
+    obj = default_objective(weights, h) if objective is None else objective
+    ctx = TermContext(x0, reference, goal, previous_control, heading_reference(x0, goal, h), cons)
     phi, J, marg = obj.evaluate(states, controls, ctx)
     return phi, J, marg, states
 
@@ -156,7 +168,7 @@ def run_sqp(
     reference: np.ndarray,
     goal: np.ndarray,
     previous_control: np.ndarray,
-    model: Unicycle,
+    model: DynamicsModel,
     dt: float,
     builder: QPBuilder,
     backend: SolverBackend,
@@ -177,7 +189,7 @@ def run_sqp(
     alphas = np.asarray(settings.backtracking)
     t_lin = t_asm = t_sol = t_ls = 0.0
 
-    th_ref = heading_reference(x0, goal)
+    th_ref = heading_reference(x0, goal, model.heading_index)
     U = nominal_controls.copy()
     use_ls = settings.line_search is not False
     margins: np.ndarray | None = None

@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from sqpnav.errors import ConfigError
+from sqpnav.models import wrap_angle
 from sqpnav.sim.crowd import ReplayCrowd
 from sqpnav.sim.geometry import (
     point_to_segment_distance,
@@ -107,3 +109,53 @@ def test_apply_command_clips_and_replaces_nan():
     s, v, bad = apply_command(np.zeros(3), HolonomicCommand(3.0, 4.0), 0.5, 1.0, 2.0)
     np.testing.assert_allclose(v, [0.6, 0.8])
     assert s[2] == pytest.approx(math.atan2(4, 3))
+
+
+@pytest.mark.parametrize(
+    ("robot_model", "model_cls"),
+    [
+        ("unicycle", "Unicycle"),
+        ("crowdnav_unicycle", "RotateThenMoveUnicycle"),
+        ("arc_unicycle", "ArcUnicycle"),
+        ("unicycle_accel", "RotateThenMoveUnicycle"),
+    ],
+)
+def test_apply_command_moves_like_the_robot_model(robot_model, model_cls):
+    """The simulated robot takes the model's step; its velocity is the displacement over dt."""
+    import sqpnav.models as models
+
+    model = getattr(models, model_cls)()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        state = np.array([*rng.normal(size=2), rng.uniform(-np.pi, np.pi)])
+        v, w, dt = rng.uniform(0, 1), rng.uniform(-1.8, 1.8), 0.25
+        s, vel, bad = apply_command(state, UnicycleCommand(v, w), dt, 1.0, 1.8, robot_model)
+        ref = model.step(state, np.array([v, w]), dt)
+        np.testing.assert_allclose(s[:2], ref[:2], atol=1e-12)
+        assert s[2] == pytest.approx(float(wrap_angle(ref[2])), abs=1e-12)
+        np.testing.assert_allclose(vel, (s[:2] - state[:2]) / dt, atol=1e-12)
+        assert not bad
+
+
+def test_crowdnav_robot_checks_collisions_with_the_turned_velocity():
+    """CrowdNav's check uses v·(cos(θ + r), sin(θ + r)): a quarter turn moves along +y."""
+    s, vel, _ = apply_command(
+        np.zeros(3),
+        UnicycleCommand(1.0, (math.pi / 2) / 0.25),
+        0.25,
+        1.0,
+        7.0,
+        "crowdnav_unicycle",
+    )
+    np.testing.assert_allclose(vel, [0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(s, [0.0, 0.25, math.pi / 2], atol=1e-15)
+    with pytest.raises(ConfigError, match="robot_model must be one of"):
+        apply_command(np.zeros(3), UnicycleCommand(1.0, 0.0), 0.25, 1.0, 1.8, "bike")
+
+
+def test_scenario_robot_model_default_and_validation():
+
+    assert get_scenario("circle_crossing").robot_model == "crowdnav_unicycle"
+    assert get_scenario("square_crossing", robot_model="holonomic").robot_model == "holonomic"
+    with pytest.raises(ConfigError, match="robot_model must be one of .*got 'bike'"):
+        get_scenario("circle_crossing", robot_model="bike")

@@ -45,6 +45,7 @@ from sqpnav.cli.options import (
 from sqpnav.cli.parameters import config_section, recorded_config
 from sqpnav.config_files import config_from_dict, config_to_dict
 from sqpnav.errors import ConfigError, SqpnavError
+from sqpnav.models import model_names
 from sqpnav.sim.planners import available_planners, parse_planners
 from sqpnav.sim.scenarios import (
     HUMAN_MODELS,
@@ -206,6 +207,16 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
         default=None,
         help="override the scenario's crowd model (default: the scenario's; orca for all "
         "but corridor, which uses cv_noise; replayed trajectories: Python API only)",
+    )
+    p.add_argument(
+        "--robot-model",
+        choices=model_names(),
+        default=None,
+        help="the robot's kinematics, which the sqp and deterministic planners also plan "
+        "with: crowdnav_unicycle (CrowdNav's unicycle: turn, then move; the default), "
+        "unicycle (sqpnav's: move, then turn), arc_unicycle (the exact arc), holonomic "
+        "(velocity inputs, speed limit v_max), unicycle_accel (acceleration inputs; v and "
+        "omega are states) (default: the scenario's, crowdnav_unicycle; see docs/models.md)",
     )
     p.add_argument(
         "--visible",
@@ -390,6 +401,8 @@ def _scenarios(args: argparse.Namespace, multi: bool) -> list[Scenario]:
                 over["human_model"] = args.human_model
             if args.visible:
                 over["robot_visible"] = True
+            if getattr(args, "robot_model", None) is not None:
+                over["robot_model"] = args.robot_model
             try:  # the file's scenario section, then the options
                 data = {**_file_section(args, "scenario"), **over}
                 out.append(config_from_dict(get_scenario(name), data, "scenario"))

@@ -1,10 +1,16 @@
-"""Unicycle kinematics (forward Euler) with exact Jacobians (derived in docs/theory.md)."""
+"""sqpnav's unicycle: move along the current heading, then turn (forward Euler).
+
+Exact Jacobians derived in docs/theory.md; the other models in docs/models.md.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from sqpnav._validation import FloatArray
+from sqpnav.models._velocity import VelocityUnicycle
 
 __all__ = ["Unicycle", "wrap_angle"]
 
@@ -14,16 +20,23 @@ def wrap_angle(a: FloatArray | float) -> FloatArray:
     return np.asarray((np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
 
 
-class Unicycle:
+class Unicycle(VelocityUnicycle):
     """Unicycle ``x = [px, py, θ]`` [m, m, rad], ``u = [v, ω]`` [m/s, rad/s].
 
     ``f(x, u) = [px + dt·v·cos θ, py + dt·v·sin θ, θ + dt·ω]`` (forward Euler,
-    as in docs/theory.md). The heading is not wrapped inside the model so that the
-    dynamics stay smooth along a horizon; wrap measured headings yourself.
+    as in docs/theory.md: the robot moves along its current heading, then
+    turns). The heading is not wrapped inside the model so that the dynamics
+    stay smooth along a horizon; wrap measured headings yourself. Registry name
+    ``"unicycle"``; see ``docs/models.md`` for the other discretizations.
     """
 
-    nx = 3
-    nu = 2
+    name = "unicycle"
+
+    def advance(
+        self, px: float, py: float, th: float, v: float, w: float, dt: float
+    ) -> tuple[float, float, float]:
+        """One step in scalar arithmetic: move along ``θ``, then turn."""
+        return px + dt * v * math.cos(th), py + dt * v * math.sin(th), th + dt * w
 
     def step(self, x: FloatArray, u: FloatArray, dt: float) -> FloatArray:
         """Next states (..., 3) for states (..., 3) and controls (..., 2)."""

@@ -62,10 +62,10 @@ def enforce_limits(
         recomputed, and a non-fallback status ``SOLVED`` exactly when every
         margin is ≥ ``−config.sqp.margin_tolerance`` (else ``CONSTRAINTS_VIOLATED``).
     """
-    if limits.within(result.controls, previous_control):
+    if limits.within(result.controls, previous_control, x0):
         return result
-    controls = limits.project(np.asarray(result.controls, dtype=np.float64), previous_control)
-    states = model.rollout(x0, controls, config.dt)  # type: ignore[attr-defined]
+    controls = limits.project(np.asarray(result.controls, dtype=np.float64), previous_control, x0)
+    states = model.rollout(x0, controls, config.dt)
     result.controls = controls
     result.control = controls[0].copy()
     result.states = states
@@ -83,7 +83,15 @@ def enforce_limits(
     else:
         result.margins = nonlinear_margins(states[1:, :2], obstacles, x0[:2])
     result.cost = float(
-        plan_cost(states, controls, reference, goal, previous_control, config.weights)
+        plan_cost(
+            states,
+            controls,
+            reference,
+            goal,
+            previous_control,
+            config.weights,
+            heading_index=model.heading_index,
+        )
     )
     if not result.status.is_fallback:
         ok = result.margins.min(initial=0.0) >= -config.sqp.margin_tolerance

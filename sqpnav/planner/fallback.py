@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav.config import PlannerConfig
-from sqpnav.models.unicycle import Unicycle
+from sqpnav.models.base import DynamicsModel
 from sqpnav.planner.limits import ControlLimits
 from sqpnav.planner.result import PlanResult, PlanStatus, split_margins
 from sqpnav.sqp import ConstraintData, SQPOutcome, plan_cost
@@ -28,7 +28,7 @@ def fallback_plan(
     outcome: SQPOutcome,
     previous_control: np.ndarray,
     previous_controls: np.ndarray | None,
-    model: Unicycle,
+    model: DynamicsModel,
     config: PlannerConfig,
     limits: ControlLimits,
     solver: str,
@@ -39,7 +39,7 @@ def fallback_plan(
 
     Parameters
     ----------
-    x0 : (3,)
+    x0 : (nx,)
         Current state.
     obstacles : ConstraintData
         Every obstacle of the request (``M``).
@@ -51,7 +51,7 @@ def fallback_plan(
         ``u_{−1}`` [m/s, rad/s].
     previous_controls : (N, 2) or None
         The last returned plan's controls.
-    model : Unicycle
+    model : DynamicsModel
     config : PlannerConfig
     limits : ControlLimits
     solver : str
@@ -66,14 +66,14 @@ def fallback_plan(
     controls = None
     if previous_controls is not None:
         shifted = np.concatenate([previous_controls[1:], previous_controls[-1:]])
-        shifted = limits.project(shifted, previous_control)  # within the limits from u_{−1}
+        shifted = limits.project(shifted, previous_control, x0)  # within the limits from u_{−1}
         if np.all(np.isfinite(shifted)):
             states = model.rollout(x0, shifted, config.dt)
             marg = _all_margins(objective, states, context)
             if marg.min(initial=0.0) >= -config.sqp.margin_tolerance:
                 controls, status = shifted, PlanStatus.FALLBACK_SHIFTED
     if controls is None:
-        controls = limits.brake(N, previous_control)
+        controls = limits.brake(N, previous_control, x0)
     states = model.rollout(x0, controls, config.dt)
     marg = _all_margins(objective, states, context)
     extras: dict = {}
@@ -99,6 +99,7 @@ def fallback_plan(
                 x0[:2],
                 previous_control,
                 config.weights,
+                heading_index=model.heading_index,
             )
         ),
         converged=False,

@@ -1,9 +1,10 @@
-"""The robot's control limits as the planner enforces them outside the QP.
+"""The robot model's limits as the planner enforces them outside the QP.
 
-:class:`ControlLimits` holds the bounds and the per-step rate limits of the
-configuration and projects control sequences onto them (for initial nominals,
-the braking fallback, a measured previous control, and every returned plan:
-see :mod:`sqpnav.planner.commands`).
+:class:`ControlLimits` holds the planner's model, the
+:class:`~sqpnav.models.ModelLimits` it reads from the configuration and the
+step, and hands out control sequences inside them through the model
+(:meth:`~sqpnav.models.DynamicsModel.project`, ``brake``, ``steer``): for
+initial nominals, the braking fallback and a measured previous control.
 """
 
 from __future__ import annotations
@@ -13,52 +14,62 @@ from dataclasses import dataclass
 import numpy as np
 
 from sqpnav.config import PlannerConfig
+from sqpnav.models.base import DynamicsModel, ModelLimits, check_model
 
 __all__ = ["ControlLimits"]
 
 
 @dataclass(frozen=True)
 class ControlLimits:
-    """Control bounds and per-step rate limits.
+    """A model's control bounds, rate limits, state bounds and polygon rows.
 
     Attributes
     ----------
-    lower, upper : (2,)
-        ``[v, ω]`` bounds [m/s, rad/s].
-    rate : (2,)
-        Largest ``|u_k − u_{k−1}|`` per control step [m/s, rad/s] (``inf``: none).
+    model : DynamicsModel
+    limits : ModelLimits
+        What ``model.limits(config)`` returned.
+    dt : float
+        Control step [s].
+    speed : float
+        Top speed of the pursuit rollouts [m/s] (``config.v_bounds[1]``).
     """
 
-    lower: np.ndarray
-    upper: np.ndarray
-    rate: np.ndarray
+    model: DynamicsModel
+    limits: ModelLimits
+    dt: float
+    speed: float
 
     @classmethod
-    def from_config(cls, config: PlannerConfig) -> ControlLimits:
-        """The limits of ``config`` (``a_max``, ``alpha_max`` times ``dt`` per step)."""
-        rate = np.array(
-            [
-                config.a_max * config.dt if config.a_max is not None else np.inf,
-                config.alpha_max * config.dt if config.alpha_max is not None else np.inf,
-            ]
-        )
-        return cls(
-            np.array([config.v_bounds[0], config.w_bounds[0]]),
-            np.array([config.v_bounds[1], config.w_bounds[1]]),
-            rate,
-        )
+    def from_model(cls, model: DynamicsModel, config: PlannerConfig) -> ControlLimits:
+        """The limits ``model`` reads from ``config`` (see :func:`~sqpnav.models.check_model`)."""
+        return cls(model, check_model(model, config), config.dt, config.v_bounds[1])
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Control lower bounds (nu,)."""
+        return self.limits.u_lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Control upper bounds (nu,)."""
+        return self.limits.u_upper
+
+    @property
+    def rate(self) -> np.ndarray:
+        """Largest ``|u_k − u_{k−1}|`` per control step (nu,) (``inf``: none)."""
+        return self.limits.rate
 
     @property
     def has_rate_limit(self) -> bool:
         """Whether any rate limit is finite (the QP then has rate rows)."""
-        return bool(np.any(np.isfinite(self.rate)))
+        return self.limits.has_rate
 
     def clip(self, control: np.ndarray) -> np.ndarray:
-        """``control`` (2,) clipped to the bounds."""
+        """``control`` (nu,) clipped to the box bounds."""
         return np.clip(control, self.lower, self.upper)
 
     def reachable(self, previous_control: np.ndarray) -> np.ndarray:
-        """``u_{−1}`` (2,) clipped to ``[lower − rate, upper + rate]``.
+        """``u_{−1}`` (nu,) clipped to ``[lower − rate, upper + rate]``.
 
         Those are the previous controls from which one rate-limited step reaches
         the bounds. A measured control slightly outside the command limits (v =
@@ -70,38 +81,55 @@ class ControlLimits:
         """
         return np.clip(previous_control, self.lower - self.rate, self.upper + self.rate)
 
-    def project(self, controls: np.ndarray, previous_control: np.ndarray) -> np.ndarray:
-        """Controls (N, 2) clipped to the rate limits and bounds, in order from ``u_{−1}``."""
-        out = np.empty_like(controls)
-        last = previous_control
-        for k in range(controls.shape[0]):
-            u = np.clip(controls[k], last - self.rate, last + self.rate)
-            last = out[k] = np.clip(u, self.lower, self.upper)
-        return out
+    def project(
+        self, controls: np.ndarray, previous_control: np.ndarray, x0: np.ndarray
+    ) -> np.ndarray:
+        """Controls (N, nu) moved into the limits stage by stage from ``u_{−1}``, from ``x0``."""
+        return self.model.project(x0, controls, previous_control, self.dt, self.limits)
 
-    def within(self, controls: np.ndarray, previous_control: np.ndarray) -> bool:
-        """Whether finite float64 controls (N, 2) already lie within the limits.
+    def within(
+        self, controls: np.ndarray, previous_control: np.ndarray, x0: np.ndarray | None = None
+    ) -> bool:
+        """Whether finite float64 controls (N, nu) already lie within the limits.
 
-        Within the bounds, and each ``u_k`` within ``[u_{k−1} − rate, u_{k−1} + rate]``
-        evaluated in float64 exactly as :meth:`project` clips (so a projected
-        plan passes). Where ``u_{−1}``'s window misses the bounds (a measured
-        control outside them), :meth:`project` gives the bound nearest to the
-        window, and ``u_0`` is checked against the bounds only.
+        Within the box, the polygon rows and each ``u_k`` within ``[u_{k−1} − rate,
+        u_{k−1} + rate]`` evaluated in float64 exactly as the projection clips;
+        where ``u_{−1}``'s window misses the box (a measured control outside it),
+        ``u_0`` is checked against the box only. For a model with velocity
+        states and a given ``x0``, the rolled-out states must meet their
+        (relaxed) bounds too.
         """
+        lim = self.limits
         if controls.dtype != np.float64:
             return False
-        # NaN fails every comparison; the bounds are finite
-        if not ((controls >= self.lower) & (controls <= self.upper)).all():
+        if not ((controls >= lim.u_lower) & (controls <= lim.u_upper)).all():
+            return False
+        if lim.n_polygon and not (controls @ lim.polygon_normals.T <= lim.polygon_offsets).all():
             return False
         prev = np.concatenate([previous_control[None], controls[:-1]])
-        ok = (controls >= prev - self.rate) & (controls <= prev + self.rate)
-        if ok.all():
-            return True
-        low, high = previous_control - self.rate, previous_control + self.rate
-        ok[0] |= (low > self.upper) | (high < self.lower)  # u_{−1}'s window misses the bounds
-        return bool(ok.all())
+        ok = (controls >= prev - lim.rate) & (controls <= prev + lim.rate)
+        if not ok.all():
+            low, high = previous_control - lim.rate, previous_control + lim.rate
+            ok[0] |= (low > lim.u_upper) | (high < lim.u_lower)
+            if not ok.all():
+                return False
+        if x0 is not None and self.model.integrators:
+            X = self.model.rollout(x0, controls, self.dt)
+            lo, hi = lim.stage_state_bounds(x0, controls.shape[0], self.dt, self.model.integrators)
+            return bool(((X[1:] >= lo) & (X[1:] <= hi)).all())
+        return True
 
-    def brake(self, horizon: int, previous_control: np.ndarray) -> np.ndarray:
-        """Controls (N, 2) that slow to the smallest non-negative speed and stop turning."""
-        target = np.zeros((horizon, 2)) + np.array([max(float(self.lower[0]), 0.0), 0.0])
-        return self.project(target, previous_control)
+    def brake(self, horizon: int, previous_control: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        """Controls (N, nu) that bring the robot to rest as fast as the limits allow."""
+        return self.model.brake(x0, previous_control, self.dt, horizon, self.limits)
+
+    def steer(
+        self,
+        x0: np.ndarray,
+        targets: list[np.ndarray],
+        previous_control: np.ndarray,
+        speed: float,
+        horizon: int,
+    ) -> np.ndarray:
+        """Controls (N, nu) of the model's pursuit rollout through ``targets`` at ``speed``."""
+        return self.model.steer(x0, targets, speed, previous_control, self.dt, horizon, self.limits)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav.config import PlannerConfig, SQPSettings
+from sqpnav.models.base import DynamicsModel, planned_speeds
 from sqpnav.sqp import SQPOutcome
 
 __all__ = [
@@ -111,13 +112,22 @@ class MultistartBackoff:
             self.reset()
 
 
-def rest_or_failed(outcome: SQPOutcome, restart_speed: float) -> bool:
+def rest_or_failed(
+    outcome: SQPOutcome, restart_speed: float, model: DynamicsModel | None = None
+) -> bool:
     """Whether ``outcome`` plans no speed above ``restart_speed`` [m/s], or its QP failed.
 
     A warm start at rest can stall (at ``v = 0`` turning has no first-order
-    effect): such a run is worth retrying from the goal rollout.
+    effect): such a run is worth retrying from the goal rollout. The speeds
+    are the model's (:func:`~sqpnav.models.planned_speeds`; ``|v_k|`` of the
+    velocity unicycles when ``model`` is ``None``).
     """
-    at_rest = float(np.abs(outcome.controls[:, 0]).max(initial=0.0)) < restart_speed
+    speeds = (
+        np.abs(outcome.controls[:, 0])
+        if model is None
+        else planned_speeds(model, outcome.states, outcome.controls)
+    )
+    at_rest = float(speeds.max(initial=0.0)) < restart_speed
     return at_rest or not outcome.qp_ok
 
 

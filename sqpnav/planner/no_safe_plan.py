@@ -28,6 +28,14 @@ least risk:
     closing in from behind or from the side, a straight line across or away
     from their path is what opens the gap.
 
+These are ``[v, ω]`` commands of the velocity unicycles. For any other model
+(no heading, e.g. :class:`~sqpnav.models.Holonomic`, or velocity states, e.g.
+:class:`~sqpnav.models.AccelerationUnicycle`) the candidates are ``brake``
+and the model's own pursuit rollouts (``limits.steer``) toward points 10 m
+to the left, right and (with ``v_min < 0`` or without a heading) rear of the
+robot's heading (holonomic: of its direction to the plan's end), at
+``slack_speed`` (``yield_*``, ``back_off``) and at the top speed (``dodge_*``).
+
 Risk of a candidate (the documented rule): per stage ``k`` and obstacle
 ``j``, the half-space bound on the collision probability at the candidate's
 own positions, ``p_kj = Φ(−(nᵀ(p_k − μ_kj) − R_j) / sqrt(nᵀΣ_kj n))`` with
@@ -54,7 +62,7 @@ import numpy as np
 from scipy.stats import norm
 
 from sqpnav.config import PlannerConfig
-from sqpnav.models.unicycle import Unicycle
+from sqpnav.models.base import DynamicsModel
 from sqpnav.planner.limits import ControlLimits
 from sqpnav.planner.result import PlanResult
 from sqpnav.risk.chance import stage_directions
@@ -104,8 +112,8 @@ def candidate_risk(
 
     Parameters
     ----------
-    states : (N+1, 3)
-        Rollout ``[x, y, θ]`` [m, m, rad] (stage 0 is the current state).
+    states : (N+1, nx)
+        Rollout, positions first [m] (stage 0 is the current state).
     obstacles : ConstraintData
         The request's obstacles (``M`` of them).
     x0_pos : (2,)
@@ -128,40 +136,20 @@ def least_risk_plan(
     x0: np.ndarray,
     obstacles: ConstraintData,
     previous_control: np.ndarray,
-    model: Unicycle,
+    model: DynamicsModel,
     config: PlannerConfig,
     limits: ControlLimits,
 ) -> PlanResult:
     """The least-risk emergency manoeuvre for a plan with active slack (module docstring)."""
-    N, dt = config.horizon, config.dt
-    v_lo, v_hi = float(limits.lower[0]), float(limits.upper[0])
-    w_hi = float(min(-limits.lower[1], limits.upper[1]))
-    slow = min(config.slack_speed, v_hi)
-    cands: dict[str, np.ndarray] = {
-        "brake": limits.brake(N, previous_control),
-        "slow_plan": np.column_stack(
-            [np.clip(result.controls[:, 0], max(v_lo, -slow), slow), result.controls[:, 1]]
-        ),
-    }
-    if slow > 0:
-        cands["yield_left"] = np.tile([slow, w_hi], (N, 1))
-        cands["yield_right"] = np.tile([slow, -w_hi], (N, 1))
-    if v_hi > slow:
-        cands["dodge_left"] = np.tile([v_hi, w_hi], (N, 1))
-        cands["dodge_right"] = np.tile([v_hi, -w_hi], (N, 1))
-    if v_hi > slow and w_hi > 0:
-        for deg in ESCAPE_HEADINGS:
-            cands[f"escape_{deg}"] = escape_controls(np.deg2rad(deg), N, dt, slow, v_hi, w_hi)
-    if v_lo < 0:
-        back = max(v_lo, -config.slack_speed)
-        cands["back_off"] = np.tile([back, 0.0], (N, 1))
-        cands["back_left"] = np.tile([back, w_hi], (N, 1))
-        cands["back_right"] = np.tile([back, -w_hi], (N, 1))
+    if model.heading_index is not None and not model.integrators:
+        cands = _unicycle_candidates(result, previous_control, x0, config, limits)
+    else:
+        cands = _pursuit_candidates(result, previous_control, x0, model, config, limits)
     risks: dict[str, float] = {}
     rolled: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, controls in cands.items():
-        u = limits.project(controls, previous_control)
-        states = model.rollout(x0, u, dt)
+        u = limits.project(controls, previous_control, x0)
+        states = model.rollout(x0, u, config.dt)
         rolled[name] = (u, states)
         risks[name] = candidate_risk(states, obstacles, x0[:2], config.risk_discount)
     order = list(cands)
@@ -185,3 +173,75 @@ def least_risk_plan(
         start=f"least_risk:{best}",
         extras=extras,
     )
+
+
+def _unicycle_candidates(
+    result: PlanResult,
+    previous_control: np.ndarray,
+    x0: np.ndarray,
+    config: PlannerConfig,
+    limits: ControlLimits,
+) -> dict[str, np.ndarray]:
+    """The constant ``[v, ω]`` manoeuvres (N, 2) of a velocity unicycle, by name."""
+    N = config.horizon
+    v_lo, v_hi = float(limits.lower[0]), float(limits.upper[0])
+    w_hi = float(min(-limits.lower[1], limits.upper[1]))
+    slow = min(config.slack_speed, v_hi)
+    cands: dict[str, np.ndarray] = {
+        "brake": limits.brake(N, previous_control, x0),
+        "slow_plan": np.column_stack(
+            [np.clip(result.controls[:, 0], max(v_lo, -slow), slow), result.controls[:, 1]]
+        ),
+    }
+    if slow > 0:
+        cands["yield_left"] = np.tile([slow, w_hi], (N, 1))
+        cands["yield_right"] = np.tile([slow, -w_hi], (N, 1))
+    if v_hi > slow:
+        cands["dodge_left"] = np.tile([v_hi, w_hi], (N, 1))
+        cands["dodge_right"] = np.tile([v_hi, -w_hi], (N, 1))
+    if v_hi > slow and w_hi > 0:
+        for deg in ESCAPE_HEADINGS:
+            cands[f"escape_{deg}"] = escape_controls(
+                np.deg2rad(deg), N, config.dt, slow, v_hi, w_hi
+            )
+    if v_lo < 0:
+        back = max(v_lo, -config.slack_speed)
+        cands["back_off"] = np.tile([back, 0.0], (N, 1))
+        cands["back_left"] = np.tile([back, w_hi], (N, 1))
+        cands["back_right"] = np.tile([back, -w_hi], (N, 1))
+    return cands
+
+
+def _pursuit_candidates(
+    result: PlanResult,
+    previous_control: np.ndarray,
+    x0: np.ndarray,
+    model: DynamicsModel,
+    config: PlannerConfig,
+    limits: ControlLimits,
+) -> dict[str, np.ndarray]:
+    """Braking and pursuit rollouts (N, nu) aside and back, for any other model, by name."""
+    N = config.horizon
+    h = model.heading_index
+    if h is not None:
+        heading = float(x0[h])
+    else:
+        d = np.asarray(result.states[-1][:2] - x0[:2], dtype=np.float64)
+        heading = float(np.arctan2(d[1], d[0])) if float(np.hypot(d[0], d[1])) > 1e-9 else 0.0
+    v_hi = float(limits.speed)
+    slow = min(config.slack_speed, v_hi)
+
+    def toward(angle: float, speed: float) -> np.ndarray:
+        target = x0[:2] + 10.0 * np.array([np.cos(heading + angle), np.sin(heading + angle)])
+        return limits.steer(x0, [target], previous_control, speed, N)
+
+    cands: dict[str, np.ndarray] = {"brake": limits.brake(N, previous_control, x0)}
+    if slow > 0:
+        cands["yield_left"] = toward(0.5 * np.pi, slow)
+        cands["yield_right"] = toward(-0.5 * np.pi, slow)
+    if v_hi > slow:
+        cands["dodge_left"] = toward(0.5 * np.pi, v_hi)
+        cands["dodge_right"] = toward(-0.5 * np.pi, v_hi)
+    if slow > 0 and (h is None or config.v_bounds[0] < 0):
+        cands["back_off"] = toward(np.pi, slow)
+    return cands

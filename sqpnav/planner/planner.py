@@ -38,6 +38,7 @@ from sqpnav.errors import InputError
 from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.sdf import SignedDistanceField
+from sqpnav.models.base import DynamicsModel
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner import deadline as _deadline
 from sqpnav.planner.commands import enforce_limits
@@ -88,13 +89,18 @@ __all__ = ["Planner"]
 
 
 class Planner:
-    """Chance-constrained SQP planner for a unicycle robot.
+    """Chance-constrained SQP planner for a robot with any :class:`~sqpnav.models.DynamicsModel`.
 
     Parameters
     ----------
     config : PlannerConfig, optional
         Frozen configuration; see its docstring for every field (default
         ``PlannerConfig()``).
+    model : DynamicsModel, optional
+        The robot's model (default :class:`~sqpnav.models.Unicycle`: move, then
+        turn); see ``docs/models.md``. Its rollout, Jacobians, limits (read from
+        ``config``), projection, braking and pursuit are used everywhere: SQP,
+        initial nominals, multistart, fallbacks and the result's states.
     terms : sequence of Term, optional
         Extra cost or constraint terms after the configured ones (e.g.
         :class:`~sqpnav.terms.KeepOutDisc`); their costs and margins appear in
@@ -114,13 +120,16 @@ class Planner:
     ------
     InputError
         ``config`` is not a :class:`~sqpnav.config.PlannerConfig`.
+    ConfigError
+        ``model`` is not a :class:`~sqpnav.models.DynamicsModel` or does not fit
+        ``config`` (see :func:`~sqpnav.models.check_model`).
     SolverNotFound
         The configured solver is unknown or not installed.
 
     Attributes
     ----------
     config : PlannerConfig
-    model : Unicycle
+    model : DynamicsModel
     backend : SolverBackend
         The QP backend; it may be replaced by any object with ``name``,
         ``persistent``, ``solve(qp, warm)`` and ``reset()``.
@@ -136,6 +145,7 @@ class Planner:
     def __init__(
         self,
         config: PlannerConfig | None = None,
+        model: DynamicsModel | None = None,
         *,
         terms: Sequence[Term] = (),
         static_map: OccupancyGrid | SignedDistanceField | ObstacleCells | None = None,
@@ -162,7 +172,8 @@ class Planner:
             )
         self._comfort = _comfort_terms(cfg)
         self._set_clearance_field()
-        self.model = Unicycle()
+        self.model: DynamicsModel = Unicycle() if model is None else model
+        self._limits = ControlLimits.from_model(self.model, cfg)
         # every backend gets an iteration cap and a time limit (PlannerConfig.qp_time_limit)
         self.backend = make_backend(
             cfg.solver,
@@ -170,7 +181,6 @@ class Planner:
             cfg.tolerance,
             limit_options(cfg.solver, cfg.qp_time_limit_s),
         )
-        self._limits = ControlLimits.from_config(cfg)
         self._capacity = 0
         self._builder: QPBuilder | None = None
         self._risk = RiskTable(cfg)
@@ -281,11 +291,25 @@ class Planner:
         )
         cfg = self.config
         lim = self._limits
-        layout = QPLayout(cfg.horizon, new, rate_rows=lim.has_rate_limit)
+        layout = QPLayout(
+            cfg.horizon,
+            new,
+            nx=self.model.nx,
+            nu=self.model.nu,
+            rate_rows=lim.has_rate_limit,
+        )
         static = () if self._static is None else (self._static,)
         terms = (*static, *self._comfort, *self.terms)
         self._builder = QPBuilder(
-            layout, self.model, cfg.dt, cfg.weights, lim.lower, lim.upper, lim.rate, terms
+            layout,
+            self.model,
+            cfg.dt,
+            cfg.weights,
+            lim.lower,
+            lim.upper,
+            lim.rate,
+            terms,
+            limits=lim.limits,
         )
         self._capacity = new
         self._warm = None
@@ -306,10 +330,11 @@ class Planner:
 
         Parameters
         ----------
-        state : (3,)
-            Robot state ``[x, y, θ]`` [m, m, rad]; ``|θ| ≤``
-            :data:`~sqpnav.planner.request.MAX_HEADING` (unwrapped headings are
-            fine, the model does not wrap them).
+        state : (nx,)
+            Robot state in the model's terms: ``[x, y, θ]`` [m, m, rad] for the
+            unicycles, ``[x, y]`` holonomic, ``[x, y, θ, v, ω]`` with acceleration
+            inputs; ``|θ| ≤`` :data:`~sqpnav.planner.request.MAX_HEADING`
+            (unwrapped headings are fine, the models do not wrap them).
         goal : (2,)
             Goal position [m] (terminal cost; also the reference when none is given).
         prediction : GaussianPrediction, MixturePrediction or ConstraintSource, optional
@@ -363,6 +388,7 @@ class Planner:
             previous_control,
             robot_covariance,
             deltas,
+            self.model,
         )
         x0, g, ref, u_prev = req.state, req.goal, req.reference, req.previous_control
         # a measured control beyond what one rate-limited step can bring back within the
@@ -392,7 +418,7 @@ class Planner:
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
         alternatives: list[Start] = []
-        if start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed):
+        if start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed, self.model):
             rollout = goal_rollout(x0, g, u_prev, self._limits, N, cfg.dt)
             phi_r = float(
                 merit(
@@ -430,7 +456,9 @@ class Planner:
         self._schedule.record(best_start, skipped)
         t_finish = deadline.now()
         timings["prediction"] = (t_pred - t_start) * 1e3
-        context = TermContext(x0, ref, g, u_prev, heading_reference(x0, g), obstacles.all)
+        context = TermContext(
+            x0, ref, g, u_prev, heading_reference(x0, g, self.model.heading_index), obstacles.all
+        )
 
         if not best.qp_ok:
             result = self._fallback(x0, obstacles.all, obstacles.deltas, best, u_prev, context)

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 from sqpnav._validation import MAX_COORDINATE, MAX_VARIANCE, as_array, check_psd_2x2
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
+from sqpnav.models.base import DynamicsModel
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
 from sqpnav.prediction.source import ConstraintRows, ConstraintSource
@@ -37,8 +38,8 @@ class PlanRequest:
 
     Attributes
     ----------
-    state : (3,)
-        Robot state ``[x, y, θ]`` [m, m, rad].
+    state : (nx,)
+        Robot state, e.g. ``[x, y, θ]`` [m, m, rad] (the model's).
     goal : (2,)
         Goal position [m].
     reference : (N, 2)
@@ -80,6 +81,7 @@ def validate_request(
     previous_control: ArrayLike | None,
     robot_covariance: ArrayLike | None,
     deltas: ArrayLike | None,
+    model: DynamicsModel | None = None,
 ) -> PlanRequest:
     """Check the arguments of :meth:`~sqpnav.planner.Planner.plan` (see there).
 
@@ -89,6 +91,10 @@ def validate_request(
     last_control : (2,)
         The planner's last returned control [m/s, rad/s] (used when
         ``previous_control`` is ``None``).
+    model : DynamicsModel, optional
+        The planner's model: ``state`` must have shape ``(model.nx,)``, and its
+        heading (``model.heading_index``) be within :data:`MAX_HEADING`
+        (default: the unicycle's ``(3,)`` with the heading at index 2).
 
     Raises
     ------
@@ -96,10 +102,11 @@ def validate_request(
         Naming the first malformed argument and its value.
     """
     N = config.horizon
-    x0 = as_array("state", state, (3,))
-    if abs(x0[2]) > MAX_HEADING:
+    nx, h = (3, 2) if model is None else (model.nx, model.heading_index)
+    x0 = as_array("state", state, (nx,))
+    if h is not None and abs(x0[h]) > MAX_HEADING:
         raise InputError(
-            f"state[2] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[2]:g}; "
+            f"state[{h}] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[h]:g}; "
             "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
         )
     as_array("state[:2] (position)", x0[:2], bound=MAX_COORDINATE)

@@ -132,14 +132,17 @@ class PlanResult:
     Attributes
     ----------
     control : (2,)
-        The control to apply now, ``[v, ω]`` [m/s, rad/s]; always a finite
-        float64 array, exactly within the bounds and the rate limits.
-    states : (N+1, 3)
-        Planned states ``[x, y, θ]`` [m, m, rad] (``states[0]`` is the current state).
+        The control to apply now in the model's terms (``[v, ω]`` [m/s, rad/s]
+        for the unicycles, ``[vx, vy]`` holonomic, ``[a, α]`` [m/s², rad/s²]
+        with acceleration inputs); always a finite float64 array, exactly
+        within the model's limits.
+    states : (N+1, nx)
+        Planned states, the model's rollout of ``controls`` (``[x, y, θ]`` [m, m,
+        rad] for the unicycles); ``states[0]`` is the current state.
     controls : (N, 2)
-        Planned controls ``[v, ω]`` [m/s, rad/s]; ``controls[0] == control``;
-        exactly within the bounds and each within the rate limit of the one
-        before (``u_{−1}``: the previous control), see :mod:`sqpnav.planner.commands`.
+        Planned controls; ``controls[0] == control``; exactly within the limits
+        and each within the rate limit of the one before (``u_{−1}``: the
+        previous control), see :mod:`sqpnav.planner.commands`.
     status : PlanStatus
     iterations : int
         SQP iterations of the kept plan.

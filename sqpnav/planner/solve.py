@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from sqpnav.config import PlannerConfig
-from sqpnav.models.unicycle import Unicycle
+from sqpnav.models.base import DynamicsModel
 from sqpnav.planner.deadline import Deadline
 from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.problem import QuadraticProgram
@@ -168,7 +168,7 @@ def solve_from(
     reference: np.ndarray,
     goal: np.ndarray,
     previous_control: np.ndarray,
-    model: Unicycle,
+    model: DynamicsModel,
     config: PlannerConfig,
     builder: QPBuilder,
     backend: object,
@@ -194,7 +194,7 @@ def solve_from(
         [m].
     previous_control : (2,)
         ``u_{−1}`` [m/s, rad/s].
-    model : Unicycle
+    model : DynamicsModel
     config : PlannerConfig
     builder : QPBuilder
     backend : GuardedBackend or SolverBackend

@@ -9,8 +9,6 @@ conflicting obstacle (:func:`alternative_starts`).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sqpnav.planner.limits import ControlLimits
@@ -31,33 +29,15 @@ def steer_rollout(
     horizon: int,
     dt: float,
 ) -> np.ndarray:
-    """Controls (N, 2) of a pure-pursuit rollout through ``targets`` (2,) [m] at ``speed`` [m/s].
+    """Controls (N, nu) of the model's pursuit rollout through ``targets`` (2,) [m] at ``speed``.
 
-    Heading gain 2 /s, speed reduced by ``cos`` of the heading error, then the
-    rate limits and bounds; a target counts as passed within 0.3 m. Scalar
-    Python arithmetic: this runs every step, and numpy on 2-vectors is slower.
+    The model's :meth:`~sqpnav.models.DynamicsModel.steer` (the unicycles: heading
+    gain 2 /s, speed reduced by ``cos`` of the heading error, then the rate
+    limits and bounds; a target counts as passed within 0.3 m). ``dt`` must be
+    the limits' step.
     """
-    px, py, th = float(x0[0]), float(x0[1]), float(x0[2])
-    lv, lw = float(previous_control[0]), float(previous_control[1])
-    rv, rw = float(limits.rate[0]), float(limits.rate[1])
-    vlo, wlo = float(limits.lower[0]), float(limits.lower[1])
-    vhi, whi = float(limits.upper[0]), float(limits.upper[1])
-    pts = [(float(t[0]), float(t[1])) for t in targets]
-    out = np.empty((horizon, 2))
-    ti = 0
-    for k in range(horizon):
-        while ti < len(pts) - 1 and math.hypot(pts[ti][0] - px, pts[ti][1] - py) < 0.3:
-            ti += 1
-        dx, dy = pts[ti][0] - px, pts[ti][1] - py
-        err = (math.atan2(dy, dx) - th + math.pi) % (2.0 * math.pi) - math.pi
-        v = min(speed, math.hypot(dx, dy) / dt) * max(0.0, math.cos(err))
-        v = min(max(min(max(v, lv - rv), lv + rv), vlo), vhi)
-        w = min(max(min(max(2.0 * err, lw - rw), lw + rw), wlo), whi)
-        out[k, 0], out[k, 1] = lv, lw = v, w
-        px += dt * v * math.cos(th)
-        py += dt * v * math.sin(th)
-        th += dt * w
-    return out
+    assert dt == limits.dt
+    return limits.steer(x0, targets, previous_control, speed, horizon)
 
 
 def goal_rollout(
@@ -69,7 +49,7 @@ def goal_rollout(
     dt: float,
 ) -> np.ndarray:
     """Controls (N, 2) steering straight for ``goal`` (2,) [m] at the top speed."""
-    return steer_rollout(x0, [goal], previous_control, float(limits.upper[0]), limits, horizon, dt)
+    return steer_rollout(x0, [goal], previous_control, limits.speed, limits, horizon, dt)
 
 
 def first_start(
@@ -91,7 +71,7 @@ def first_start(
         return ("rollout", goal_rollout(x0, goal, previous_control, limits, horizon, dt))
     shifted = np.concatenate([previous_controls[1:], previous_controls[-1:]])
     if not control_from_memory:
-        shifted = limits.project(shifted, previous_control)
+        shifted = limits.project(shifted, previous_control, x0)
     return ("warm", shifted)
 
 
@@ -124,17 +104,21 @@ def alternative_starts(
         [s].
     """
     N = margins.shape[0]
-    alts: list[Start] = [("stop", limits.brake(N, previous_control))]
+    alts: list[Start] = [("stop", limits.brake(N, previous_control, x0))]
     if obstacles.num_obstacles:
         k, j = np.unravel_index(int(np.argmin(margins)), margins.shape)
         mu = obstacles.means[j, k]
         heading = goal - x0[:2]
         norm = float(np.linalg.norm(heading))
-        heading = heading / norm if norm > 1e-9 else np.array([np.cos(x0[2]), np.sin(x0[2])])
+        h = limits.model.heading_index
+        if norm > 1e-9:
+            heading = heading / norm
+        else:  # at the goal: the robot's heading (or +x without one)
+            heading = np.array([np.cos(x0[h]), np.sin(x0[h])]) if h is not None else np.eye(2)[0]
         left = np.array([-heading[1], heading[0]])
         s_max = float(np.sqrt(np.linalg.eigvalsh(obstacles.covariances[j, k]).max()))
         clearance = float(obstacles.safety_radii[j] + obstacles.z[k, j] * s_max + 0.3)
-        speed = float(limits.upper[0])
+        speed = limits.speed
         for name, sign in (("left", 1.0), ("right", -1.0)):
             way = mu + sign * clearance * left
             alts.append(

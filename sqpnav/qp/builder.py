@@ -16,13 +16,37 @@ import numpy as np
 import scipy.sparse as sp
 
 from sqpnav.config import CostWeights
-from sqpnav.models.base import DynamicsModel
+from sqpnav.models.base import DynamicsModel, ModelLimits
 from sqpnav.qp.layout import QPLayout
 from sqpnav.qp.pattern import SparsePattern
 from sqpnav.qp.problem import QuadraticProgram
-from sqpnav.terms import Objective, Slots, Term, default_terms
+from sqpnav.terms import (
+    ControlPolygon,
+    Objective,
+    Slots,
+    StateBounds,
+    Term,
+    default_terms,
+)
 
-__all__ = ["QPBuilder", "StepData"]
+__all__ = ["QPBuilder", "StepData", "model_terms"]
+
+
+def model_terms(model: DynamicsModel, limits: ModelLimits | None, dt: float) -> tuple[Term, ...]:
+    """The terms of a model's limits beyond the control box and rate limit.
+
+    A :class:`~sqpnav.terms.StateBounds` when any state bound of ``limits`` is
+    finite, a :class:`~sqpnav.terms.ControlPolygon` when it has polygon rows;
+    none for ``limits=None`` (and for the velocity unicycles).
+    """
+    if limits is None:
+        return ()
+    out: list[Term] = []
+    if limits.has_state_bounds:
+        out.append(StateBounds(limits, model.integrators, dt))
+    if limits.n_polygon:
+        out.append(ControlPolygon(limits.polygon_normals, limits.polygon_offsets))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -85,7 +109,16 @@ class QPBuilder:
         Max ``|u_k − u_{k−1}|`` per step (``inf`` entries disable a bound;
         only used when ``layout.rate_rows``).
     terms : sequence of Term, optional
-        Extra terms after the default ones (e.g. :class:`~sqpnav.terms.KeepOutDisc`).
+        Extra terms after the default and the model's ones (e.g.
+        :class:`~sqpnav.terms.KeepOutDisc`).
+    limits : ModelLimits, optional
+        The model's limits: its finite state bounds become a
+        :class:`~sqpnav.terms.StateBounds` term and its polygon rows a
+        :class:`~sqpnav.terms.ControlPolygon` term (see :func:`model_terms`);
+        ``None``: neither.
+
+    The heading term (:class:`~sqpnav.terms.HeadingTracking`) acts on
+    ``x_k[model.heading_index]`` and is absent for a model without a heading.
 
     Attributes
     ----------
@@ -105,11 +138,16 @@ class QPBuilder:
         u_upper: np.ndarray,
         rate_limit: np.ndarray,
         terms: Sequence[Term] = (),
+        limits: ModelLimits | None = None,
     ) -> None:
         self.model = model
         self.dt = dt
         self.weights = weights
-        self.terms = (*default_terms(weights, rate_limit), *terms)
+        self.terms = (
+            *default_terms(weights, rate_limit, model.heading_index),
+            *model_terms(model, limits, dt),
+            *terms,
+        )
         self.objective = Objective(self.terms)
         base = replace(layout, extra_variables=0, extra_rows=0)
         sizes = [t.sizes(base) for t in self.terms]

@@ -23,7 +23,14 @@ from sqpnav._validation import nonnegative
 from sqpnav.baselines.sampling import SamplingConfig, SamplingMPCPlanner
 from sqpnav.errors import ConfigError
 from sqpnav.prediction import GaussianPrediction
-from sqpnav.sim.policy import Decision, Kinematics, Observation, UnicycleCommand
+from sqpnav.sim.policy import (
+    Command,
+    Decision,
+    HolonomicCommand,
+    Kinematics,
+    Observation,
+    UnicycleCommand,
+)
 
 __all__ = [
     "CrowdMotionModel",
@@ -43,7 +50,7 @@ class PlannerUnavailable(ConfigError):
 
 
 class PlannerPolicy:
-    """A unicycle policy around a receding-horizon planner.
+    """A policy around a receding-horizon planner.
 
     Each step it asks the observation for a prediction over ``horizon``
     steps of ``dt`` [s], calls ``planner.plan(robot_state, goal,
@@ -65,9 +72,17 @@ class PlannerPolicy:
     predictor : callable ``(observation, horizon, dt) -> GaussianPrediction``, optional
         The policy's own prediction of the crowd (e.g. :class:`CrowdMotionModel`);
         default: the observation's (the sensing mode's) prediction.
-    """
 
-    kinematics: Kinematics = "unicycle"
+    The planner's ``model`` attribute (a :class:`~sqpnav.models.DynamicsModel`,
+    when it has one) says what it plans for: a model without a heading
+    (:class:`~sqpnav.models.Holonomic`) gets the position ``[x, y]`` and its
+    first control is sent as a :class:`HolonomicCommand`; a model with velocity
+    states (:class:`~sqpnav.models.AccelerationUnicycle`) gets ``[x, y, θ, v,
+    ω]`` with the velocities it commanded last (zero after :meth:`reset`) and
+    its planned velocity for the step, ``states[1][3:5]``, is sent as the
+    :class:`UnicycleCommand`; any other planner gets ``[x, y, θ]`` and its
+    control ``[v, ω]`` is the command.
+    """
 
     def __init__(
         self,
@@ -82,13 +97,29 @@ class PlannerPolicy:
         self.horizon = int(horizon)
         self.dt = float(dt)
         self.predictor = predictor
+        model = getattr(planner, "model", None)
+        self._holonomic = getattr(model, "heading_index", 2) is None
+        self._velocity_states = len(getattr(model, "integrators", ())) > 0
+        self._velocity = np.zeros(2)  # the last commanded [v, ω] (velocity-state models)
+        #: ``"holonomic"`` for a planner with a heading-free model, else ``"unicycle"``
+        self.kinematics: Kinematics = "holonomic" if self._holonomic else "unicycle"
 
     def reset(self) -> None:
         """Reset the planner's warm start (and a stateful predictor) for a new episode."""
+        self._velocity = np.zeros(2)
         for part in (self.planner, self.predictor):
             reset = getattr(part, "reset", None)
             if callable(reset):
                 reset()
+
+    def _planner_state(self, observation: Observation) -> np.ndarray:
+        """The state the planner's model takes, from the observation."""
+        s = np.asarray(observation.robot_state, dtype=np.float64)
+        if self._holonomic:
+            return s[:2]
+        if self._velocity_states:
+            return np.concatenate([s[:3], self._velocity])
+        return s
 
     def act(self, observation: Observation) -> Decision:
         """Plan and return the first control."""
@@ -96,10 +127,12 @@ class PlannerPolicy:
             pred = self.predictor(observation, self.horizon, self.dt)
         else:
             pred = observation.predict(self.horizon, self.dt)
-        res = self.planner.plan(observation.robot_state, observation.goal, pred)
+        res = self.planner.plan(self._planner_state(observation), observation.goal, pred)
         status = getattr(res, "status", None)
         status_value = None if status is None else str(getattr(status, "value", status))
         u = np.asarray(res.control, dtype=np.float64).reshape(2)
+        if self._velocity_states:  # send the velocity planned for this step
+            u = np.asarray(res.states[1][3:5], dtype=np.float64).copy()
         is_fb = getattr(status, "is_fallback", None)
         if isinstance(is_fb, bool):
             fallback = is_fb
@@ -108,10 +141,16 @@ class PlannerPolicy:
         if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             u = np.zeros(2)
             fallback = True
+        self._velocity = u
         states = getattr(res, "states", None)
         timings = getattr(res, "timings", None) or {}
+        command: Command = (
+            HolonomicCommand(float(u[0]), float(u[1]))
+            if self._holonomic
+            else UnicycleCommand(float(u[0]), float(u[1]))
+        )
         return Decision(
-            UnicycleCommand(float(u[0]), float(u[1])),
+            command,
             status=status_value,
             fallback=fallback,
             planned_states=None if states is None else np.asarray(states),
@@ -154,7 +193,13 @@ class CrowdMotionModel:
     human that reached its goal stays there unless another walks through):
     its initial velocity and per-step velocity-change standard deviations
     are both ``still_std``. Not at step 0: there the velocity is the initial
-    value, not an observed motion (people start at rest and walk off).
+    value, not an observed motion (people start at rest and walk off), so
+    at step 0 everyone's initial velocity standard deviation is
+    ``start_vel_std`` (``None``: ``vel_std``). The default 0.5 m/s keeps the
+    robot's first move clear of people standing next to its start who may
+    walk off in any direction at up to 1 m/s: CrowdNav square crossing, 5
+    humans, rotate-then-move robot, development episodes 5000..5099,
+    collisions 0.04 → 0.01 (``docs/crowd_benchmark.md``).
 
     Attributes
     ----------
@@ -168,6 +213,8 @@ class CrowdMotionModel:
     still_std : float
         Initial velocity and per-step velocity-change standard deviation of
         a standing person [m/s].
+    start_vel_std : float or None
+        Initial velocity standard deviation of every person at step 0 [m/s].
     static_std : float
         Position standard deviation of static discs [m].
     robot_radius : float
@@ -181,6 +228,7 @@ class CrowdMotionModel:
     vel_std: float = 0.1
     still_speed: float = 0.05
     still_std: float = 0.01
+    start_vel_std: float | None = 0.5
     static_std: float = 0.02
     robot_radius: float = 0.3
     robot_speed: float = 1.0
@@ -197,6 +245,8 @@ class CrowdMotionModel:
         ):
             nonnegative(f"motion_model.{name}", getattr(self, name))
         nonnegative("motion_model.robot_speed", self.robot_speed)
+        if self.start_vel_std is not None:
+            nonnegative("motion_model.start_vel_std", self.start_vel_std)
 
     def inflation(self, radii: np.ndarray, speeds: np.ndarray, dt: float) -> np.ndarray:
         """Radius inflation ``a`` (M,) [m] for radii (M,) [m] and speeds (M,) [m/s]."""
@@ -228,8 +278,11 @@ class CrowdMotionModel:
         speeds = np.hypot(vel[:, 0], vel[:, 1])
         # at step 0 the velocity is an initial value, not yet an observed motion
         still = (speeds < self.still_speed) & (observation.step > 0)
+        v_walk = self.vel_std
+        if observation.step == 0 and self.start_vel_std is not None:
+            v_walk = self.start_vel_std
         groups = (
-            (~still, self.vel_std, self.accel_std),
+            (~still, v_walk, self.accel_std),
             (still, self.still_std, self.still_std),
         )
         for mask, v_std, a_std in groups:
@@ -291,9 +344,15 @@ def sqp_policy(
     w_max: float,
     name: str = "sqp",
     motion_model: CrowdMotionModel | str | None = "default",
+    robot_model: str = "crowdnav_unicycle",
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
+
+    ``robot_model``: the :data:`sqpnav.models.MODELS` name the planner plans
+    with — the simulated robot's (``Scenario.robot_model``; default CrowdNav's
+    rotate-then-move unicycle). For ``"holonomic"`` the speed limit is
+    ``v_max``; for ``"unicycle_accel"`` ``a_max`` bounds the acceleration.
 
     ``PlannerConfig(horizon=⌈2.5 s/dt⌉, dt, robot_radius, v_bounds=(0,
     v_max), w_bounds=(−w_max, w_max), a_max=v_max/dt, **overrides)``; its time
@@ -311,6 +370,9 @@ def sqp_policy(
     (e.g. the tracker's).
     """
     planner_cls, config_cls = _import_planner()
+    from sqpnav.models import make_model
+
+    model = make_model(robot_model)
     kw: dict[str, Any] = {
         "horizon": default_horizon(dt),
         "dt": dt,
@@ -337,7 +399,7 @@ def sqp_policy(
     # change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock)
     from sqpnav.planner import deadline
 
-    planner = planner_cls(cfg, clock=deadline.cpu_clock)
+    planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
     return PlannerPolicy(planner, name, cfg.horizon, cfg.dt, predictor)
 
 

@@ -66,12 +66,14 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
 def _sqp(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.sim.adapters import sqp_policy
 
+    opts = {"robot_model": sc.robot_model, **opts}
     return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts))
 
 
 def _deterministic(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.sim.adapters import deterministic_policy
 
+    opts = {"robot_model": sc.robot_model, **opts}
     return deterministic_policy(
         sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts)
     )

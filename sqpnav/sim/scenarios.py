@@ -57,6 +57,7 @@ import numpy as np
 
 from sqpnav._validation import FloatArray, nonnegative, positive
 from sqpnav.errors import ConfigError, SqpnavError
+from sqpnav.models import model_names
 
 __all__ = [
     "SCENARIOS",
@@ -148,6 +149,12 @@ class Scenario:
         Robot radius [m], speed limit [m/s], turn-rate limit [rad/s].
     robot_visible : bool
         Whether humans react to the robot (CrowdNav: invisible).
+    robot_model : str
+        The robot's kinematics, a :data:`sqpnav.models.MODELS` name
+        (``docs/models.md``): ``crowdnav_unicycle`` (default: CrowdNav's unicycle
+        robot, which turns, then moves), ``unicycle`` (sqpnav's: moves, then
+        turns), ``arc_unicycle``, ``holonomic`` or ``unicycle_accel``. The SQP
+        policy plans with the matching model.
     human_model : str
         ``orca``, ``social_force``, ``cv_noise`` or ``replay``.
     q_pos, q_vel : float
@@ -185,6 +192,7 @@ class Scenario:
     v_max: float = 1.0
     w_max: float = 1.8
     robot_visible: bool = False
+    robot_model: str = "crowdnav_unicycle"
     human_model: str = "orca"
     q_pos: float = 0.05
     q_vel: float = 0.2
@@ -200,6 +208,10 @@ class Scenario:
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
             raise ConfigError(f"layout must be one of {', '.join(LAYOUTS)}, got {self.layout!r}")
+        if not isinstance(self.robot_model, str) or self.robot_model not in model_names():
+            raise ConfigError(
+                f"robot_model must be one of {', '.join(model_names())}, got {self.robot_model!r}"
+            )
         if self.human_model not in HUMAN_MODELS:
             raise ConfigError(
                 f"human_model must be one of {', '.join(HUMAN_MODELS)}, got {self.human_model!r}"

@@ -4,7 +4,8 @@ One control step at time ``t = k·dt`` (CrowdNav's ``CrowdSim.step`` order):
 
 1. the policy gets an :class:`~sqpnav.sim.policy.Observation` (sensing mode)
    and returns a command; commands are clipped to the robot's limits and a
-   non-finite command is replaced by a stop (counted as a fallback);
+   non-finite command is replaced by a stop (counted as a fallback); the robot
+   moves with the scenario's ``robot_model`` kinematics (:func:`apply_command`);
 2. every human decides its next velocity from the current state;
 3. collision check *before moving*: for each human, the distance from the
    robot to the segment swept by the human's relative position over the
@@ -113,36 +114,74 @@ def collision_kind(
     return "avoidable"
 
 
-def apply_command(
-    state: FloatArray, command: Command, dt: float, v_max: float, w_max: float
-) -> tuple[FloatArray, FloatArray, bool]:
-    """Move the robot one step.
+#: how a :class:`UnicycleCommand` moves each robot model (see :func:`apply_command`)
+_UNICYCLE_STEP = {
+    "unicycle": "move_then_turn",
+    "crowdnav_unicycle": "rotate_then_move",
+    "arc_unicycle": "arc",
+    "unicycle_accel": "rotate_then_move",
+    "holonomic": "rotate_then_move",
+}
 
-    Unicycle (forward Euler, docs/theory.md): ``x += dt·v·cos θ``, ``y += dt·v·sin θ``,
-    ``θ ← wrap(θ + dt·ω)`` with ``v`` clipped to ``[−v_max, v_max]`` and ``ω``
-    to ``[−w_max, w_max]``. Holonomic: ``p += dt·(vx, vy)`` with the speed
-    clipped to ``v_max`` (beyond a relative 1e-6 slack, so ORCA's float32
-    output at exactly ``v_max`` passes unchanged) and ``θ`` set to the motion
-    direction when moving.
+
+def apply_command(
+    state: FloatArray,
+    command: Command,
+    dt: float,
+    v_max: float,
+    w_max: float,
+    robot_model: str = "unicycle",
+) -> tuple[FloatArray, FloatArray, bool]:
+    """Move the robot one step with the kinematics of ``robot_model``.
+
+    A :class:`UnicycleCommand` ``(v, ω)`` is clipped to ``[−v_max, v_max]`` and
+    ``[−w_max, w_max]``, then moves the robot by the model's discretization
+    (``docs/models.md``):
+
+    - ``"unicycle"`` (sqpnav's): move along ``θ``, then turn;
+    - ``"crowdnav_unicycle"`` (CrowdNav's ``ActionRot`` robot), ``"unicycle_accel"``
+      (its velocity commands are the planned velocity states) and ``"holonomic"``:
+      turn by ``dt·ω``, then move along the new heading;
+    - ``"arc_unicycle"``: along the exact arc of constant ``(v, ω)``.
+
+    The heading is wrapped to ``[−π, π)``. A :class:`HolonomicCommand` moves every
+    robot by ``dt·(vx, vy)`` with the speed clipped to ``v_max`` (beyond a
+    relative 1e-6 slack, so ORCA's float32 output at exactly ``v_max`` passes
+    unchanged) and ``θ`` set to the motion direction when moving.
 
     Returns
     -------
     next_state : ndarray, shape (3,)
     velocity : ndarray, shape (2,)
-        World-frame velocity over the step [m/s].
+        World-frame velocity over the step [m/s]: the displacement over ``dt``
+        (for the rotate-first robot ``v·(cos θ', sin θ')``, as CrowdNav's
+        collision check uses).
     replaced : bool
         True when a non-finite command was replaced by a stop.
     """
     x, y, th = (float(v) for v in state)
     if isinstance(command, UnicycleCommand):
+        kind = _UNICYCLE_STEP.get(robot_model)
+        if kind is None:
+            raise ConfigError(
+                f"robot_model must be one of {', '.join(_UNICYCLE_STEP)}, got {robot_model!r}"
+            )
         v, w = float(command.v), float(command.w)
         bad = not (math.isfinite(v) and math.isfinite(w))
         if bad:
             v = w = 0.0
         v = min(max(v, -v_max), v_max)
         w = min(max(w, -w_max), w_max)
-        vel = np.array([v * math.cos(th), v * math.sin(th)])
-        th_next = (th + dt * w + math.pi) % (2.0 * math.pi) - math.pi
+        th_raw = th + dt * w
+        if kind == "move_then_turn":
+            vel = np.array([v * math.cos(th), v * math.sin(th)])
+        elif kind == "rotate_then_move":
+            vel = np.array([v * math.cos(th_raw), v * math.sin(th_raw)])
+        else:  # the arc's chord over dt: length dt·v·sin(φ)/φ along the mean heading
+            phi = 0.5 * dt * w
+            speed = v * (math.sin(phi) / phi if phi != 0.0 else 1.0)
+            vel = np.array([speed * math.cos(th + phi), speed * math.sin(th + phi)])
+        th_next = (th_raw + math.pi) % (2.0 * math.pi) - math.pi
         return np.array([x + dt * vel[0], y + dt * vel[1], th_next]), vel, bad
     if isinstance(command, HolonomicCommand):
         vx, vy = float(command.vx), float(command.vy)
@@ -339,7 +378,9 @@ class Simulation:
                 self.robot_state[:2].copy(), self.robot_velocity.copy(), sc.robot_radius
             )
         next_pos, next_vel = self.crowd.propose(self.state, robot, self.step_index)
-        next_robot, vel, replaced = apply_command(self.robot_state, command, dt, sc.v_max, sc.w_max)
+        next_robot, vel, replaced = apply_command(
+            self.robot_state, command, dt, sc.v_max, sc.w_max, sc.robot_model
+        )
         # collision check before moving (CrowdNav)
         clearance = math.inf
         collision = False

@@ -14,6 +14,8 @@
 ``personal_space``     :class:`PersonalSpace`: ``w·Σ exp(−‖p_k − μ_kj‖/σ)`` (comfort)
 ``ttc``                :class:`TimeToCollision`: inverse time to contact, squared (comfort)
 ``spatiotemporal``     :class:`SpatiotemporalClearance`: gap to map and people in (x, y, t)
+``state_bounds``       :class:`StateBounds`: the model's state box (e.g. ``v``, ``ω``)
+``control_polygon``    :class:`ControlPolygon`: the model's ``G u_k ≤ h`` rows
 ``base``               :class:`Term`, the interface; :class:`TermContext`
 ``objective``          :class:`Objective`: merit, cost breakdown, named margins
 =====================  =============================================================
@@ -33,6 +35,7 @@ from numpy.typing import ArrayLike
 from sqpnav.config import CostWeights
 from sqpnav.terms.base import Entries, RowBlock, Slots, Term, TermContext
 from sqpnav.terms.chance import GaussianChanceConstraint
+from sqpnav.terms.control_polygon import ControlPolygon
 from sqpnav.terms.effort import ControlEffort
 from sqpnav.terms.heading import HeadingTracking
 from sqpnav.terms.keepout import KeepOutDisc
@@ -42,6 +45,7 @@ from sqpnav.terms.rate import ControlRate
 from sqpnav.terms.rate_limit import RateLimit
 from sqpnav.terms.slacked import SlackedHalfSpaces
 from sqpnav.terms.spatiotemporal import SpatiotemporalClearance
+from sqpnav.terms.state_bounds import StateBounds
 from sqpnav.terms.static_obstacles import StaticObstacles
 from sqpnav.terms.terminal import TerminalCost
 from sqpnav.terms.tracking import ReferenceTracking
@@ -49,6 +53,7 @@ from sqpnav.terms.ttc import TimeToCollision
 
 __all__ = [
     "ControlEffort",
+    "ControlPolygon",
     "ControlRate",
     "Entries",
     "GaussianChanceConstraint",
@@ -62,6 +67,7 @@ __all__ = [
     "SlackedHalfSpaces",
     "Slots",
     "SpatiotemporalClearance",
+    "StateBounds",
     "StaticObstacles",
     "Term",
     "TermContext",
@@ -73,19 +79,24 @@ __all__ = [
 ]
 
 
-def cost_terms(weights: CostWeights) -> tuple[Term, ...]:
-    """The planner's cost terms and chance constraint for ``weights`` (cached per weights)."""
-    return _cost_terms(weights)
+def cost_terms(weights: CostWeights, heading_index: int | None = 2) -> tuple[Term, ...]:
+    """The planner's cost terms and chance constraint for ``weights`` (cached).
+
+    ``heading_index``: the state entry of the heading; ``None`` (a model without
+    a heading, e.g. :class:`~sqpnav.models.Holonomic`) leaves the heading term out.
+    """
+    return _cost_terms(weights, heading_index)
 
 
 @lru_cache(maxsize=64)
-def _cost_terms(weights: CostWeights) -> tuple[Term, ...]:
+def _cost_terms(weights: CostWeights, heading_index: int | None) -> tuple[Term, ...]:
+    heading = () if heading_index is None else (HeadingTracking(weights.heading, heading_index),)
     return (
         ReferenceTracking(weights.position),
         TerminalCost(weights.terminal),
         ControlEffort(weights.control),
         ControlRate(weights.rate),
-        HeadingTracking(weights.heading),
+        *heading,
         GaussianChanceConstraint(
             weights.slack_linear, weights.slack_quadratic, discount=weights.slack_discount
         ),
@@ -93,11 +104,16 @@ def _cost_terms(weights: CostWeights) -> tuple[Term, ...]:
 
 
 @lru_cache(maxsize=64)
-def default_objective(weights: CostWeights) -> Objective:
-    """:class:`Objective` of :func:`cost_terms` (cached per weights)."""
-    return Objective(_cost_terms(weights))
+def default_objective(weights: CostWeights, heading_index: int | None = 2) -> Objective:
+    """:class:`Objective` of :func:`cost_terms` (cached per weights and heading index)."""
+    return Objective(_cost_terms(weights, heading_index))
 
 
-def default_terms(weights: CostWeights, rate_limit: ArrayLike) -> tuple[Term, ...]:
+def default_terms(
+    weights: CostWeights, rate_limit: ArrayLike, heading_index: int | None = 2
+) -> tuple[Term, ...]:
     """:func:`cost_terms` and the :class:`RateLimit` ``rate_limit`` (nu,) per step."""
-    return (*cost_terms(weights), RateLimit(np.asarray(rate_limit, dtype=np.float64)))
+    return (
+        *cost_terms(weights, heading_index),
+        RateLimit(np.asarray(rate_limit, dtype=np.float64)),
+    )
