@@ -75,9 +75,17 @@ def test_observation_layout_and_padding():
     d = np.hypot(*(obs["humans"][:3, :2] - obs["robot"][:2]).T)
     assert np.all(np.diff(d) >= 0)  # nearest first
     obs, *_ = env.step(np.array([0.5, 0.2]))
-    # the velocity over the step: v along the heading before the turn
+    # the velocity over the step: CrowdNav's unicycle (the scenarios' default robot
+    # model) turns first, then moves v along the new heading
+    th = math.pi / 2 + 0.25 * 0.2
+    np.testing.assert_allclose(obs["robot"][2:4], [0.5 * math.cos(th), 0.5 * math.sin(th)])
+    np.testing.assert_allclose(obs["robot"][8], th)
+    # sqpnav's unicycle (scenario_overrides) moves along the heading before the turn
+    env = CrowdEnv(humans=3, max_humans=6, scenario_overrides={"robot_model": "unicycle"})
+    env.reset(seed=1002)
+    obs, *_ = env.step(np.array([0.5, 0.2]))
     np.testing.assert_allclose(obs["robot"][2:4], [0.5 * math.cos(math.pi / 2), 0.5], atol=1e-12)
-    np.testing.assert_allclose(obs["robot"][8], math.pi / 2 + 0.25 * 0.2)
+    np.testing.assert_allclose(obs["robot"][8], th)
     assert env.observation_space.contains(obs)
 
 

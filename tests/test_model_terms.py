@@ -92,6 +92,7 @@ def test_acceleration_state_bounds_rows_and_their_relaxation(rng):
     cfg = _config(alpha_max=4.0)
     builder, lim = _builder(model, cfg)
     assert "heading" in [t.name for t in builder.terms]
+    np.testing.assert_array_equal(lim.x_upper[3:], [1.0, 1.5])  # v_max, ω_max
     x0 = np.array([0.0, 0.0, 0.1, 0.4, 0.0])
     qp = builder.build(_data(model, x0, rng))
     C, lo, hi = _term_rows(builder, qp, StateBounds)

@@ -32,7 +32,9 @@ def _observation(positions, velocities, radii=None, discs=None, step=1) -> Obser
 
 def test_motion_model_velocity_random_walk_covariance():
     """Walking: P_ℓ = pos² + (ℓ·dt·vel)² + dt²·q²·Σ_{j≤ℓ} j² per axis; standing: small."""
-    mm = CrowdMotionModel(accel_std=0.1, pos_std=0.05, vel_std=0.1, still_std=0.01)
+    mm = CrowdMotionModel(
+        accel_std=0.1, pos_std=0.05, vel_std=0.1, still_std=0.01, start_vel_std=None
+    )
     dt, n = 0.25, 10
     obs = _observation([[1.0, 0.0], [3.0, 3.0]], [[1.0, 0.0], [0.0, 0.0]])
     pred = mm(obs, n, dt)
@@ -47,6 +49,13 @@ def test_motion_model_velocity_random_walk_covariance():
     # at step 0 a zero velocity is the initial value: walking uncertainty
     first = mm(_observation([[3.0, 3.0]], [[0.0, 0.0]], step=0), n, dt)
     np.testing.assert_allclose(first.covariances[0, :, 1, 1], walk, rtol=1e-12)
+    # the default start_vel_std: everyone's initial velocity spread is 0.5 m/s at step 0
+    # (a walking person's too), from step 1 on the walking/standing rule again
+    mm0 = CrowdMotionModel(accel_std=0.1, pos_std=0.05, vel_std=0.1, still_std=0.01)
+    start = 0.05**2 + (ell * dt * 0.5) ** 2 + dt**2 * 0.1**2 * np.cumsum(ell**2)
+    at0 = mm0(_observation([[3.0, 3.0], [1.0, 0.0]], [[0.0, 0.0], [1.0, 0.0]], step=0), n, dt)
+    np.testing.assert_allclose(at0.covariances[:, :, 1, 1], [start, start], rtol=1e-12)
+    np.testing.assert_allclose(mm0(obs, n, dt).covariances[0, :, 0, 0], walk, rtol=1e-12)
 
 
 def test_motion_model_static_discs_and_empty():

@@ -1,14 +1,14 @@
 """Robot dynamics models behind the :class:`DynamicsModel` protocol.
 
-=====================  ==============================  ==================================
-name                   model                           state / control
-=====================  ==============================  ==================================
-``unicycle``           :class:`Unicycle`               ``[px, py, θ]`` / ``[v, ω]``
-``crowdnav_unicycle``  :class:`RotateThenMoveUnicycle` ``[px, py, θ]`` / ``[v, ω]``
-``arc_unicycle``       :class:`ArcUnicycle`            ``[px, py, θ]`` / ``[v, ω]``
-``holonomic``          :class:`Holonomic`              ``[px, py]`` / ``[vx, vy]``
-``unicycle_accel``     :class:`AccelerationUnicycle`   ``[px, py, θ, v, ω]`` / ``[a, α]``
-=====================  ==============================  ==================================
+=====================  ===============================  ==================================
+name                   model                            state / control
+=====================  ===============================  ==================================
+``unicycle``           :class:`Unicycle`                ``[px, py, θ]`` / ``[v, ω]``
+``crowdnav_unicycle``  :class:`RotateThenMoveUnicycle`  ``[px, py, θ]`` / ``[v, ω]``
+``arc_unicycle``       :class:`ArcUnicycle`             ``[px, py, θ]`` / ``[v, ω]``
+``holonomic``          :class:`Holonomic`               ``[px, py]`` / ``[vx, vy]``
+``unicycle_accel``     :class:`AccelerationUnicycle`    ``[px, py, θ, v, ω]`` / ``[a, α]``
+=====================  ===============================  ==================================
 
 ``unicycle`` moves along its heading, then turns (sqpnav's Euler step);
 ``crowdnav_unicycle`` turns, then moves (CrowdNav's ``ActionRot`` robot);

@@ -117,6 +117,8 @@ class QPBuilder:
         :class:`~sqpnav.terms.ControlPolygon` term (see :func:`model_terms`);
         ``None``: neither.
 
+    Notes
+    -----
     The heading term (:class:`~sqpnav.terms.HeadingTracking`) acts on
     ``x_k[model.heading_index]`` and is absent for a model without a heading.
 

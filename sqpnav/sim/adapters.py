@@ -73,6 +73,8 @@ class PlannerPolicy:
         The policy's own prediction of the crowd (e.g. :class:`CrowdMotionModel`);
         default: the observation's (the sensing mode's) prediction.
 
+    Notes
+    -----
     The planner's ``model`` attribute (a :class:`~sqpnav.models.DynamicsModel`,
     when it has one) says what it plans for: a model without a heading
     (:class:`~sqpnav.models.Holonomic`) gets the position ``[x, y]`` and its
