@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import time
 
@@ -46,29 +47,50 @@ def _policy_and_scenario(scenario: str, humans: int):
     return sc, (lambda: make_policy("sqp", sc, dict(opts)))
 
 
-def record(args: argparse.Namespace) -> None:
-    """Run and save the episodes (see the module docstring)."""
+def _episode(scenario: str, humans: int, index: int) -> dict[str, np.ndarray | str | float]:
+    """One episode with a new policy: outcome, time, steps, robot states, plans."""
     from sqpnav.sim.world import run_episode
 
-    sc, new_policy = _policy_and_scenario(args.scenario, args.humans)
-    out: dict[str, np.ndarray] = {}
-    outcomes, times, steps = [], [], []
+    sc, new_policy = _policy_and_scenario(scenario, humans)
+    log = run_episode(sc, index, new_policy(), record_decisions=True)
+    plans = [d.planned_states for d in log.decisions]
+    out: dict[str, np.ndarray | str | float] = {
+        "outcome": str(log.outcome),
+        "time": float(log.time),
+        "steps": float(log.steps),
+        "robot": np.asarray(log.robot_states),
+    }
+    if plans and all(p is not None for p in plans):
+        out["plans"] = np.stack([np.asarray(p)[:, :3] for p in plans])
+    return out
+
+
+def record(args: argparse.Namespace) -> None:
+    """Run and save the episodes (see the module docstring)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    idx = list(range(args.seed_offset, args.seed_offset + args.episodes))
     t_wall, t_cpu = time.perf_counter(), time.process_time()
-    for i in range(args.seed_offset, args.seed_offset + args.episodes):
-        log = run_episode(sc, i, new_policy(), record_decisions=True)
-        outcomes.append(log.outcome)
-        times.append(log.time)
-        steps.append(log.steps)
-        out[f"robot_{i}"] = np.asarray(log.robot_states)
-        plans = [d.planned_states for d in log.decisions]
-        if plans and all(p is not None for p in plans):
-            out[f"plans_{i}"] = np.stack([np.asarray(p)[:, :3] for p in plans])
-    out["episodes"] = np.arange(args.seed_offset, args.seed_offset + args.episodes)
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as pool:
+            n = len(idx)
+            logs = list(pool.map(_episode, [args.scenario] * n, [args.humans] * n, idx))
+    else:
+        logs = [_episode(args.scenario, args.humans, i) for i in idx]
+    children = os.times()
+    out: dict[str, np.ndarray] = {}
+    for i, log in zip(idx, logs, strict=True):
+        out[f"robot_{i}"] = np.asarray(log["robot"])
+        if "plans" in log:
+            out[f"plans_{i}"] = np.asarray(log["plans"])
+    outcomes = [str(log["outcome"]) for log in logs]
+    out["episodes"] = np.asarray(idx)
     out["outcomes"] = np.array(outcomes)
-    out["times"] = np.array(times)
-    out["steps"] = np.array(steps)
+    out["times"] = np.array([float(log["time"]) for log in logs])  # type: ignore[arg-type]
+    out["steps"] = np.array([float(log["steps"]) for log in logs])  # type: ignore[arg-type]
     np.savez_compressed(args.out, **out)
-    wall, cpu = time.perf_counter() - t_wall, time.process_time() - t_cpu
+    wall = time.perf_counter() - t_wall
+    cpu = time.process_time() - t_cpu + children.children_user + children.children_system
     rates = {o: outcomes.count(o) / len(outcomes) for o in ("success", "collision", "timeout")}
     print(json.dumps({"file": args.out, **rates, "wall_s": round(wall, 1), "cpu_s": round(cpu, 1)}))
 
@@ -141,14 +163,22 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--humans", type=int, default=5)
     r.add_argument("--episodes", type=int, default=500)
     r.add_argument("--seed-offset", type=int, default=0)
+    r.add_argument("--workers", type=int, default=1, help="processes, 1..8 (default 1)")
     r.add_argument("--out", required=True)
     c = sub.add_parser("compare", help="compare two recorded files")
     c.add_argument("a")
     c.add_argument("b")
     args = p.parse_args(argv)
     if args.cmd == "record":
-        if not (1 <= args.episodes <= 10000 and 0 <= args.humans <= 100 and args.seed_offset >= 0):
-            p.error("--episodes in 1..10000, --humans in 0..100, --seed-offset >= 0")
+        if not (
+            1 <= args.episodes <= 10000
+            and 0 <= args.humans <= 100
+            and args.seed_offset >= 0
+            and 1 <= args.workers <= 8
+        ):
+            p.error(
+                "--episodes in 1..10000, --humans in 0..100, --seed-offset >= 0, --workers 1..8"
+            )
         record(args)
     else:
         compare(args)
