@@ -156,7 +156,11 @@ def compare(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Command line: ``record`` or ``compare``."""
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="record [--scenario NAME] [--humans M] [--episodes K] [--seed-offset I] "
+        "[--workers W] --out FILE.npz; compare A.npz B.npz",
+    )
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record", help="run episodes and save outcomes, states and plans")
     r.add_argument("--scenario", default="circle_crossing")
