@@ -358,7 +358,7 @@ def test_timestamps_follow_the_sim_clock(sqp_episode: dict[str, Any]) -> None:
 def test_walls_give_a_map_and_holonomic_commands_rotate(tmp_path: Path) -> None:
     if "orca" not in available_planners():
         pytest.skip("orca needs pyrvo")
-    sc = get_scenario("narrow_passage")
+    sc = get_scenario("narrow_passage", walls_as_discs=True)
     path = tmp_path / "orca.mcap"
     rec_policy = RecordingPolicy(make_policy("orca", sc))
     log = run_episode(sc, 0, rec_policy)

@@ -96,7 +96,7 @@ def test_ground_truth_prediction_is_the_cv_closed_form():
 
 
 def test_static_discs_enter_the_prediction_near_the_robot():
-    sc = get_scenario("narrow_passage")
+    sc = get_scenario("narrow_passage", walls_as_discs=True)
     sim = Simulation(sc, sc.generate(0))
     sim.robot_state = np.array([0.0, -0.5, math.pi / 2])
     obs = sim.observation()

@@ -110,7 +110,7 @@ def test_circle_crossing_rejection_distances():
 
 
 def test_narrow_passage_and_corridor_layouts():
-    init = get_scenario("narrow_passage").generate(0)
+    init = get_scenario("narrow_passage", walls_as_discs=True).generate(0)
     assert len(init.walls) == 2 and init.wall_discs.shape[1] == 3
     # discs cover the wall band |y| <= 0.1 away from the gap, none inside the gap
     assert np.all(np.abs(init.wall_discs[:, 0]) - init.wall_discs[:, 2] >= 0.7 - 0.1 - 1e-9)
@@ -137,6 +137,10 @@ def test_scenario_errors_name_the_field():
         "square_crossing",
         "corridor",
         "narrow_passage",
+        "hallway",
+        "doorway",
+        "blind_corner",
+        "office",
         "eth",
         "hotel",
         "zara1",

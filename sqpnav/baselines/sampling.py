@@ -17,6 +17,14 @@ first minimum in the baseline's order (``v`` outer, ``ω`` inner).
 
 This module evaluates all candidates and steps at once: no Python loop over
 candidates, steps or obstacles.
+
+With a map (:meth:`SamplingMPCPlanner.set_static_map`, an occupancy grid or its
+signed distance field ``d``) every candidate also pays the map cost
+``w_static·Σ_k (max(0, c − d(p_k))² + [d(p_k) < robot_radius + ε_d])`` with
+``c = robot_radius + static_margin + ε_d`` (``ε_d`` the field's error bound,
+:attr:`SignedDistanceField.error_bound`): the walls as a cost, as the risk
+term treats people, plus ``w_static`` per step at which the robot's disc would
+touch a wall, so a candidate that touches one loses to every one that does not.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ from sqpnav._validation import (
     positive_int,
 )
 from sqpnav.errors import ConfigError, InputError
+from sqpnav.maps import OccupancyGrid, SignedDistanceField
 from sqpnav.prediction import GaussianPrediction
 
 __all__ = [
@@ -261,6 +270,10 @@ class SamplingConfig:
         [m] (corridor demo 0.25).
     w_goal, w_control, w_risk : float
         The baseline's weights 1, 0.05, 10.
+    w_static : float
+        Weight of the map cost [1/m²] (used with a map).
+    static_margin : float
+        Clearance kept beyond ``robot_radius`` from the map's obstacles [m].
     """
 
     dt: float = 0.1
@@ -274,6 +287,8 @@ class SamplingConfig:
     w_goal: float = 1.0
     w_control: float = 0.05
     w_risk: float = 10.0
+    w_static: float = 1e4
+    static_margin: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dt", positive("dt", self.dt))
@@ -287,7 +302,7 @@ class SamplingConfig:
             raise ConfigError(f"delta must be in (0, 1), got {self.delta!r}")
         object.__setattr__(self, "delta", d)
         object.__setattr__(self, "robot_radius", nonnegative("robot_radius", self.robot_radius))
-        for name in ("w_goal", "w_control", "w_risk"):
+        for name in ("w_goal", "w_control", "w_risk", "w_static", "static_margin"):
             object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
 
     @property
@@ -343,6 +358,35 @@ class SamplingMPCPlanner:
         c = self.config
         self._grid = control_grid(c.v_range, c.w_range, c.n_v, c.n_w)
         self._z = c.z
+        self._sdf: SignedDistanceField | None = None
+
+    @property
+    def static_map(self) -> SignedDistanceField | None:
+        """The signed distance field of the map in use, or ``None``."""
+        return self._sdf
+
+    def set_static_map(self, static_map: OccupancyGrid | SignedDistanceField | None) -> None:
+        """Use a map (its field is computed once here) as a cost, or none (``None``)."""
+        if static_map is None or isinstance(static_map, SignedDistanceField):
+            self._sdf = static_map
+        elif isinstance(static_map, OccupancyGrid):
+            self._sdf = SignedDistanceField.from_grid(static_map)
+        else:
+            raise InputError(
+                "static_map must be an OccupancyGrid, a SignedDistanceField or None, "
+                f"got {type(static_map).__name__}"
+            )
+
+    def map_costs(self, positions: FloatArray) -> FloatArray:
+        """Map cost (C,) of rollout positions (C, N, 2) [m] (zeros without a map)."""
+        if self._sdf is None:
+            return np.zeros(positions.shape[0])
+        c = self.config
+        d = self._sdf.values(positions)
+        eps = self._sdf.error_bound
+        v = np.maximum(0.0, c.robot_radius + c.static_margin + eps - d)
+        hit = d < c.robot_radius + eps
+        return np.asarray(c.w_static * np.sum(v * v + hit, axis=1))
 
     @property
     def candidates(self) -> FloatArray:
@@ -381,6 +425,7 @@ class SamplingMPCPlanner:
             c.w_control,
             c.w_risk,
         )
+        costs = costs + self.map_costs(rollouts[:, 1:, :2])
         best = int(np.argmin(costs))
         ms = (time.perf_counter() - t0) * 1e3
         return SamplingResult(

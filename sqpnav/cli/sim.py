@@ -61,6 +61,7 @@ __all__ = [
     "SUMMARY_FIELDS",
     "crowd_command",
     "guarantee_command",
+    "markdown_table",
     "register_crowd",
     "register_guarantee",
     "register_render",
@@ -74,12 +75,16 @@ SUMMARY_FIELDS = (
     "timeout",
     "unavoidable",
     "avoidable_collision",
+    "wall_collision",
     "nav_time",
     "path_length",
     "spl",
     "min_distance",
     "danger_frequency",
     "intrusion_time",
+    "min_ttc",
+    "min_wall_distance",
+    "path_irregularity",
     "jerk",
     "plan_ms_median",
     "plan_ms_p95",
@@ -99,7 +104,11 @@ Metrics per episode: outcome (success / collision / timeout), nav_time [s],
 path_length [m], spl (success weighted by path length), min_distance [m]
 (smallest surface clearance to a human, negative at a collision),
 danger_frequency (share of steps with clearance < 0.2 m), intrusion_time [s]
-(time with clearance < 0.45 m), jerk [m/s^3], plan_ms_median / _p95 / _max
+(personal-space intrusion: time with clearance < 0.45 m), min_ttc [s] (smallest
+time to collision with a person at current velocities, capped at 10 s),
+wall_collision (ended in a wall collision), min_wall_distance [m] (smallest
+clearance to the walls), path_irregularity [rad/m] (turning beyond the route's
+per metre, docs/walls.md), jerk [m/s^3], plan_ms_median / _p95 / _max
 [ms] (policy wall time per step), solver_failures (steps whose planner status
 was not solved), fallbacks."""
 
@@ -353,6 +362,15 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
         help="write the per-episode rows as CSV",
     )
     p.add_argument(
+        "--markdown",
+        dest="markdown_out",
+        default=None,
+        metavar="PATH",
+        type=output_file(),
+        help="write the summary table as Markdown (rates and time with their 95%% CIs, "
+        "the wall and comfort metrics)",
+    )
+    p.add_argument(
         "--plot",
         dest="plot_out",
         default=None,
@@ -518,6 +536,42 @@ _TABLE_COLUMNS = (
     ("fallbacks", "fallback"),
 )
 _CI_COLUMNS = ("success", "collision", "timeout", "nav_time")
+
+
+#: columns of the Markdown summary (``--markdown``): key, header, with the 95 % CI
+_MARKDOWN_COLUMNS = (
+    ("success", "success", True),
+    ("collision", "collision", True),
+    ("wall_collision", "wall coll.", False),
+    ("timeout", "timeout", False),
+    ("nav_time", "nav time [s]", True),
+    ("spl", "SPL", False),
+    ("min_distance", "min dist [m]", False),
+    ("danger_frequency", "danger", False),
+    ("intrusion_time", "intrusion [s]", True),
+    ("min_ttc", "min TTC [s]", False),
+    ("min_wall_distance", "min wall [m]", False),
+    ("path_irregularity", "irregularity [rad/m]", False),
+    ("plan_ms_median", "plan ms", False),
+    ("plan_ms_p95", "p95 ms", False),
+)
+
+
+def markdown_table(summary: list[dict[str, Any]]) -> str:
+    """The summary rows as a Markdown table (one row per planner, scenario and humans)."""
+    head = ["planner", "scenario", "M", "episodes"] + [h for _, h, _ in _MARKDOWN_COLUMNS]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for row in summary:
+        cells = [str(row["planner"]), f"`{row['scenario']}`", str(row["humans"])]
+        cells.append(str(row.get("episodes", "")))
+        for key, _, with_ci in _MARKDOWN_COLUMNS:
+            text = _fmt(row.get(key))
+            ci = row.get(f"{key}_ci")
+            if with_ci and ci and ci[0] is not None:
+                text += f" [{_fmt(ci[0])}, {_fmt(ci[1])}]"
+            cells.append(text)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> None:
@@ -711,6 +765,8 @@ def crowd_command(args: argparse.Namespace) -> int:
     try:
         if args.json_out:
             write_json(report, args.json_out, indent=1)
+        if getattr(args, "markdown_out", None):
+            Path(args.markdown_out).write_text(markdown_table(summary), encoding="utf-8")
         if args.csv_out:
             with open(args.csv_out, "w", newline="") as f:
                 writer = csv.DictWriter(f, fieldnames=list(episodes[0]))

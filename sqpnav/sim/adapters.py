@@ -31,6 +31,7 @@ from sqpnav.sim.policy import (
     Observation,
     UnicycleCommand,
 )
+from sqpnav.sim.routing import RouteCarrot
 
 __all__ = [
     "CrowdMotionModel",
@@ -72,9 +73,17 @@ class PlannerPolicy:
     predictor : callable ``(observation, horizon, dt) -> GaussianPrediction``, optional
         The policy's own prediction of the crowd (e.g. :class:`CrowdMotionModel`);
         default: the observation's (the sensing mode's) prediction.
+    route_lookahead : float, optional
+        With a route in the observation (wall scenarios), plan to a carrot this
+        many metres ahead on it (:class:`~sqpnav.sim.routing.RouteCarrot`)
+        instead of to the goal; ``None``: always the goal.
 
     Notes
     -----
+    Maps: when the observation carries a map (``Observation.static_map``) and
+    the planner has ``set_static_map``, the planner is handed the map's
+    occupancy grid once per map (again only when the map changes).
+
     The planner's ``model`` attribute (a :class:`~sqpnav.models.DynamicsModel`,
     when it has one) says what it plans for: a model without a heading
     (:class:`~sqpnav.models.Holonomic`) gets the position ``[x, y]`` and its
@@ -93,6 +102,7 @@ class PlannerPolicy:
         horizon: int,
         dt: float,
         predictor: Predictor | None = None,
+        route_lookahead: float | None = None,
     ) -> None:
         self.planner = planner
         self.name = name
@@ -105,11 +115,13 @@ class PlannerPolicy:
         self._velocity = np.zeros(2)  # the last commanded [v, ω] (velocity-state models)
         #: ``"holonomic"`` for a planner with a heading-free model, else ``"unicycle"``
         self.kinematics: Kinematics = "holonomic" if self._holonomic else "unicycle"
+        self.carrot = None if route_lookahead is None else RouteCarrot(route_lookahead)
+        self._map: Any = None
 
     def reset(self) -> None:
         """Reset the planner's warm start (and a stateful predictor) for a new episode."""
         self._velocity = np.zeros(2)
-        for part in (self.planner, self.predictor):
+        for part in (self.planner, self.predictor, self.carrot):
             reset = getattr(part, "reset", None)
             if callable(reset):
                 reset()
@@ -123,13 +135,23 @@ class PlannerPolicy:
             return np.concatenate([s[:3], self._velocity])
         return s
 
+    def _use_map(self, observation: Observation) -> None:
+        wm = observation.static_map
+        setter = getattr(self.planner, "set_static_map", None)
+        if wm is None or wm is self._map or not callable(setter):
+            return
+        setter(wm.grid)
+        self._map = wm
+
     def act(self, observation: Observation) -> Decision:
         """Plan and return the first control."""
         if self.predictor is not None:
             pred = self.predictor(observation, self.horizon, self.dt)
         else:
             pred = observation.predict(self.horizon, self.dt)
-        res = self.planner.plan(self._planner_state(observation), observation.goal, pred)
+        self._use_map(observation)
+        goal = observation.goal if self.carrot is None else self.carrot.goal(observation)
+        res = self.planner.plan(self._planner_state(observation), goal, pred)
         status = getattr(res, "status", None)
         status_value = None if status is None else str(getattr(status, "value", status))
         u = np.asarray(res.control, dtype=np.float64).reshape(2)
@@ -314,7 +336,10 @@ def sampling_policy(
     """The sampling MPC baseline on the simulator's step.
 
     Grid 13 × 31 over ``[0, v_max] × [−w_max, w_max]``, horizon 2.5 s, δ 0.01, the
-    baseline's weights.
+    baseline's weights. In the wall scenarios it gets the map as a cost
+    (:meth:`SamplingMPCPlanner.set_static_map`) and drives to a carrot on the
+    route ``route_lookahead`` metres ahead (default: the horizon's reach at
+    ``v_max``).
     """
     kw: dict[str, Any] = {
         "dt": dt,
@@ -323,9 +348,14 @@ def sampling_policy(
         "w_range": (-w_max, w_max),
         "robot_radius": robot_radius,
     }
+    lookahead = overrides.pop("route_lookahead", None)
     kw.update(overrides)
     cfg = SamplingConfig(**kw)
-    return PlannerPolicy(SamplingMPCPlanner(cfg), "sampling", cfg.horizon, cfg.dt)
+    if lookahead is None:
+        lookahead = max(cfg.horizon * cfg.dt * v_max, 0.5)
+    return PlannerPolicy(
+        SamplingMPCPlanner(cfg), "sampling", cfg.horizon, cfg.dt, route_lookahead=lookahead
+    )
 
 
 def _import_planner() -> tuple[Any, Any]:

@@ -4,9 +4,11 @@ Per episode (:func:`episode_metrics`):
 
 - ``outcome``: ``success`` / ``collision`` / ``timeout``;
 - ``collision_kind``: ``at_rest`` / ``from_behind`` / ``avoidable`` for a
-  collision (see :func:`sqpnav.sim.world.collision_kind`), else ``None``;
-  ``unavoidable``: a collision of the first two kinds, ``avoidable_collision``:
-  of the third (``collision = unavoidable + avoidable_collision``);
+  collision with a person (see :func:`sqpnav.sim.world.collision_kind`),
+  ``wall`` for one with a wall, else ``None``; ``unavoidable``: a collision
+  of the first two kinds, ``avoidable_collision``: of the third,
+  ``wall_collision``: of the fourth (``collision = unavoidable +
+  avoidable_collision + wall_collision``);
 - ``nav_time`` [s]: episode time (reported over successes only when aggregated);
 - ``path_length`` [m]: sum of the robot's step lengths;
 - ``spl``: success weighted by path length, ``S · ℓ / max(p, ℓ)`` with ``ℓ``
@@ -15,7 +17,24 @@ Per episode (:func:`episode_metrics`):
   swept ``closest_dist``; negative at a collision);
 - ``danger_frequency``: share of steps with clearance < 0.2 m
   (CrowdNav's discomfort distance);
-- ``intrusion_time`` [s]: time with clearance < 0.45 m (personal space);
+- ``intrusion_time`` [s]: personal-space intrusion time, the time with
+  surface clearance to the nearest person < 0.45 m (``PERSONAL_SPACE``; the
+  steps with a swept clearance below it, times ``dt``);
+- ``min_ttc`` [s]: minimum time to collision with any person over the
+  episode, at the current velocities of both (``EpisodeLog.ttc``, see
+  :func:`sqpnav.sim.world.time_to_collision`), capped at ``TTC_CAP`` = 10 s
+  (no one on a collision course within 10 s, or no people);
+- ``wall_collision``: the episode ended in a collision with a wall;
+  ``min_wall_distance`` [m]: minimum swept surface clearance to the walls
+  (``inf`` without walls; negative at a wall collision);
+- ``path_irregularity`` [rad/m]: unnecessary turning per metre of path.
+  The turning of a polyline from heading ``θ₀`` is ``|wrap(φ₁ − θ₀)| +
+  Σ_k |wrap(φ_{k+1} − φ_k)|`` over the directions ``φ_k`` of its segments
+  (segments shorter than 1 mm are skipped); the irregularity is ``max(0,
+  turning(path) − turning(route)) / path_length`` with ``route`` the robot's
+  global route on the map (``EpisodeLog.route``; the start–goal segment
+  without a map): zero for a robot that turns exactly as much as its route
+  needs (after Guzzi et al. 2013, "unnecessary turning per unit path length");
 - ``jerk`` [m/s³]: mean norm of the third finite difference of the
   robot's positions (``Δ²v/dt²`` of the per-step velocities);
 - ``plan_ms_median``, ``plan_ms_p95``, ``plan_ms_max`` [ms]: wall time of
@@ -49,14 +68,17 @@ from sqpnav.sim.world import EpisodeLog
 __all__ = [
     "DANGER_DISTANCE",
     "PERSONAL_SPACE",
+    "TTC_CAP",
     "aggregate",
     "episode_metrics",
     "mean_ci",
+    "path_turning",
     "wilson_interval",
 ]
 
 DANGER_DISTANCE = 0.2  # [m]
 PERSONAL_SPACE = 0.45  # [m]
+TTC_CAP = 10.0  # [s]
 Z95 = 1.959963984540054
 
 
@@ -96,6 +118,22 @@ def mean_ci(
     return (m, m - t * se, m + t * se)
 
 
+def path_turning(points: FloatArray, heading: float, min_step: float = 1e-3) -> float:
+    """Total absolute turning [rad] along a polyline (K, 2) [m] starting at ``heading`` [rad].
+
+    ``|wrap(φ₁ − θ₀)| + Σ_k |wrap(φ_{k+1} − φ_k)|`` over the directions ``φ_k`` of
+    the segments longer than ``min_step`` [m] (``wrap`` to [−π, π)).
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    d = np.diff(p, axis=0)
+    d = d[np.hypot(d[:, 0], d[:, 1]) > min_step]
+    if d.shape[0] == 0:
+        return 0.0
+    phi = np.concatenate([[heading], np.arctan2(d[:, 1], d[:, 0])])
+    turn = (np.diff(phi) + math.pi) % (2.0 * math.pi) - math.pi
+    return float(np.sum(np.abs(turn)))
+
+
 def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     """The per-episode metrics of ``log`` (see the module docstring)."""
     pos = log.robot_states[:, :2]
@@ -118,6 +156,13 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     failures = sum(1 for s in log.statuses if s is not None and s not in ("solved", "deadline"))
     collided = log.outcome == "collision"
     unavoidable = collided and log.collision in ("at_rest", "from_behind")
+    wall_hit = collided and log.collision == "wall"
+    ttc = np.asarray(log.ttc, dtype=np.float64)
+    min_ttc = min(float(ttc.min()), TTC_CAP) if ttc.size else TTC_CAP
+    wc = np.asarray(log.wall_clearances, dtype=np.float64)
+    route = log.route if log.route is not None else np.vstack([log.start[:2], log.goal])
+    extra = path_turning(pos, float(log.start[2])) - path_turning(route, float(log.start[2]))
+    irregularity = max(0.0, extra) / path if path > 0 else 0.0
     return {
         "collider_present_time": _collider_present_time(log) if collided else None,
         "outcome": log.outcome,
@@ -125,7 +170,8 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "collision": collided,
         "collision_kind": log.collision if collided else None,
         "unavoidable": unavoidable,
-        "avoidable_collision": collided and not unavoidable,
+        "avoidable_collision": collided and not unavoidable and not wall_hit,
+        "wall_collision": wall_hit,
         "timeout": log.outcome == "timeout",
         "nav_time": float(log.time),
         "steps": int(log.steps),
@@ -134,6 +180,9 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "min_distance": float(finite.min()) if finite.size else math.inf,
         "danger_frequency": float(np.count_nonzero(c < DANGER_DISTANCE)) / n_steps,
         "intrusion_time": float(np.count_nonzero(c < PERSONAL_SPACE)) * log.dt,
+        "min_ttc": float(min_ttc),
+        "min_wall_distance": float(wc.min()) if wc.size else math.inf,
+        "path_irregularity": float(irregularity),
         "jerk": jerk,
         "plan_ms_median": float(np.median(ms)) if ms.size else math.nan,
         "plan_ms_p95": float(np.percentile(ms, 95)) if ms.size else math.nan,
@@ -179,7 +228,14 @@ def aggregate(
     rows = list(rows)
     n = len(rows)
     out: dict[str, Any] = {"episodes": n}
-    for key in ("success", "collision", "timeout", "unavoidable", "avoidable_collision"):
+    for key in (
+        "success",
+        "collision",
+        "timeout",
+        "unavoidable",
+        "avoidable_collision",
+        "wall_collision",
+    ):
         k = sum(1 for r in rows if r.get(key, False))
         lo, hi = wilson_interval(k, n)
         out[key] = k / n if n else None
@@ -192,6 +248,9 @@ def aggregate(
         ("min_distance", [r["min_distance"] for r in rows]),
         ("danger_frequency", [r["danger_frequency"] for r in rows]),
         ("intrusion_time", [r["intrusion_time"] for r in rows]),
+        ("min_ttc", [r.get("min_ttc", math.nan) for r in rows]),
+        ("min_wall_distance", [r.get("min_wall_distance", math.nan) for r in rows]),
+        ("path_irregularity", [r.get("path_irregularity", math.nan) for r in rows]),
         ("jerk", [r["jerk"] for r in rows]),
     ):
         m, lo, hi = mean_ci(vals)

@@ -8,6 +8,7 @@ import numpy as np
 
 from sqpnav.sim.crowd import OrcaParams, new_orca_simulator, preferred_velocity
 from sqpnav.sim.policy import Decision, HolonomicCommand, Kinematics, Observation
+from sqpnav.sim.routing import RouteCarrot
 
 __all__ = ["OrcaRobotPolicy"]
 
@@ -23,7 +24,10 @@ class OrcaRobotPolicy:
     (radius + 0.01, max speed ``human_max_speed`` = 1, its sensed velocity,
     preferred velocity zero; CrowdNav does not know the humans' goals). One
     ORCA step; the robot's new velocity is the command. Static walls in the
-    observation become RVO obstacles.
+    observation become RVO obstacles, and with a route in the observation
+    (wall scenarios) the preferred velocity points to a carrot ``lookahead``
+    metres ahead on it (:class:`~sqpnav.sim.routing.RouteCarrot`) instead of
+    straight at the goal.
 
     Parameters
     ----------
@@ -32,21 +36,30 @@ class OrcaRobotPolicy:
         CrowdNav's published test setup).
     human_max_speed : float
         Max speed given to the human agents (CrowdNav's ``max_speed`` 1).
+    lookahead : float
+        Carrot distance along the route [m].
     """
 
     name = "orca"
     kinematics: Kinematics = "holonomic"
 
-    def __init__(self, params: OrcaParams | None = None, human_max_speed: float = 1.0) -> None:
+    def __init__(
+        self,
+        params: OrcaParams | None = None,
+        human_max_speed: float = 1.0,
+        lookahead: float = 1.5,
+    ) -> None:
         self.params = params if params is not None else OrcaParams()
         self.human_max_speed = float(human_max_speed)
+        self.carrot = RouteCarrot(lookahead)
         self._sim: Any = None
         self._n = -1
 
     def reset(self) -> None:
-        """Drop the RVO simulator (a new one is built at the first step)."""
+        """Drop the RVO simulator (a new one is built at the first step) and the route."""
         self._sim = None
         self._n = -1
+        self.carrot.reset()
 
     def act(self, observation: Observation) -> Decision:
         """One ORCA step for the robot."""
@@ -81,7 +94,8 @@ class OrcaRobotPolicy:
                 sim.set_agent_velocity(
                     i + 1, (float(o.human_velocities[i, 0]), float(o.human_velocities[i, 1]))
                 )
-        pref = preferred_velocity(o.robot_state[None, :2], o.goal[None, :], np.array([o.v_max]))[0]
+        target = self.carrot.goal(o)
+        pref = preferred_velocity(o.robot_state[None, :2], target[None, :], np.array([o.v_max]))[0]
         sim.set_agent_pref_velocity(0, (float(pref[0]), float(pref[1])))
         for i in range(m):
             sim.set_agent_pref_velocity(i + 1, (0.0, 0.0))

@@ -22,6 +22,7 @@ import numpy as np
 
 from sqpnav._validation import FloatArray
 from sqpnav.prediction import GaussianPrediction
+from sqpnav.sim.walls import WallMap
 
 __all__ = [
     "Command",
@@ -115,6 +116,13 @@ class Observation:
     walls : tuple of ndarray, shape (V, 2)
         Static obstacle polygons, counter-clockwise vertices [m] (for
         policies that take polygons, e.g. ORCA).
+    static_map : WallMap, optional
+        The walls as polygons and occupancy grid (:mod:`sqpnav.sim.walls`), for
+        map-based planners; ``None`` without walls.
+    route : ndarray, shape (K, 2), optional
+        The robot's global route from its start to the goal on the map
+        inflated by its radius + 0.1 m [m] (what a navigation stack's global
+        planner hands the local planner); ``None`` without walls.
     predictor : callable ``(horizon, dt) -> GaussianPrediction``
         Prediction of the humans (then the static discs, zero velocity) over
         ``horizon`` steps of ``dt`` [s], from the sensing mode.
@@ -142,6 +150,8 @@ class Observation:
     human_radii: FloatArray
     static_discs: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     walls: tuple[FloatArray, ...] = ()
+    static_map: WallMap | None = None
+    route: FloatArray | None = None
     predictor: Callable[[int, float], GaussianPrediction] | None = None
     human_ids: np.ndarray | None = None
     human_covariances: FloatArray | None = None

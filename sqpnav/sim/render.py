@@ -2,7 +2,8 @@
 
 :func:`render_episode` animates an :class:`~sqpnav.sim.world.EpisodeLog`
 recorded with ``record_decisions=True``: robot (filled, with heading), goal,
-humans (numbered), walls, the robot's trail, and, when the policy exposes
+humans (numbered; grey and dotted while hidden from the robot by a wall), walls, the
+robot's global route (dotted), the robot's trail, and, when the policy exposes
 them, the planned trajectory and the predicted 2σ ellipses of every obstacle
 at a few stages of the horizon. ``.gif`` uses ``PillowWriter``; ``.mp4`` uses
 ffmpeg when it is installed.
@@ -76,11 +77,15 @@ def render_episode(
     if suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
         raise ConfigError("mp4 output needs ffmpeg on PATH; use a .gif file instead")
     fps = fps or max(1, round(1.0 / log.dt))
-    pts = np.vstack([log.robot_states[:, :2], log.human_positions.reshape(-1, 2), log.goal[None]])
+    parts = [log.robot_states[:, :2], log.human_positions.reshape(-1, 2), log.goal[None]]
+    if log.walls and len(log.walls) > 2:  # a room or a building: show all of it
+        parts.append(np.vstack(log.walls))
+    pts = np.vstack(parts)
     pts = pts[np.isfinite(pts).all(axis=1)]  # recorded people are NaN while absent
     lo = pts.min(axis=0) - 1.0
     hi = pts.max(axis=0) + 1.0
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    span = hi - lo
+    fig, ax = plt.subplots(figsize=(6.5, max(3.0, min(9.0, 6.5 * span[1] / max(span[0], 1e-9)))))
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -88,6 +93,8 @@ def render_episode(
     ax.set_ylabel("y [m]")
     for poly in log.walls:
         ax.add_patch(Polygon(poly, closed=True, color="0.4"))
+    if log.route is not None:
+        ax.plot(log.route[:, 0], log.route[:, 1], color="0.6", lw=1.0, ls=":", label="route")
     ax.plot(*log.goal, marker="*", color="red", markersize=14, linestyle="none", label="goal")
     robot = Circle(tuple(log.robot_states[0, :2]), log.robot_radius, color="gold", zorder=5)
     ax.add_patch(robot)
@@ -125,6 +132,9 @@ def render_episode(
             humans[j].set_visible(here)
             labels[j].set_visible(here)
             if here:
+                seen = k >= log.in_sight.shape[0] or bool(log.in_sight[k, j])
+                humans[j].set_linestyle("-" if seen else ":")
+                humans[j].set_color("tab:blue" if seen else "0.6")
                 humans[j].center = tuple(log.human_positions[k, j])
                 labels[j].set_position(tuple(log.human_positions[k, j]))
         for e in ellipses:

@@ -33,12 +33,18 @@ Built-in scenarios (:data:`SCENARIOS`, :func:`get_scenario`):
     (0, −4) → (0, 4). 4 ORCA humans cross the other way or the same way (side
     sign per human), each routed through the gap by two waypoints
     (0, ±0.8); the robot is visible (humans yield to it in the gap), time
-    limit 30 s. The walls are ORCA obstacles (polygons) for the humans and the
-    ORCA robot, collision segments for the robot, and stationary discs
-    (radius 0.15 m every 0.2 m along the wall's centre line, which covers
-    the wall's thickness) for the prediction-based planners: the sensing step
+    limit 30 s. The walls are a map (:class:`~sqpnav.sim.walls.WallMap`):
+    ORCA obstacles (polygons) for the humans and the ORCA robot, collision
+    geometry for the robot, an occupancy grid for map-based planners. With
+    ``walls_as_discs`` they are also stationary discs (radius 0.15 m every
+    0.2 m along the wall's centre line, which covers the wall's thickness) for
+    the prediction-based planners, as before maps existed: the sensing step
     hands the discs within ``static_range`` of the robot to the planner as
     zero-velocity obstacles with a fixed small covariance.
+``hallway``, ``doorway``, ``blind_corner``, ``office`` (layouts with walls)
+    Visible robot, ORCA humans that see the walls as ORCA obstacles and walk
+    routes through the map, walls that occlude (``occlusion``): see
+    :mod:`sqpnav.sim.wall_scenarios` and ``docs/walls.md``.
 ``eth``, ``hotel``, ``zara1`` (layout ``replay``)
     Recorded people of the ETH and UCY data sets, replayed (they do not react
     to the robot); the robot crosses the busy part of the scene over 8 m
@@ -50,14 +56,23 @@ Built-in scenarios (:data:`SCENARIOS`, :func:`get_scenario`):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
 from sqpnav._validation import FloatArray, nonnegative, positive
-from sqpnav.errors import ConfigError, SqpnavError
+from sqpnav.errors import ConfigError
 from sqpnav.models import model_names
+from sqpnav.sim.episode import EpisodeInit, ScenarioError
+from sqpnav.sim.wall_scenarios import (
+    PASSAGE_HALF_GAP,
+    generate_wall_episode,
+    passage_discs,
+    passage_walls,
+    scenario_wall_map,
+)
+from sqpnav.sim.walls import WallMap
 
 __all__ = [
     "SCENARIOS",
@@ -70,57 +85,19 @@ __all__ = [
 ]
 
 HUMAN_MODELS = ("orca", "social_force", "cv_noise", "replay")
-LAYOUTS = ("circle_crossing", "square_crossing", "corridor", "narrow_passage", "replay")
-
-
-class ScenarioError(SqpnavError):
-    """A scenario cannot generate an episode (e.g. rejection sampling gave up)."""
-
-
-@dataclass(frozen=True, eq=False)
-class EpisodeInit:
-    """Initial conditions of one episode.
-
-    Attributes
-    ----------
-    seed : int
-        The seed the episode was drawn with.
-    robot_start : ndarray, shape (3,)
-        ``[x, y, θ]`` [m, m, rad].
-    robot_goal : ndarray, shape (2,)
-        [m].
-    human_positions, human_velocities : ndarray, shape (M, 2)
-        [m], [m/s].
-    human_waypoints : list of ndarray, shape (K_i, 2)
-        Targets of each human, the last is its goal [m].
-    human_radii, human_v_pref : ndarray, shape (M,)
-        [m], [m/s].
-    walls : list of ndarray, shape (V, 2)
-        Static obstacle polygons (counter-clockwise) [m].
-    wall_discs : ndarray, shape (K, 3)
-        The walls as discs ``[x, y, r]`` for prediction-based planners [m].
-    human_trajectories, human_trajectory_velocities : ndarray, shape (M, T, 2), optional
-        Replay layouts only: the recorded positions [m] and velocities [m/s]
-        at steps ``0 … T−1`` of the episode, NaN while a person is absent.
-    """
-
-    seed: int
-    robot_start: FloatArray
-    robot_goal: FloatArray
-    human_positions: FloatArray
-    human_velocities: FloatArray
-    human_waypoints: list[FloatArray]
-    human_radii: FloatArray
-    human_v_pref: FloatArray
-    walls: list[FloatArray] = field(default_factory=list)
-    wall_discs: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
-    human_trajectories: FloatArray | None = None
-    human_trajectory_velocities: FloatArray | None = None
-
-    @property
-    def human_goals(self) -> FloatArray:
-        """Final goal of each human (M, 2) [m]."""
-        return np.array([w[-1] for w in self.human_waypoints]).reshape(-1, 2)
+LAYOUTS = (
+    "circle_crossing",
+    "square_crossing",
+    "corridor",
+    "narrow_passage",
+    "replay",
+    "hallway",
+    "doorway",
+    "blind_corner",
+    "map",
+)
+#: layouts with walls built by :mod:`sqpnav.sim.wall_scenarios`
+WALL_LAYOUTS = ("hallway", "doorway", "blind_corner", "map")
 
 
 @dataclass(frozen=True)
@@ -177,6 +154,15 @@ class Scenario:
     busy_window : float
         ``replay`` layout: start times are drawn in proportion to the
         person-samples in this many seconds after them [s].
+    occlusion : bool
+        Walls occlude: a person is sensed only when the line from the robot's
+        centre to theirs crosses no wall (:meth:`WallMap.line_of_sight`).
+    walls_as_discs : bool
+        ``narrow_passage``: also hand the walls to prediction-based planners as
+        rows of zero-velocity discs (the representation before maps).
+    map_file : str
+        ``map`` layout: a built-in map name (``office``) or the path of a
+        map_server YAML file.
     """
 
     name: str
@@ -204,6 +190,9 @@ class Scenario:
     replay_scene: str = ""
     crossing_length: float = 8.0
     busy_window: float = 8.0
+    occlusion: bool = False
+    walls_as_discs: bool = False
+    map_file: str = ""
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -245,6 +234,11 @@ class Scenario:
             )
         if self.layout == "replay" and not self.replay_scene:
             raise ConfigError("replay_scene must name a scene or a file for the replay layout")
+        if self.layout == "map" and not self.map_file:
+            raise ConfigError("map_file must name a built-in map or a map_server YAML file")
+        for name in ("occlusion", "walls_as_discs"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.layout == "corridor" and self.humans != 2:
             raise ConfigError(f"humans must be 2 for the corridor layout, got {self.humans}")
 
@@ -274,6 +268,8 @@ class Scenario:
             return _corridor_layout(self, seed)
         if self.layout == "replay":
             return _replay_layout(self, seed)
+        if self.layout in WALL_LAYOUTS:
+            return generate_wall_episode(self, seed)
         return _narrow_passage_layout(self, seed)
 
     def to_dict(self) -> dict[str, Any]:
@@ -379,6 +375,7 @@ def _init_from_agents(
     waypoints: list[list[tuple[float, float]]] | None = None,
     walls: list[FloatArray] | None = None,
     wall_discs: FloatArray | None = None,
+    static_map: WallMap | None = None,
 ) -> EpisodeInit:
     m = len(humans)
     wps = []
@@ -396,6 +393,12 @@ def _init_from_agents(
         human_v_pref=np.array(v_prefs, dtype=np.float64),
         walls=walls or [],
         wall_discs=wall_discs if wall_discs is not None else np.zeros((0, 3)),
+        static_map=static_map,
+        robot_route=(
+            static_map.route((robot.px, robot.py), (robot.gx, robot.gy), sc.robot_radius + 0.1)
+            if static_map is not None
+            else None
+        ),
     )
 
 
@@ -424,31 +427,6 @@ def _corridor_layout(sc: Scenario, seed: int) -> EpisodeInit:
 
 
 # ------------------------------------------------------------------ narrow passage
-
-PASSAGE_HALF_GAP = 0.7
-PASSAGE_HALF_THICKNESS = 0.1
-PASSAGE_HALF_LENGTH = 6.0
-PASSAGE_DISC_RADIUS = 0.15
-PASSAGE_DISC_SPACING = 0.2
-
-
-def passage_walls() -> list[FloatArray]:
-    """The two wall rectangles of ``narrow_passage`` (counter-clockwise vertices) [m]."""
-    g, t, length = PASSAGE_HALF_GAP, PASSAGE_HALF_THICKNESS, PASSAGE_HALF_LENGTH
-    left = np.array([[-length, -t], [-g, -t], [-g, t], [-length, t]])
-    right = np.array([[g, -t], [length, -t], [length, t], [g, t]])
-    return [left, right]
-
-
-def passage_discs() -> FloatArray:
-    """Discs ``[x, y, r]`` (K, 3) covering the passage walls [m]."""
-    xs = np.arange(
-        PASSAGE_HALF_GAP + PASSAGE_DISC_RADIUS - PASSAGE_HALF_THICKNESS,
-        PASSAGE_HALF_LENGTH + 1e-9,
-        PASSAGE_DISC_SPACING,
-    )
-    xs = np.concatenate([-xs[::-1], xs])
-    return np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, PASSAGE_DISC_RADIUS)])
 
 
 def _narrow_passage_layout(sc: Scenario, seed: int) -> EpisodeInit:
@@ -488,7 +466,8 @@ def _narrow_passage_layout(sc: Scenario, seed: int) -> EpisodeInit:
         theta=math.pi / 2,
         waypoints=wps,
         walls=passage_walls(),
-        wall_discs=passage_discs(),
+        wall_discs=passage_discs() if sc.walls_as_discs else None,
+        static_map=scenario_wall_map(sc),
     )
 
 
@@ -564,6 +543,44 @@ SCENARIOS: dict[str, Scenario] = {
         robot_visible=True,
         time_limit=30.0,
         description="1.4 m gap in a wall; ORCA humans routed through the gap",
+    ),
+    "hallway": Scenario(
+        name="hallway",
+        layout="hallway",
+        humans=4,
+        robot_visible=True,
+        occlusion=True,
+        time_limit=30.0,
+        description="2.4 m wide corridor, people mostly oncoming; ORCA humans see the walls",
+    ),
+    "doorway": Scenario(
+        name="doorway",
+        layout="doorway",
+        humans=5,
+        robot_visible=True,
+        occlusion=True,
+        time_limit=30.0,
+        description="two rooms joined by a 1.2 m door (one person at a time); people cross",
+    ),
+    "blind_corner": Scenario(
+        name="blind_corner",
+        layout="blind_corner",
+        humans=4,
+        robot_visible=True,
+        occlusion=True,
+        time_limit=30.0,
+        description="T junction, robot turns a blind corner; people sensed in line of sight only",
+    ),
+    "office": Scenario(
+        name="office",
+        layout="map",
+        map_file="office",
+        humans=6,
+        robot_visible=True,
+        occlusion=True,
+        time_limit=45.0,
+        crossing_length=8.0,
+        description="office map from the shipped YAML + PGM (corridor, six rooms, 1 m doors)",
     ),
 }
 for _scene in ("eth", "hotel", "zara1"):

@@ -11,7 +11,8 @@ One control step at time ``t = k·dt`` (CrowdNav's ``CrowdSim.step`` order):
    robot to the segment swept by the human's relative position over the
    step, using the human's current velocity and the robot's commanded
    velocity, minus both radii; below zero is a collision (walls: distance
-   of the robot's swept segment to each wall edge minus its radius);
+   of the robot's swept segment to each wall edge minus its radius, or a start
+   inside a wall polygon: a ``wall`` collision);
 4. the robot's end position is within its radius of the goal → success;
 5. outcome priority as in CrowdNav: timeout (``t ≥ time_limit −
    timeout_margin``), then collision, then success;
@@ -19,14 +20,24 @@ One control step at time ``t = k·dt`` (CrowdNav's ``CrowdSim.step`` order):
    outcome; its time is the time after that last move.
 
 Absent people (NaN positions, recorded people outside the scene) are not
-sensed and not checked. A collision is classified (:func:`collision_kind`):
+sensed and not checked. With ``Scenario.occlusion`` the walls occlude: a person
+is sensed only when the segment from the robot's centre to the person's crosses
+no wall (:meth:`~sqpnav.sim.walls.WallMap.line_of_sight`); hidden people are
+handed to the sensor as absent. Collisions and metrics always use everyone.
+A collision is classified (:func:`collision_kind`):
 ``at_rest`` when the robot's commanded speed is below ``REST_SPEED``;
 ``from_behind`` when the person is behind the robot (relative position
 against the robot's heading ``≤ 0``) and closes in faster than the robot's
 top speed ``v_max`` (speed component towards the robot); else ``avoidable``.
 The first two are the collisions that a robot which cannot move backwards or
 sideways cannot avoid by itself against people who do not react to it; the
-benchmark counts them apart (``unavoidable``).
+benchmark counts them apart (``unavoidable``). A collision with a wall is of
+kind ``wall`` (a person collision in the same step takes precedence).
+
+Each step also records the time to collision (:func:`time_to_collision`) of
+the robot with every person at their current velocities (minimum over the
+people, ``inf`` when no one is on a collision course) and the robot's surface
+clearance to the walls over the step.
 """
 
 from __future__ import annotations
@@ -47,7 +58,7 @@ from sqpnav.sim.crowd import (
     RobotAgent,
     make_crowd,
 )
-from sqpnav.sim.geometry import segment_segment_distance, swept_clearance
+from sqpnav.sim.geometry import swept_clearance
 from sqpnav.sim.policy import (
     Command,
     Decision,
@@ -58,6 +69,7 @@ from sqpnav.sim.policy import (
 )
 from sqpnav.sim.scenarios import EpisodeInit, Scenario
 from sqpnav.sim.sensing import SensingConfig, make_sensor
+from sqpnav.sim.walls import WallMap
 
 __all__ = [
     "COLLISION_KINDS",
@@ -68,6 +80,7 @@ __all__ = [
     "apply_command",
     "collision_kind",
     "run_episode",
+    "time_to_collision",
 ]
 
 Outcome = str  # "success" | "collision" | "timeout"
@@ -75,7 +88,7 @@ Outcome = str  # "success" | "collision" | "timeout"
 #: Robot speed below which a collision counts as ``at_rest`` [m/s].
 REST_SPEED = 0.05
 #: Classification of a collision (see the module docstring).
-COLLISION_KINDS = ("at_rest", "from_behind", "avoidable")
+COLLISION_KINDS = ("at_rest", "from_behind", "avoidable", "wall")
 
 
 def collision_kind(
@@ -122,6 +135,32 @@ _UNICYCLE_STEP = {
     "unicycle_accel": "rotate_then_move",
     "holonomic": "rotate_then_move",
 }
+
+
+def time_to_collision(
+    relative_position: FloatArray, relative_velocity: FloatArray, radii_sum: FloatArray
+) -> FloatArray:
+    """Time [s] until two discs at constant velocities touch, per pair (M,).
+
+    The smallest ``t ≥ 0`` with ``‖r + t·v‖ = R`` for relative position ``r``
+    (M, 2) [m], relative velocity ``v`` (M, 2) [m/s] and radii sum ``R`` (M,) [m]:
+    ``t = (−r·v − sqrt((r·v)² − ‖v‖²(‖r‖² − R²))) / ‖v‖²``; ``0`` when the
+    discs already overlap, ``inf`` when they never touch (moving apart, parallel,
+    or ``‖v‖ = 0``). NaN inputs (absent people) give ``inf``.
+    """
+    r = np.asarray(relative_position, dtype=np.float64).reshape(-1, 2)
+    v = np.asarray(relative_velocity, dtype=np.float64).reshape(-1, 2)
+    big_r = np.asarray(radii_sum, dtype=np.float64).reshape(-1)
+    rr = np.sum(r * r, axis=1)
+    rv = np.sum(r * v, axis=1)
+    vv = np.sum(v * v, axis=1)
+    c = rr - big_r * big_r
+    disc = rv * rv - vv * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = (-rv - np.sqrt(np.maximum(disc, 0.0))) / np.where(vv > 0, vv, 1.0)
+    ttc = np.where((vv > 0) & (disc >= 0) & (t >= 0), t, np.inf)
+    ttc = np.where(c <= 0, 0.0, ttc)
+    return np.asarray(np.where(np.isfinite(rr + rv), ttc, np.inf))
 
 
 def apply_command(
@@ -217,6 +256,17 @@ class EpisodeLog:
     clearances : ndarray, shape (T,)
         Minimum swept surface clearance to the humans per step [m]
         (``inf`` without humans); CrowdNav's ``closest_dist``.
+    ttc : ndarray, shape (T,)
+        Minimum time to collision with the humans at the start of each step [s]
+        (:func:`time_to_collision`; ``inf`` when no one is on a collision course).
+    wall_clearances : ndarray, shape (T,)
+        The robot's swept surface clearance to the walls per step [m] (``inf``
+        without walls; negative at a wall collision).
+    route : ndarray, shape (K, 2), optional
+        The robot's global route on the map (wall scenarios) [m].
+    in_sight : ndarray of bool, shape (T, M)
+        Whether each person was in the robot's line of sight at each step
+        (present and, with ``Scenario.occlusion``, not hidden by a wall).
     plan_ms : ndarray, shape (T,)
         Wall time of each ``policy.act`` call [ms].
     statuses : list of (str or None)
@@ -249,6 +299,10 @@ class EpisodeLog:
     walls: list[FloatArray] = field(default_factory=list)
     decisions: list[Decision] = field(default_factory=list)
     collision: str | None = None
+    ttc: FloatArray = field(default_factory=lambda: np.zeros(0))
+    wall_clearances: FloatArray = field(default_factory=lambda: np.zeros(0))
+    route: FloatArray | None = None
+    in_sight: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
 
 class Simulation:
@@ -312,15 +366,15 @@ class Simulation:
         self.robot_state = init.robot_start.astype(np.float64).copy()
         self.robot_velocity = np.zeros(2)
         self.step_index = 0
-        segs = [np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in init.walls]
-        self._wall_segments = np.concatenate(segs) if segs else np.zeros((0, 2, 2))
-        self._walls_flat = (
-            np.stack([np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in init.walls]).reshape(
-                -1, 2, 2
-            )
-            if init.walls
-            else np.zeros((0, 2, 2))
-        )
+        if init.static_map is not None:
+            self.walls: WallMap | None = init.static_map
+        elif init.walls:
+            self.walls = WallMap.from_polygons(init.walls)
+        else:
+            self.walls = None
+        self.last_ttc = math.inf
+        self.last_wall_clearance = math.inf
+        self.last_in_sight: np.ndarray = np.ones(init.human_positions.shape[0], dtype=bool)
 
     @property
     def time(self) -> float:
@@ -330,8 +384,13 @@ class Simulation:
     def observation(self) -> Observation:
         """Sense and package what the policy sees now."""
         sc = self.scenario
+        positions = self.state.positions
+        self.last_in_sight = np.asarray(np.isfinite(positions).all(axis=1))
+        if sc.occlusion and self.walls is not None and positions.shape[0]:
+            self.last_in_sight = self.walls.line_of_sight(self.robot_state[:2], positions)
+            positions = np.where(self.last_in_sight[:, None], positions, np.nan)
         sensed = self.sensor.observe(
-            self.state.positions,
+            positions,
             self.state.velocities,
             self.state.radii,
             self.robot_state[:2],
@@ -352,6 +411,8 @@ class Simulation:
             human_radii=sensed.radii,
             static_discs=sensed.static_discs,
             walls=tuple(self.init.walls),
+            static_map=self.init.static_map,
+            route=None if self.init.robot_route is None else self.init.robot_route.copy(),
             predictor=sensed.predictor,
             human_ids=sensed.ids,
             human_covariances=sensed.covariances,
@@ -384,7 +445,14 @@ class Simulation:
         # collision check before moving (CrowdNav)
         clearance = math.inf
         collision = False
+        self.last_ttc = math.inf
         if self.state.num:
+            ttc = time_to_collision(
+                self.state.positions - self.robot_state[None, :2],
+                self.state.velocities - vel[None, :],
+                self.state.radii + sc.robot_radius,
+            )
+            self.last_ttc = float(np.min(ttc))
             rel = self.state.positions - self.robot_state[None, :2]
             if self.collision_velocity == "current":
                 rel_v = self.state.velocities - vel[None, :]
@@ -403,17 +471,14 @@ class Simulation:
                     self.state.velocities[j],
                     sc.v_max,
                 )
-        if self._wall_segments.shape[0]:
-            dw = (
-                segment_segment_distance(
-                    self.robot_state[None, :2],
-                    next_robot[None, :2],
-                    self._wall_segments[:, 0],
-                    self._wall_segments[:, 1],
-                )
-                - sc.robot_radius
-            )
-            collision = collision or bool(np.any(dw < 0.0))
+        self.last_wall_clearance = math.inf
+        if self.walls is not None:
+            dw = self.walls.swept_clearance(self.robot_state[:2], next_robot[:2], sc.robot_radius)
+            self.last_wall_clearance = dw
+            if dw < 0.0:
+                if not collision:
+                    self.collision = "wall"
+                collision = True
         reached = math.hypot(*(next_robot[:2] - self.init.robot_goal)) < sc.robot_radius
         outcome: Outcome | None = None
         if self.time >= sc.time_limit - sc.timeout_margin - 1e-9:
@@ -453,6 +518,9 @@ def run_episode(
     humans = [sim.state.positions.copy()]
     vels: list[FloatArray] = []
     clear: list[float] = []
+    ttcs: list[float] = []
+    wall_clear: list[float] = []
+    sight: list[np.ndarray] = []
     plan_ms: list[float] = []
     statuses: list[str | None] = []
     fallbacks: list[bool] = []
@@ -460,6 +528,7 @@ def run_episode(
     outcome: Outcome | None = None
     for _ in range(scenario.max_steps + 1):
         obs = sim.observation()
+        sight.append(sim.last_in_sight.copy())
         t0 = time.perf_counter()
         decision = policy.act(obs)
         plan_ms.append((time.perf_counter() - t0) * 1e3)
@@ -468,6 +537,8 @@ def run_episode(
         humans.append(sim.state.positions.copy())
         vels.append(sim.robot_velocity.copy())
         clear.append(c)
+        ttcs.append(sim.last_ttc)
+        wall_clear.append(sim.last_wall_clearance)
         statuses.append(decision.status)
         fallbacks.append(bool(decision.fallback or replaced))
         if record_decisions:
@@ -496,4 +567,8 @@ def run_episode(
         walls=list(init.walls),
         decisions=decisions,
         collision=sim.collision if outcome == "collision" else None,
+        ttc=np.array(ttcs),
+        wall_clearances=np.array(wall_clear),
+        route=None if init.robot_route is None else init.robot_route.copy(),
+        in_sight=np.array(sight, dtype=bool).reshape(len(sight), m),
     )
