@@ -431,3 +431,28 @@ def test_bench_crowd_reports_the_wall_metrics_in_json_and_markdown(tmp_path):
     assert {"path_irregularity", "min_wall_distance", "intrusion_time"} <= set(s)
     text = md.read_text()
     assert "| straight | `doorway` | 5 | 3 |" in text and "wall coll." in text
+
+
+def test_route_reference_follows_the_route_and_hands_the_map_to_the_planner():
+    from sqpnav.sim.adapters import sqp_policy
+    from sqpnav.sim.routing import RouteReference
+
+    sc = get_scenario("hallway", humans=0, time_limit=6.0)
+    init = sc.generate(0)
+    obs = Simulation(sc, init).observation()
+    rr = RouteReference(speed=1.0, horizon=10, dt=0.25, lookahead=1.0)
+    ref, carrot = rr.reference(obs)
+    # the hallway's route is the straight segment (-7, 0) -> (7, 0): closed form
+    want = np.column_stack([-7.0 + 0.25 * np.arange(1, 11), np.zeros(10)])
+    np.testing.assert_allclose(ref, want, atol=1e-9)
+    np.testing.assert_allclose(carrot, [-7.0 + 2.5 + 1.0, 0.0], atol=1e-9)
+    # without a route: no reference, the goal
+    bare = Simulation(get_scenario("circle_crossing"), get_scenario("circle_crossing").generate(0))
+    ref0, goal0 = rr.reference(bare.observation())
+    assert ref0 is None
+    np.testing.assert_allclose(goal0, bare.init.robot_goal)
+    policy = sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max)
+    log = run_episode(sc, 0, policy)
+    assert policy.planner.static_map is not None  # the map reached the planner
+    assert log.outcome == "timeout" and log.robot_states[-1, 0] > -2.0  # drove along the route
+    assert np.all(log.wall_clearances > 0.0)

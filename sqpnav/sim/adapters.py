@@ -31,7 +31,7 @@ from sqpnav.sim.policy import (
     Observation,
     UnicycleCommand,
 )
-from sqpnav.sim.routing import RouteCarrot
+from sqpnav.sim.routing import RouteCarrot, RouteReference
 
 __all__ = [
     "CrowdMotionModel",
@@ -77,6 +77,11 @@ class PlannerPolicy:
         With a route in the observation (wall scenarios), plan to a carrot this
         many metres ahead on it (:class:`~sqpnav.sim.routing.RouteCarrot`)
         instead of to the goal; ``None``: always the goal.
+    route_reference : RouteReference, optional
+        With a route in the observation, plan with the per-stage reference along
+        it (``planner.plan(..., reference=...)``) and its carrot as the goal
+        (:class:`~sqpnav.sim.routing.RouteReference`); takes precedence over
+        ``route_lookahead``.
 
     Notes
     -----
@@ -103,6 +108,7 @@ class PlannerPolicy:
         dt: float,
         predictor: Predictor | None = None,
         route_lookahead: float | None = None,
+        route_reference: RouteReference | None = None,
     ) -> None:
         self.planner = planner
         self.name = name
@@ -116,12 +122,13 @@ class PlannerPolicy:
         #: ``"holonomic"`` for a planner with a heading-free model, else ``"unicycle"``
         self.kinematics: Kinematics = "holonomic" if self._holonomic else "unicycle"
         self.carrot = None if route_lookahead is None else RouteCarrot(route_lookahead)
+        self.route_reference = route_reference
         self._map: Any = None
 
     def reset(self) -> None:
-        """Reset the planner's warm start (and a stateful predictor) for a new episode."""
+        """Reset the planner's warm start, a stateful predictor and the route for a new episode."""
         self._velocity = np.zeros(2)
-        for part in (self.planner, self.predictor, self.carrot):
+        for part in (self.planner, self.predictor, self.carrot, self.route_reference):
             reset = getattr(part, "reset", None)
             if callable(reset):
                 reset()
@@ -150,8 +157,13 @@ class PlannerPolicy:
         else:
             pred = observation.predict(self.horizon, self.dt)
         self._use_map(observation)
-        goal = observation.goal if self.carrot is None else self.carrot.goal(observation)
-        res = self.planner.plan(self._planner_state(observation), goal, pred)
+        state = self._planner_state(observation)
+        if self.route_reference is not None and observation.route is not None:
+            ref, goal = self.route_reference.reference(observation)
+            res = self.planner.plan(state, goal, pred, reference=ref)
+        else:
+            goal = observation.goal if self.carrot is None else self.carrot.goal(observation)
+            res = self.planner.plan(state, goal, pred)
         status = getattr(res, "status", None)
         status_value = None if status is None else str(getattr(status, "value", status))
         u = np.asarray(res.control, dtype=np.float64).reshape(2)
@@ -400,6 +412,11 @@ def sqp_policy(
     GaussianPrediction`` (e.g. :class:`sqpnav.sim.calibrated.CalibratedCrowdModel`):
     that one; ``None`` or ``"sensing"``: the observation's prediction unchanged
     (e.g. the tracker's).
+
+    Walls: with a map in the observation the planner gets its grid
+    (``Planner.set_static_map``, the static-obstacle term) and, with a route,
+    the per-stage reference along it at ``v_max`` with a 1 m carrot
+    (:class:`~sqpnav.sim.routing.RouteReference`).
     """
     planner_cls, config_cls = _import_planner()
     from sqpnav.models import make_model
@@ -432,7 +449,8 @@ def sqp_policy(
     from sqpnav.planner import deadline
 
     planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
-    return PlannerPolicy(planner, name, cfg.horizon, cfg.dt, predictor)
+    route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0)
+    return PlannerPolicy(planner, name, cfg.horizon, cfg.dt, predictor, route_reference=route)
 
 
 def deterministic_policy(

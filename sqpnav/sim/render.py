@@ -51,6 +51,8 @@ def render_episode(
     fps: int | None = None,
     title: str = "",
     ellipse_stages: Sequence[int] | None = None,
+    frame_step: int = 1,
+    dpi: float | None = None,
 ) -> Path:
     """Write an animation of ``log`` to ``out`` (``.gif`` or ``.mp4``).
 
@@ -65,6 +67,11 @@ def render_episode(
     ellipse_stages : sequence of int, optional
         Prediction stages whose 2σ ellipses are drawn (default: 4 evenly
         spaced stages of the horizon).
+    frame_step : int
+        Draw every ``frame_step``-th step (the last one always); with the
+        default ``fps`` the animation still runs in real time. Smaller files.
+    dpi : float, optional
+        Resolution of the frames (default: matplotlib's figure dpi).
     """
     plt = _pyplot()
     from matplotlib import animation
@@ -76,7 +83,9 @@ def render_episode(
         raise ConfigError(f"out must end in .gif or .mp4, got {str(out)!r}")
     if suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
         raise ConfigError("mp4 output needs ffmpeg on PATH; use a .gif file instead")
-    fps = fps or max(1, round(1.0 / log.dt))
+    if isinstance(frame_step, bool) or not isinstance(frame_step, int) or frame_step < 1:
+        raise ConfigError(f"frame_step must be a positive integer, got {frame_step!r}")
+    fps = fps or max(1, round(1.0 / (log.dt * frame_step)))
     parts = [log.robot_states[:, :2], log.human_positions.reshape(-1, 2), log.goal[None]]
     if log.walls and len(log.walls) > 2:  # a room or a building: show all of it
         parts.append(np.vstack(log.walls))
@@ -171,12 +180,15 @@ def render_episode(
         clock.set_text(f"t = {k * log.dt:.2f} s")
         return [robot, heading, trail, plan_line, clock, *humans, *labels, *ellipses]
 
-    anim = animation.FuncAnimation(fig, update, frames=n_frames, interval=1000 / fps, blit=False)
+    frames = list(range(0, n_frames, frame_step))
+    if frames[-1] != n_frames - 1:
+        frames.append(n_frames - 1)
+    anim = animation.FuncAnimation(fig, update, frames=frames, interval=1000 / fps, blit=False)
     writer = (
         animation.PillowWriter(fps=fps) if suffix == ".gif" else animation.FFMpegWriter(fps=fps)
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(out), writer=writer)
+    anim.save(str(out), writer=writer, dpi=dpi)
     plt.close(fig)
     return out
 

@@ -9,6 +9,13 @@ of arc length ahead of the robot's progress along it
 (:class:`sqpnav.maps.PathReference`: progress searched forward from the last one,
 so corridors that run back next to each other do not make it jump). Without a
 route the carrot is the goal itself.
+
+A planner that tracks a per-stage reference (the SQP planner's ``reference``)
+gets one from :class:`RouteReference`, a :class:`sqpnav.maps.RouteFollower` on the
+route: stage ``k = 1..N`` at arc length ``s + k·speed·dt`` along the route and the
+carrot ``lookahead`` beyond the last stage as its terminal goal, replanned around
+the blocked place when the robot makes no progress, so the robot follows corridors
+and doors instead of heading for a goal behind a wall.
 """
 
 from __future__ import annotations
@@ -16,10 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav._validation import FloatArray, positive
-from sqpnav.maps import PathReference
+from sqpnav.maps import PathReference, RouteFollower
 from sqpnav.sim.policy import Observation
 
-__all__ = ["RouteCarrot"]
+__all__ = ["RouteCarrot", "RouteReference"]
 
 
 class RouteCarrot:
@@ -58,3 +65,72 @@ class RouteCarrot:
         if s + self.lookahead >= ref.length:
             return np.asarray(observation.goal, dtype=np.float64).copy()
         return np.asarray(ref.point_at(s + self.lookahead), dtype=np.float64)
+
+
+class RouteReference:
+    """Per-stage reference and carrot along ``Observation.route`` for a planner's ``reference``.
+
+    A :class:`sqpnav.maps.RouteFollower` per episode on the observation's map
+    (``Observation.static_map.sdf``), started on the observation's route: stage
+    ``k = 1..N`` at arc length ``s + k·speed·dt`` ahead of the robot's progress, the
+    carrot ``lookahead`` beyond the last stage as the planner's goal, and a new route
+    around the blocked place when the progress stalls (the follower's rule).
+
+    Parameters
+    ----------
+    speed : float
+        Reference speed along the route [m/s] (> 0).
+    horizon : int
+        Stages ``N``.
+    dt : float
+        Stage length [s].
+    lookahead : float
+        Carrot distance beyond the last stage [m].
+    clearance_margin : float
+        A replanned route keeps the robot's radius plus this [m] from the walls.
+    """
+
+    def __init__(
+        self,
+        speed: float,
+        horizon: int,
+        dt: float,
+        lookahead: float = 1.0,
+        clearance_margin: float = 0.1,
+    ) -> None:
+        self.speed = positive("speed", speed)
+        self.horizon = int(horizon)
+        self.dt = positive("dt", dt)
+        self.lookahead = float(lookahead)
+        self.clearance_margin = float(clearance_margin)
+        self.follower: RouteFollower | None = None
+        self._route: FloatArray | None = None
+
+    def reset(self) -> None:
+        """Forget the route, the progress and the replans (a new episode)."""
+        self.follower = None
+        self._route = None
+
+    def reference(self, observation: Observation) -> tuple[FloatArray | None, FloatArray]:
+        """``(reference (N, 2) [m] or None, goal (2,) [m])`` for this step.
+
+        Without a route (or a map): no reference and the goal. With them: the
+        follower's stages along the route and its carrot (the goal itself once the
+        carrot reaches the route's end).
+        """
+        route, wm = observation.route, observation.static_map
+        if route is None or len(route) < 2 or wm is None:
+            return None, np.asarray(observation.goal, dtype=np.float64).copy()
+        if self.follower is None or self._route is None or not np.array_equal(self._route, route):
+            self._route = np.array(route, dtype=np.float64)
+            self.follower = RouteFollower(
+                wm.sdf,
+                observation.goal,
+                observation.robot_radius + self.clearance_margin,
+                route=self._route,
+                speed=self.speed,
+                horizon=self.horizon,
+                lookahead=self.lookahead,
+            )
+        stages, carrot = self.follower.reference(observation.robot_state[:2], self.dt)
+        return np.asarray(stages), np.asarray(carrot)
