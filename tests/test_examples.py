@@ -25,6 +25,7 @@ EXAMPLES = [
     ("crossing_crowd.py", []),
     ("inspect_qp.py", ["--preset", "default"]),
     ("tracking_mixture.py", ["--steps", "4"]),
+    ("walls_and_comfort.py", []),
     ("custom_model.py", []),
     ("crowd_custom_policy.py", []),
     ("crowd_benchmark_api.py", ["--episodes", "2", "--workers", "1"]),
@@ -83,6 +84,18 @@ def test_example_runs_without_plot(script, args, tmp_path):
         assert re.search(r"closed loop \(budget\): 4 steps, last status solved", out)
         # centre distance above robot radius 0.25 + pedestrian radius 0.3: the discs never touch
         assert _number(r"min distance to pedestrian ([\d.]+) m", out) > 0.55
+    elif script == "walls_and_comfort.py":
+        runs = re.findall(
+            r"goal ([\d.]+) s, wall clearance \(grid cells\) (-?[\d.]+) m, "
+            r"gap to the person (-?[\d.]+) m",
+            out,
+        )
+        assert len(runs) == 2, out  # both runs reach the goal through the door
+        (_, wall_off, gap_off), (_, wall_on, gap_on) = runs
+        # the robot's disc never touches a wall cell, measured on the grid itself
+        assert float(wall_off) >= 0.0 and float(wall_on) >= 0.0
+        # the personal-space term keeps the robot farther from the person
+        assert float(gap_on) > float(gap_off) > 0.0
     elif script == "custom_model.py":
         assert "implements DynamicsModel: True" in out
         assert _number(r"central differences: ([\d.e+-]+)", out) < 1e-6
