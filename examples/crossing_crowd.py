@@ -57,9 +57,12 @@ def main(argv: list[str] | None = None) -> None:
 
     rng = np.random.default_rng(args.seed)
     people = crowd(rng, args.people)
+    # no wall-clock time budget: with the default (dt / 2) a loaded machine cuts plans short
+    # and the closed loop would depend on the load (docs/planner.md, the time budget)
     config = sqpnav.PlannerConfig(
-        horizon=HORIZON, dt=DT, robot_radius=ROBOT_RADIUS, delta=0.01, solver=args.solver
-    )
+        horizon=HORIZON, dt=DT, robot_radius=ROBOT_RADIUS, delta=0.01, solver=args.solver,
+        time_budget_ms=None,
+    )  # fmt: skip
     planner = sqpnav.Planner(config)
     model = sqpnav.Unicycle()
     x = np.zeros(3)
