@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from sqpnav import GaussianPrediction, Planner, PlannerConfig
-from sqpnav.demo import SEED_PEDESTRIANS, SEED_TRACK_COV
+from sqpnav.demo import DEMO_PEDESTRIANS, DEMO_TRACK_COV
 from sqpnav.models import Unicycle
 
 
@@ -33,20 +33,20 @@ def crowd(m: int, seed: int = 7) -> np.ndarray:
     ys = side * rng.uniform(1.5, 4.0, extra)
     vy = -side * rng.uniform(0.4, 1.0, extra)
     vx = rng.normal(0.0, 0.15, extra)
-    return np.vstack([SEED_PEDESTRIANS, np.column_stack([xs, ys, vx, vy])])
+    return np.vstack([DEMO_PEDESTRIANS, np.column_stack([xs, ys, vx, vy])])
 
 
 def closed_loop(solver: str, m: int, steps: int = 90) -> dict:
     cfg = PlannerConfig(solver=solver)
     planner = Planner(cfg)
     model = Unicycle()
-    peds = crowd(m) if m > 2 else SEED_PEDESTRIANS.copy()
+    peds = crowd(m) if m > 2 else DEMO_PEDESTRIANS.copy()
     radii = np.full(m, 0.35)
     x = np.zeros(3)
     ms, iters, statuses = [], [], {}
     for _ in range(steps):
         pred = GaussianPrediction.constant_velocity(
-            peds, np.stack([SEED_TRACK_COV] * m), radii, cfg.horizon, cfg.dt, 0.05, 0.05
+            peds, np.stack([DEMO_TRACK_COV] * m), radii, cfg.horizon, cfg.dt, 0.05, 0.05
         )
         t0 = time.perf_counter()
         res = planner.plan(x, np.array([6.0, 0.0]), pred)

@@ -26,19 +26,19 @@ from sqpnav.prediction.gaussian import GaussianPrediction
 __all__ = ["DemoResult", "demo_scenario", "plot_demo", "run_demo"]
 
 #: the corridor demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
-SEED_PEDESTRIANS = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
-SEED_RADII = np.array([0.35, 0.35])
-SEED_TRACK_COV = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
-SEED_GOAL = np.array([6.0, 0.0])
+DEMO_PEDESTRIANS = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
+DEMO_RADII = np.array([0.35, 0.35])
+DEMO_TRACK_COV = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
+DEMO_GOAL = np.array([6.0, 0.0])
 
 
 def demo_scenario() -> dict[str, np.ndarray]:
     """The corridor demo's initial robot state, goal, pedestrian states and radii."""
     return {
         "state": np.zeros(3),
-        "goal": SEED_GOAL.copy(),
-        "pedestrians": SEED_PEDESTRIANS.copy(),
-        "radii": SEED_RADII.copy(),
+        "goal": DEMO_GOAL.copy(),
+        "pedestrians": DEMO_PEDESTRIANS.copy(),
+        "radii": DEMO_RADII.copy(),
     }
 
 
@@ -138,7 +138,7 @@ def run_demo(
     reached = False
     for step in range(max_steps):
         pred = GaussianPrediction.constant_velocity(
-            peds, np.stack([SEED_TRACK_COV] * len(peds)), radii, cfg.horizon, cfg.dt, q_pos, q_vel
+            peds, np.stack([DEMO_TRACK_COV] * len(peds)), radii, cfg.horizon, cfg.dt, q_pos, q_vel
         )
         t0 = time.perf_counter()
         res = planner.plan(x, goal, pred)
@@ -201,7 +201,7 @@ def plot_demo(result: DemoResult, path: str, every: int = 10) -> None:
         for k in range(0, pred.horizon + 1, max(1, pred.horizon // 2)):
             e = covariance_ellipse(pred.means[j, k], pred.covariances[j, k], 2.0)
             ax.plot(e[:, 0], e[:, 1], color=colors[j % len(colors)], lw=0.8, alpha=0.7)
-    ax.plot(*SEED_GOAL, "k*", ms=14, label="goal")
+    ax.plot(*DEMO_GOAL, "k*", ms=14, label="goal")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sqpnav.config import PlannerConfig
-from sqpnav.demo import SEED_TRACK_COV, demo_scenario
+from sqpnav.demo import DEMO_TRACK_COV, demo_scenario
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.nav2 import (
@@ -61,7 +61,7 @@ def _drive(ctrl, checker, path, max_steps=200, people=True):
     clearances, speeds, plans = [], [], []
     for k in range(max_steps):
         if people:
-            ctrl.set_tracks(peds[:, :2], peds[:, 2:], radii, np.stack([SEED_TRACK_COV] * 2))
+            ctrl.set_tracks(peds[:, :2], peds[:, 2:], radii, np.stack([DEMO_TRACK_COV] * 2))
         pose = pose_from_xyyaw(*x, stamp=k * dt)
         cmd = ctrl.compute_velocity_commands(pose, twist, checker)
         if checker.is_goal_reached(pose.pose, path.poses[-1].pose, twist):

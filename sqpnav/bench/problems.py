@@ -8,10 +8,11 @@ Two families:
   covariance shape (``iso``: round, ``ell``: elongated and rotated),
   ``near``: obstacles on the nominal path (active slacks). Solved cold.
 * ``cl-…``: QPs along a closed-loop run of :class:`~sqpnav.planner.Planner`
-  (seed crossing scenario or a random crowd of ``M`` people), exactly as the
-  planner hands them to its solver, each twice: ``…/cold`` (no initial
-  guess) and ``…/warm`` (the planner's primal-dual warm start: the previous
-  SQP iterate, or the previous plan shifted by one stage).
+  (the corridor demo's crossing, problem names ``cl-seed-…``, or a random crowd
+  of ``M`` people), exactly as the planner hands them to its solver, each
+  twice: ``…/cold`` (no initial guess) and ``…/warm`` (the planner's
+  primal-dual warm start: the previous SQP iterate, or the previous plan
+  shifted by one stage).
 
 Every problem is a pure function of its name's parameters and seed, so two
 runs (or two machines) benchmark the same QPs.

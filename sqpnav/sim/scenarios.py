@@ -404,12 +404,12 @@ def _init_from_agents(
 
 # ------------------------------------------------------------------ the corridor demo
 
-SEED_CORRIDOR_TRACKS = ((3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7))
+CORRIDOR_TRACKS = ((3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7))
 
 
 def _corridor_layout(sc: Scenario, seed: int) -> EpisodeInit:
     rng = np.random.default_rng(seed)
-    mean = np.array(SEED_CORRIDOR_TRACKS)
+    mean = np.array(CORRIDOR_TRACKS)
     std = np.array([0.15, 0.15, 0.3, 0.3])
     states = mean + std * rng.standard_normal(mean.shape)
     pos, vel = states[:, :2], states[:, 2:]
