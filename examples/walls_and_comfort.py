@@ -10,9 +10,9 @@ their own heavy slack (docs/maps.md). A ``RouteFollower`` plans a route through 
 on the inflated grid and turns it into the per-stage reference. A person stands beside
 the door; the loop runs twice, without and with the personal-space comfort term
 (``ComfortSettings(personal_space=...)``), and prints for each the arrival time, the
-smallest clearance to the wall cells (measured on the grid's own cells, independently of
-the planner) and the smallest distance to the person. The figure shows the map, both
-paths and the person.
+smallest clearance to the wall cells (the exact distance of the driven path to the
+occupied cell squares, not the planner's linearized rows) and the smallest distance to
+the person. The figure shows the map, both paths and the person.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 
 from sqpnav import GaussianPrediction, Planner, PlannerConfig
 from sqpnav.config import ComfortSettings
-from sqpnav.maps import ObstacleCells, OccupancyGrid, RouteFollower
+from sqpnav.maps import OccupancyGrid, RouteFollower
 from sqpnav.models import Unicycle
 
 # ---------------------------------------------------------------- parameters
@@ -66,7 +66,8 @@ def run(personal_space: float) -> dict[str, object]:
             arrival = (step + 1) * DT
             break
     xy = np.array(path)
-    cells = ObstacleCells(grid)
+    cells = planner.static_map  # the ObstacleCells the planner built once from the grid
+    assert cells is not None
     return {
         "path": xy,
         "arrival": arrival,
