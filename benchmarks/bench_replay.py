@@ -143,6 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--arms", default="sqp,deterministic,sampling,orca,straight")
     p.add_argument("--scene", default="eth,hotel,zara1")
+    p.add_argument(
+        "--seed-offset",
+        type=int,
+        default=0,
+        help="first episode index (default 0: episodes 0..K-1; development runs use others)",
+    )
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
@@ -154,7 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     for arm in [a for a in args.arms.split(",") if a]:
         planner, opts = ARMS[arm]
         t0 = time.perf_counter()
-        tasks = make_tasks(scenarios, [planner], args.episodes, 0, sensing, {planner: opts})
+        tasks = make_tasks(
+            scenarios, [planner], args.episodes, args.seed_offset, sensing, {planner: opts}
+        )
         save = functools.partial(_save_partial, arm, list(rows), {}, sensing, args.json)
         arm_rows = run_sweep(tasks, workers=args.workers, on_rows=save)
         for r in arm_rows:

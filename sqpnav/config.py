@@ -186,6 +186,16 @@ class SQPSettings:
     rest can stall facing away from its goal; a plan under way cannot, and
     skips the check (one rollout and one merit evaluation per step).
 
+    ``stall_multistart``: a warm-started plan at rest (every planned speed
+    below ``restart_speed``) that meets its constraints while the goal is
+    farther than ``restart_speed·N·dt`` also runs SQP from the pass-left /
+    pass-right nominals of the nearest obstacle (the plan with the lower cost
+    wins among the ones that meet every constraint). Linearized at a plan at
+    rest next to a person, SQP stays at rest although a safe way round exists;
+    the goal rollout alone runs through the person and loses on merit. The
+    starts turn on the spot first (:func:`sqpnav.planner.starts.stalled_starts`;
+    docs/planner.md, "A plan at rest beside a person").
+
     ``constraint_backoff`` [m] tightens every QP chance row, so that solver
     tolerances (~1e-5) and the last linearization error do not leave the
     returned margins a hair below zero; the reported margins are exact.
@@ -215,6 +225,7 @@ class SQPSettings:
         [control steps], ≥ 0.
     multistart_backoff_lead : float
         [s], ≥ 0.
+    stall_multistart : bool
 
     Every field is validated on construction (numbers stored as ``float``,
     flags as ``bool``); a bad one raises :class:`~sqpnav.errors.ConfigError`.
@@ -232,6 +243,7 @@ class SQPSettings:
     restart_speed: float = 0.1  # [m/s] see below
     multistart_backoff: int = 0  # [control steps] see below (0: off)
     multistart_backoff_lead: float = 2.0  # [s] see below
+    stall_multistart: bool = True  # see below
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -264,6 +276,7 @@ class SQPSettings:
         ):
             set_(self, name, nonnegative(f"sqp.{name}", getattr(self, name)))
         set_(self, "multistart", flag("sqp.multistart", self.multistart))
+        set_(self, "stall_multistart", flag("sqp.stall_multistart", self.stall_multistart))
         if self.line_search is not None:
             if not isinstance(self.line_search, bool | np.bool_):
                 raise ConfigError(

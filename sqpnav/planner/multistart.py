@@ -22,6 +22,7 @@ __all__ = [
     "needs_multistart",
     "rest_or_failed",
     "rollout_is_better",
+    "stalled",
     "worst_margin",
 ]
 
@@ -129,6 +130,30 @@ def rest_or_failed(
     )
     at_rest = float(speeds.max(initial=0.0)) < restart_speed
     return at_rest or not outcome.qp_ok
+
+
+def stalled(
+    outcome: SQPOutcome,
+    x0: np.ndarray,
+    goal: np.ndarray,
+    num_obstacles: int,
+    config: PlannerConfig,
+) -> bool:
+    """Whether a plan at rest that meets its constraints calls for the pass-left / right starts.
+
+    Call it for a warm-started run that :func:`rest_or_failed` found at rest.
+    Yes when ``SQPSettings.stall_multistart`` is on, the QP solved, every
+    margin is satisfied, there is an obstacle to pass and the goal (2,) [m] is
+    farther from ``x0`` than ``restart_speed·N·dt`` (what the plan at rest
+    could cover: beyond it the robot is not simply arriving).
+    """
+    sqp = config.sqp
+    if not (sqp.stall_multistart and sqp.multistart and outcome.qp_ok and num_obstacles > 0):
+        return False
+    if worst_margin(outcome) < -sqp.margin_tolerance:
+        return False
+    reach = sqp.restart_speed * config.horizon * config.dt
+    return float(np.hypot(*(np.asarray(goal[:2]) - x0[:2]))) > reach
 
 
 def rollout_is_better(outcome: SQPOutcome, rollout_merit: float) -> bool:

@@ -57,13 +57,20 @@ from sqpnav.planner.multistart import (
     needs_multistart,
     rest_or_failed,
     rollout_is_better,
+    stalled,
 )
 from sqpnav.planner.no_safe_plan import least_risk_plan
 from sqpnav.planner.obstacles import RiskTable, select_obstacles
 from sqpnav.planner.request import validate_request
 from sqpnav.planner.result import PlanResult, PlanStatus, solved_result
 from sqpnav.planner.solve import GuardedBackend, better, solve_from, verification_tolerance
-from sqpnav.planner.starts import Start, alternative_starts, first_start, goal_rollout
+from sqpnav.planner.starts import (
+    Start,
+    alternative_starts,
+    first_start,
+    goal_rollout,
+    stalled_starts,
+)
 from sqpnav.prediction.gaussian import GaussianPrediction
 from sqpnav.prediction.mixture import MixturePrediction
 from sqpnav.prediction.source import ConstraintSource
@@ -418,7 +425,8 @@ class Planner:
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
         alternatives: list[Start] = []
-        if start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed, self.model):
+        at_rest = start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed, self.model)
+        if at_rest:
             rollout = goal_rollout(x0, g, u_prev, self._limits, N, cfg.dt)
             phi_r = float(
                 merit(
@@ -434,6 +442,9 @@ class Planner:
         if multistart:
             people = outcome.margins[:, : cons.num_obstacles]
             alternatives += alternative_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
+        elif at_rest and stalled(outcome, x0, g, cons.num_obstacles, cfg):
+            people = outcome.margins[:, : cons.num_obstacles]
+            alternatives += stalled_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
         # when they may not all fit, the most promising first (else the order is left as it
         # is: all of them run, and the best is kept whatever the order)
         every_run = len(alternatives) * cfg.max_iterations * self._estimates.iteration

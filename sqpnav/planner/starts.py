@@ -14,7 +14,15 @@ import numpy as np
 from sqpnav.planner.limits import ControlLimits
 from sqpnav.sqp import ConstraintData
 
-__all__ = ["Start", "alternative_starts", "first_start", "goal_rollout", "steer_rollout"]
+__all__ = [
+    "Start",
+    "alternative_starts",
+    "first_start",
+    "goal_rollout",
+    "pass_points",
+    "stalled_starts",
+    "steer_rollout",
+]
 
 #: a named initial nominal: ``(name, controls (N, 2))``
 Start = tuple[str, np.ndarray]
@@ -105,23 +113,82 @@ def alternative_starts(
     """
     N = margins.shape[0]
     alts: list[Start] = [("stop", limits.brake(N, previous_control, x0))]
-    if obstacles.num_obstacles:
-        k, j = np.unravel_index(int(np.argmin(margins)), margins.shape)
-        mu = obstacles.means[j, k]
-        heading = goal - x0[:2]
-        norm = float(np.linalg.norm(heading))
-        h = limits.model.heading_index
-        if norm > 1e-9:
-            heading = heading / norm
-        else:  # at the goal: the robot's heading (or +x without one)
-            heading = np.array([np.cos(x0[h]), np.sin(x0[h])]) if h is not None else np.eye(2)[0]
-        left = np.array([-heading[1], heading[0]])
-        s_max = float(np.sqrt(np.linalg.eigvalsh(obstacles.covariances[j, k]).max()))
-        clearance = float(obstacles.safety_radii[j] + obstacles.z[k, j] * s_max + 0.3)
-        speed = limits.speed
-        for name, sign in (("left", 1.0), ("right", -1.0)):
-            way = mu + sign * clearance * left
-            alts.append(
-                (name, steer_rollout(x0, [way, goal], previous_control, speed, limits, N, dt))
-            )
+    speed = limits.speed
+    for name, way in pass_points(x0, goal, obstacles, margins, limits):
+        alts.append((name, steer_rollout(x0, [way, goal], previous_control, speed, limits, N, dt)))
     return alts
+
+
+def pass_points(
+    x0: np.ndarray,
+    goal: np.ndarray,
+    obstacles: ConstraintData,
+    margins: np.ndarray,
+    limits: ControlLimits,
+) -> list[tuple[str, np.ndarray]]:
+    """``("left", p), ("right", p)``: points (2,) [m] beside the most conflicting obstacle.
+
+    The obstacle and stage of the smallest margin in ``margins`` (N, M); the
+    points lie across the direction to the goal (the robot's heading at the
+    goal), its safety radius plus ``z·σ_max`` plus 0.3 m from its mean. Empty
+    without obstacles.
+    """
+    if not obstacles.num_obstacles:
+        return []
+    k, j = np.unravel_index(int(np.argmin(margins)), margins.shape)
+    mu = obstacles.means[j, k]
+    heading = goal - x0[:2]
+    norm = float(np.linalg.norm(heading))
+    h = limits.model.heading_index
+    if norm > 1e-9:
+        heading = heading / norm
+    else:  # at the goal: the robot's heading (or +x without one)
+        heading = np.array([np.cos(x0[h]), np.sin(x0[h])]) if h is not None else np.eye(2)[0]
+    left = np.array([-heading[1], heading[0]])
+    s_max = float(np.sqrt(np.linalg.eigvalsh(obstacles.covariances[j, k]).max()))
+    clearance = float(obstacles.safety_radii[j] + obstacles.z[k, j] * s_max + 0.3)
+    return [(name, mu + sign * clearance * left) for name, sign in (("left", 1.0), ("right", -1.0))]
+
+
+def stalled_starts(
+    x0: np.ndarray,
+    goal: np.ndarray,
+    previous_control: np.ndarray,
+    obstacles: ConstraintData,
+    margins: np.ndarray,
+    limits: ControlLimits,
+    dt: float,
+) -> list[Start]:
+    """Ways out of a plan at rest: turn on the spot toward a pass point, then drive.
+
+    For a velocity unicycle (controls ``[v, ω]``, a heading, no velocity
+    states): ``turn_left`` / ``turn_right`` turn at rest at ``ω_max`` until the
+    heading points at the :func:`pass_points` point, then go straight at the top
+    speed (projected on the rate limits). A robot stopped face to face with a
+    person cannot move forward at any heading within 90° of them without closing
+    in, so the pursuit starts of :func:`alternative_starts` (which move while
+    they turn) start with a violated constraint; turning first does not. Other
+    models get the pursuit starts ``left`` / ``right``. Arguments as for
+    :func:`alternative_starts`.
+    """
+    N = margins.shape[0]
+    model = limits.model
+    h = model.heading_index
+    if h is None or model.integrators:
+        return alternative_starts(x0, goal, previous_control, obstacles, margins, limits, dt)[1:]
+    w_max = float(min(-limits.lower[1], limits.upper[1]))
+    out: list[Start] = []
+    for name, way in pass_points(x0, goal, obstacles, margins, limits):
+        d = way - x0[:2]
+        turn = float(np.angle(np.exp(1j * (np.arctan2(d[1], d[0]) - x0[h]))))
+        controls = np.zeros((N, 2))
+        left = turn
+        for k in range(N):
+            if abs(left) > 1e-9:
+                w = float(np.clip(left / dt, -w_max, w_max))
+                controls[k] = (0.0, w)
+                left -= w * dt
+            else:
+                controls[k] = (limits.speed, 0.0)
+        out.append((f"turn_{name}", limits.project(controls, previous_control, x0)))
+    return out
