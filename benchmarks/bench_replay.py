@@ -11,6 +11,8 @@ and 5 % misses, through sqpnav's tracker. Arms (name: planner and options):
 - ``sqp_keep``: the same prediction, slack plans executed as they are;
 - ``sqp_crowd``: the crowd benchmark's SQP policy unchanged (ORCA-fitted prediction);
 - ``sqp_backup``: ``sqp`` allowed to reverse (``v_bounds = (−0.5, 1)``);
+- ``sqp_holonomic``: ``sqp`` planning for and driving a holonomic robot
+  (:class:`~sqpnav.models.Holonomic`, speed ≤ v_max in any direction);
 - ``deterministic``: the SQP with δ → 0.5 on the same prediction;
 - ``sampling``, ``orca``, ``straight``: the baselines.
 
@@ -45,6 +47,10 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp_backup": (
         "sqp",
         {"motion_model": "recorded", "no_safe_plan": "least_risk", "v_bounds": (-0.5, 1.0)},
+    ),
+    "sqp_holonomic": (
+        "sqp",
+        {"motion_model": "recorded", "no_safe_plan": "least_risk", "robot_model": "holonomic"},
     ),
     "deterministic": ("deterministic", {"motion_model": "recorded"}),
     "sampling": ("sampling", {}),
@@ -83,6 +89,18 @@ def appeared_counts(rows: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[i
             b += int(bool(r.get("avoidable_collision")))
         out[key] = (a, b)
     return out
+
+
+def merged_rows(paths: list[str]) -> list[dict[str, Any]]:
+    """The episode rows of several result files (each episode's plan times restored)."""
+    rows: list[dict[str, Any]] = []
+    for path in paths:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+        times = data.get("plan_ms") or [[] for _ in data["episodes"]]
+        for r, ms in zip(data["episodes"], times, strict=True):
+            rows.append(dict(r, _plan_ms=ms))
+    return rows
 
 
 def _fmt(v: Any) -> str:
@@ -128,6 +146,7 @@ def _report(
                 {
                     "summary": summary,
                     "episodes": public_rows(rows),
+                    "plan_ms": [r.get("_plan_ms", []) for r in rows],
                     "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
                     "sensing": sensing.to_dict() | {"detection_range": 6.0},
                 },
@@ -151,12 +170,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", default=None)
+    p.add_argument(
+        "--report",
+        default=None,
+        metavar="FILE[,FILE...]",
+        help="run nothing: print the tables of these JSON files together (arms run apart); "
+        "with --json, write them as one file",
+    )
     args = p.parse_args(argv)
+    if args.episodes < 1 or args.seed_offset < 0 or args.workers < 1:
+        p.error("--episodes and --workers must be >= 1 and --seed-offset >= 0")
     sensing = SensingConfig(
         mode="tracker", detection_std=0.1, detection_range=6.0, miss_probability=0.05
     )
+    if args.report:
+        rows = merged_rows(args.report.split(","))
+        _report(rows, sensing, args.json, final=True)
+        return 0
     scenarios = [get_scenario(s) for s in args.scene.split(",") if s]
-    rows: list[dict[str, Any]] = []
+    rows = []
     for arm in [a for a in args.arms.split(",") if a]:
         planner, opts = ARMS[arm]
         t0 = time.perf_counter()

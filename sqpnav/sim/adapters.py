@@ -404,6 +404,11 @@ def sqp_policy(
     thread's CPU time (:func:`sqpnav.planner.deadline.cpu_clock`).
     ``a_max = v_max/dt``: the simulated robot sets its velocity directly (no
     inertia, as in CrowdNav), so the planner may stop from full speed in one step.
+    ``no_safe_plan="least_risk"`` (the library's default is ``"keep"``): a plan
+    with active slack is never driven at speed as it is; the least-risk
+    manoeuvre of :mod:`sqpnav.planner.no_safe_plan` is (CrowdNav square crossing
+    with 20 people, development episodes 5000..5039: collisions 9 → 5 of 40,
+    ``docs/crowd_benchmark.md``); ``no_safe_plan="keep"`` restores it.
 
     ``motion_model``: the policy's prediction of the people.
     ``"default"``: :class:`CrowdMotionModel` for this robot (velocity random
@@ -429,6 +434,7 @@ def sqp_policy(
         "v_bounds": (0.0, v_max),
         "w_bounds": (-w_max, w_max),
         "a_max": v_max / dt,
+        "no_safe_plan": "least_risk",
     }
     kw.update(overrides)
     cfg = config_cls(**kw)
@@ -459,9 +465,11 @@ def deterministic_policy(
     """Deterministic MPC: the SQP planner with ``δ → 0.5`` (``z = Φ⁻¹(1 − δ) → 0``).
 
     Uses ``delta = 0.5`` when the planner accepts it, else the largest
-    double below 0.5 (``z ≈ 3e-16``).
+    double below 0.5 (``z ≈ 3e-16``). A plan with active slack is driven as it
+    is (``no_safe_plan="keep"``, a plain deterministic MPC) unless the
+    overrides say otherwise.
     """
-    kw = dict(overrides)
+    kw = {"no_safe_plan": "keep", **overrides}
     try:
         return sqp_policy(dt, robot_radius, v_max, w_max, name="deterministic", delta=0.5, **kw)
     except PlannerUnavailable:
