@@ -275,3 +275,49 @@ def test_crowd_policies_measure_their_budget_on_cpu_time():
     planner = policy.planner  # type: ignore[attr-defined]
     assert planner.clock is deadline.cpu_clock  # (the test session's frozen stand-in)
     assert planner.config.time_budget_s == pytest.approx(0.5 * planner.config.dt)
+
+
+def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
+    """A restored planner is back where the snapshot was: which starts the deadline cut,
+    which start won, and the measured durations that decide what still fits."""
+    N, M = 25, 10
+    people = crossing_crowd(M, 0)
+    cfg = PlannerConfig(time_budget_ms=4.0, max_iterations=3, max_obstacles=M)
+    planner = Planner(cfg, clock=FakeClock(5e-4))
+    x = np.zeros(3)
+    for _ in range(3):
+        r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
+        x = Unicycle().step(x, r.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    mem = planner.memory()
+    before = (planner._schedule.winner, planner._schedule.pending)
+    assert mem.start_schedule == before and before[1]  # the deadline cut some starts
+    assert mem.work_estimates == (planner._estimates.iteration, planner._estimates.finish)
+    assert mem.work_estimates[0] > 0
+    for _ in range(3):  # move on: the schedule and the estimates change
+        r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
+        x = Unicycle().step(x, r.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    planner._schedule.record("stop", [])
+    planner._estimates.record_iteration(1.0)
+    planner.restore(mem)
+    assert (planner._schedule.winner, planner._schedule.pending) == before
+    assert (planner._estimates.iteration, planner._estimates.finish) == mem.work_estimates
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("start_schedule", ("left", ["stop"]), "start_schedule"),
+        ("start_schedule", (3, ()), "start_schedule"),
+        ("work_estimates", (float("nan"), 0.0), "work_estimates"),
+        ("work_estimates", (-1.0, 0.0), "work_estimates"),
+    ],
+)
+def test_restore_rejects_a_bad_schedule_or_estimate_naming_the_field(field, value, message):
+    import dataclasses
+
+    planner = Planner(PlannerConfig(time_budget_ms=4.0), clock=FakeClock(5e-4))
+    mem = dataclasses.replace(planner.memory(), **{field: value})
+    with pytest.raises(InputError, match=message):
+        planner.restore(mem)

@@ -38,6 +38,15 @@ class PlannerMemory:
         Current backoff length and steps still to skip before the next
         multistart [control steps] (see :class:`~sqpnav.config.SQPSettings`);
         ``(0, 0)``: none.
+    start_schedule : (str or None, tuple of str)
+        The multistart schedule under a deadline
+        (:class:`~sqpnav.planner.multistart.StartSchedule`): the alternative
+        start that gave the last plan (``None``: the warm start) and the starts
+        the deadline cut in the last step; ``(None, ())``: no history.
+    work_estimates : (float, float)
+        The measured durations the deadline uses to decide what still fits
+        (:class:`~sqpnav.planner.deadline.WorkEstimates`): one SQP iteration
+        and the result assembly [s]; ``(0.0, 0.0)``: none measured yet.
 
     The arrays of a snapshot taken by :meth:`~sqpnav.planner.Planner.memory`
     are read-only copies, so that a snapshot cannot change after it is taken.
@@ -47,6 +56,8 @@ class PlannerMemory:
     previous_control: np.ndarray
     warm_start: WarmStart | None
     multistart_backoff: tuple[int, int] = (0, 0)
+    start_schedule: tuple[str | None, tuple[str, ...]] = (None, ())
+    work_estimates: tuple[float, float] = (0.0, 0.0)
 
 
 @overload
@@ -88,7 +99,9 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         ``warm_start`` a :class:`~sqpnav.solvers.WarmStart` or ``None``, its
         arrays 1-D, finite and within ±:data:`~sqpnav.solvers.base.MAX_WARM_MAGNITUDE`
         (copied: a NaN or 1e300 guess made a ProxQP plan run for 90 s);
-        ``multistart_backoff`` two integers ≥ 0.
+        ``multistart_backoff`` two integers ≥ 0; ``start_schedule`` a start
+        name or ``None`` and a tuple of start names; ``work_estimates`` two
+        finite durations ≥ 0 [s].
     horizon : int
         ``N``.
 
@@ -115,8 +128,40 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         )
     ):
         raise InputError(f"memory.multistart_backoff must be two integers >= 0, got {backoff!r}")
+    schedule = memory.start_schedule
+    if (
+        not isinstance(schedule, tuple)
+        or len(schedule) != 2
+        or not (schedule[0] is None or isinstance(schedule[0], str))
+        or not isinstance(schedule[1], tuple)
+        or not all(isinstance(n, str) for n in schedule[1])
+    ):
+        raise InputError(
+            "memory.start_schedule must be (a start name or None, a tuple of start names), "
+            f"got {schedule!r}"
+        )
+    est = memory.work_estimates
+    if (
+        not isinstance(est, tuple)
+        or len(est) != 2
+        or not all(
+            isinstance(v, float | int | np.floating | np.integer)
+            and not isinstance(v, bool)
+            and np.isfinite(v)
+            and v >= 0
+            for v in est
+        )
+    ):
+        raise InputError(f"memory.work_estimates must be two finite durations >= 0, got {est!r}")
     warm = _checked_warm_start(memory.warm_start)
-    return PlannerMemory(controls, control, warm, (int(backoff[0]), int(backoff[1])))
+    return PlannerMemory(
+        controls,
+        control,
+        warm,
+        (int(backoff[0]), int(backoff[1])),
+        (schedule[0], schedule[1]),
+        (float(est[0]), float(est[1])),
+    )
 
 
 def _checked_warm_start(warm: WarmStart | None) -> WarmStart | None:

@@ -218,7 +218,7 @@ class Planner:
         self.backend.reset()
 
     def memory(self) -> PlannerMemory:
-        """What the planner carries between calls (plan, control, warm start, multistart backoff).
+        """What the planner carries between calls (plan, control, warm start, multistart, timing).
 
         With :meth:`restore`, lets a caller plan several alternatives from the
         same starting point (e.g. iterative risk allocation).
@@ -228,6 +228,8 @@ class Planner:
             frozen_copy(self._previous_control),
             frozen_warm_start(self._warm),
             self._backoff.state(),
+            (self._schedule.winner, self._schedule.pending),
+            (self._estimates.iteration, self._estimates.finish),
         )
 
     def restore(self, memory: PlannerMemory) -> None:
@@ -242,6 +244,8 @@ class Planner:
         self._previous_control = mem.previous_control
         self._warm = mem.warm_start
         self._backoff = MultistartBackoff(*mem.multistart_backoff)
+        self._schedule.winner, self._schedule.pending = mem.start_schedule
+        self._estimates.iteration, self._estimates.finish = mem.work_estimates
 
     @property
     def static_map(self) -> ObstacleCells | None:
