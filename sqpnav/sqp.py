@@ -193,14 +193,12 @@ def run_sqp(
     U = nominal_controls.copy()
     use_ls = settings.line_search is not False
     margins: np.ndarray | None = None
-    if use_ls:
-        phi_arr, J_arr, margins, X = merit(
-            x0, U, cons, reference, goal, previous_control, model, dt, w, obj
-        )
-        phi, J = float(phi_arr), float(J_arr)
-    else:  # full steps (real-time iteration): the merit is only needed at the end
-        X = model.rollout(x0, U, dt)
-        phi = J = float("nan")
+    # the merit at the initial nominal is needed only once a QP step is to be judged:
+    # it is evaluated then, in one batch with the first trial step (one call instead
+    # of two; the linearization needs only the rollout)
+    X = model.rollout(x0, U, dt)
+    phi = J = float("nan")
+    phi_known = False
     converged = False
     qp = None
     res: QPResult | None = None
@@ -266,12 +264,23 @@ def run_sqp(
                 converged = True
                 break
             continue
-        pred = phi - (qp.objective(res.z))
-        decrease = settings.armijo * max(pred, 0.0)
+        qp_value = qp.objective(res.z)
         # backtracking: the first step length alone (usually accepted), then the
         # others in one batch; the first accepted one in the given order wins
         U1 = U + alphas[0] * dU
-        phi1, J1, m1, X1 = merit(x0, U1, cons, reference, goal, previous_control, model, dt, w, obj)
+        if phi_known:
+            phi1, J1, m1, X1 = merit(
+                x0, U1, cons, reference, goal, previous_control, model, dt, w, obj
+            )
+        else:  # φ(U) and φ(U1) in one batch
+            phi01, J01, m01, X01 = merit(
+                x0, np.stack([U, U1]), cons, reference, goal, previous_control, model, dt, w, obj
+            )
+            phi, J, margins, X = float(phi01[0]), float(J01[0]), m01[0], X01[0]
+            phi1, J1, m1, X1 = phi01[1], J01[1], m01[1], X01[1]
+            phi_known = True
+        pred = phi - qp_value
+        decrease = settings.armijo * max(pred, 0.0)
         if float(phi1) <= phi - decrease * alphas[0]:
             U, X, phi, J, margins = U1, X1, float(phi1), float(J1), m1
             step_max *= alphas[0]

@@ -298,7 +298,8 @@ class QPBuilder:
         constant = 0.0
         for term, slots in zip(self.terms, self._slots, strict=True):
             constant += term.gradient(L, slots, data, q)
-        return QuadraticProgram(
+        # checked once, by the backend before its solve (see QuadraticProgram.assembled)
+        return QuadraticProgram.assembled(
             P=self._P,
             q=q,
             A=A_mat,

@@ -40,7 +40,9 @@ class QuadraticProgram:
 
     Construction (``dataclasses.replace`` included) validates the fields (see
     :meth:`validate`), so that no backend is handed a malformed QP: a wrongly
-    sized vector reaching a solver's C++ code can crash the process.
+    sized vector reaching a solver's C++ code can crash the process. The
+    builder's QPs (:meth:`assembled`) are validated once, by the backend,
+    right before the solve.
     """
 
     P: sp.csc_matrix
@@ -137,6 +139,26 @@ class QuadraticProgram:
             _remember(v)
         _check_P(self.P)
 
+    @classmethod
+    def assembled(cls, **fields: Any) -> QuadraticProgram:
+        """A QP from fields that are float64 CSC matrices and vectors of consistent shapes.
+
+        For :class:`~sqpnav.qp.QPBuilder`, whose patterns and arrays have those
+        types and shapes by construction: the checks of construction are left to
+        the one before the solve (every backend calls :meth:`validate`, through
+        :func:`~sqpnav.solvers.base.check_qp`, which also catches non-finite
+        values), instead of running twice per QP (≈50 µs at N = 25, M = 10).
+        ``fields`` are those of the class (``constant`` a float, default 0).
+        """
+        qp = object.__new__(cls)
+        set_ = object.__setattr__
+        for name in _FIELDS:
+            set_(qp, name, fields.pop(name))
+        set_(qp, "constant", float(fields.pop("constant", 0.0)))
+        if fields:
+            raise TypeError(f"unexpected QuadraticProgram fields {sorted(fields)}")
+        return qp
+
     @property
     def n(self) -> int:
         """Number of variables."""
@@ -202,6 +224,7 @@ def writeable(value: Any) -> Any:
 
 
 _VECTORS = ("q", "b", "c_lower", "c_upper", "lb", "ub")
+_FIELDS = ("P", "q", "A", "b", "C", "c_lower", "c_upper", "lb", "ub", "layout")
 
 #: read-only arrays and matrices already checked (their values cannot change): the
 #: builder shares its constant ``P``, ``lb`` and ``ub`` between QPs

@@ -1,0 +1,138 @@
+"""The planner's fast paths equal their reference computations.
+
+- The line search evaluates the merit at the initial nominal in one batch with
+  the first trial step: the accepted step and its merit must be those of the
+  plain sequence (merit at the nominal, then each step length in turn, the
+  first that passes the Armijo test), each merit evaluated on its own.
+- The builder's QPs skip the checks of construction (``QuadraticProgram.assembled``)
+  and are checked once, by the backend: they must be exactly what the checked
+  constructor gives, and a non-finite value must still be stopped before any
+  solver sees it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sqpnav import GaussianPrediction, Planner, PlannerConfig
+from sqpnav.config import SQPSettings
+from sqpnav.errors import InputError
+from sqpnav.planner.obstacles import RiskTable, select_obstacles
+from sqpnav.planner.request import validate_request
+from sqpnav.planner.solve import GuardedBackend
+from sqpnav.qp.builder import StepData
+from sqpnav.risk.constraints import ConstraintData
+from sqpnav.solvers import make_backend
+from sqpnav.sqp import heading_reference, merit, run_sqp
+
+N = 12
+
+
+def _problem(seed: int, M: int = 4) -> tuple[Planner, np.ndarray, ConstraintData, np.ndarray]:
+    """A planner, its state, the constrained obstacles of a seeded crowd and a nominal."""
+    rng = np.random.default_rng(seed)
+    people = np.column_stack(
+        [
+            rng.uniform(1.0, 3.0, M),
+            rng.uniform(-1.5, 1.5, M),
+            rng.normal(0, 0.2, M),
+            rng.uniform(-0.8, 0.8, M),
+        ]
+    )
+    pred = GaussianPrediction.constant_velocity(
+        people, [np.eye(4) * 0.02] * M, [0.3] * M, N, 0.1, q_pos=0.05, q_vel=0.1
+    )
+    planner = Planner(PlannerConfig(horizon=N, max_obstacles=M, time_budget_ms=None))
+    x0 = np.array([0.0, 0.0, rng.uniform(-0.3, 0.3)])
+    req = validate_request(
+        planner.config, np.zeros(2), x0, [4.0, 0.0], pred, None, None, None, None, planner.model
+    )
+    cons = select_obstacles(req, planner.config, RiskTable(planner.config)).constrained
+    nominal = np.column_stack([rng.uniform(0.2, 1.0, N), rng.uniform(-0.5, 0.5, N)])
+    return planner, x0, cons, nominal
+
+
+@pytest.mark.parametrize(("armijo", "turn"), [(1e-4, 1.0), (0.5, 6.0)])
+def test_line_search_accepts_the_step_of_the_sequential_reference(armijo, turn):
+    """Full steps and backtracked ones (sharp initial turns, a demanding Armijo test)."""
+    settings = SQPSettings(armijo=armijo)
+    accepted = []
+    for seed in range(10):
+        planner, x0, cons, U0 = _problem(seed)
+        U0[:, 1] *= turn
+        cfg = planner.config
+        builder = planner._builder
+        assert builder is not None
+        goal, ref, u_prev = np.array([4.0, 0.0]), np.tile([4.0, 0.0], (N, 1)), np.zeros(2)
+        args = (cons, ref, goal, u_prev, planner.model, cfg.dt, cfg.weights, builder.objective)
+        guard = GuardedBackend(make_backend("clarabel"), 1e-4)
+        out = run_sqp(
+            x0, U0, cons, ref, goal, u_prev, planner.model, cfg.dt, builder, guard, settings, 1
+        )
+        assert out.qp_ok and out.qp is not None and out.qp_result is not None
+        z = out.qp_result.z
+        _, U_qp, _ = builder.layout.split(z)
+        # the reference: every merit on its own, the step lengths in order
+        phi0 = float(merit(x0, U0, *args)[0])
+        pred = phi0 - out.qp.objective(z)
+        expected_U, expected_phi, step = U0, phi0, 0.0
+        for alpha in settings.backtracking:
+            U = U0 + alpha * (U_qp - U0)
+            phi = float(merit(x0, U, *args)[0])
+            if phi <= phi0 - settings.armijo * max(pred, 0.0) * alpha:
+                expected_U, expected_phi, step = U, phi, alpha
+                break
+        accepted.append(step)
+        np.testing.assert_allclose(out.controls, expected_U, rtol=0, atol=1e-12)
+        assert out.merit == pytest.approx(expected_phi, rel=1e-12, abs=1e-12)
+        phi, J, marg, X = merit(x0, out.controls, *args)
+        assert out.cost == pytest.approx(float(J), rel=1e-12, abs=1e-12)
+        np.testing.assert_allclose(out.margins, marg, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out.states, X, rtol=0, atol=1e-12)
+    assert 1.0 in accepted
+    if armijo > 0.1:  # the case is there to backtrack
+        assert any(0.0 < a < 1.0 for a in accepted), accepted
+
+
+def _step_data(planner: Planner, x0, cons, U) -> StepData:
+    X = planner.model.rollout(x0, U, planner.config.dt)
+    normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
+    goal = np.array([4.0, 0.0])
+    return StepData(
+        x0,
+        X,
+        U,
+        normals,
+        offsets,
+        np.tile(goal, (N, 1)),
+        goal,
+        np.zeros(2),
+        heading_reference(x0, goal),
+        cons,
+    )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_builder_qp_equals_the_checked_construction(seed):
+    planner, x0, cons, U = _problem(seed)
+    assert planner._builder is not None
+    qp = planner._builder.build(_step_data(planner, x0, cons, U))
+    qp.validate()  # well-formed as assembled
+    checked = dataclasses.replace(qp)  # through the validating constructor
+    for f in dataclasses.fields(qp):
+        assert getattr(checked, f.name) is getattr(qp, f.name), f.name
+    assert isinstance(qp.constant, float)
+
+
+@pytest.mark.parametrize("solver", ["piqp", "osqp", "clarabel", "proxqp"])
+def test_non_finite_builder_qp_is_stopped_before_the_solver(solver):
+    planner, x0, cons, U = _problem(0)
+    assert planner._builder is not None
+    bad = U.copy()
+    bad[3, 0] = np.nan  # a NaN nominal makes NaN dynamics rows
+    qp = planner._builder.build(_step_data(planner, x0, cons, bad))
+    with pytest.raises(InputError, match="must be finite|finite entries"):
+        make_backend(solver).solve(qp)
