@@ -136,3 +136,77 @@ def test_non_finite_builder_qp_is_stopped_before_the_solver(solver):
     qp = planner._builder.build(_step_data(planner, x0, cons, bad))
     with pytest.raises(InputError, match="must be finite|finite entries"):
         make_backend(solver).solve(qp)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_static_margins_kept_from_a_batch_equal_fresh_ones(seed):
+    """The static term keeps the last (batch of) margins; each plan's are still its own."""
+    from sqpnav.maps import ObstacleCells, OccupancyGrid
+    from sqpnav.terms import StaticObstacles, TermContext
+
+    rng = np.random.default_rng(seed)
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    i, j = rng.integers(10, 40, 2)
+    occ[i : i + 8, j : j + 5] = True
+    cells = ObstacleCells(OccupancyGrid.from_mask(occ, 0.1, (-3.0, -3.0, 0.0)))
+    term = StaticObstacles(cells, 0.3)
+    ctx = TermContext(np.zeros(3), np.zeros((N, 2)), np.zeros(2), np.zeros(2), 0.0)
+    batch = np.zeros((3, N + 1, 3))
+    batch[..., :2] = rng.uniform(-2.5, 2.5, (3, N + 1, 2))
+    fresh = [np.asarray(cells.clearance(b[1:, :2]) - term.clearance)[:, None] for b in batch]
+    np.testing.assert_array_equal(term.margins(batch, ctx), np.stack(fresh))
+    for b, want in zip(batch[[2, 0, 1]], [fresh[2], fresh[0], fresh[1]], strict=True):
+        np.testing.assert_array_equal(term.margins(b, ctx), want)
+    other = batch[0].copy()
+    other[5, :2] += 0.37  # not in the batch: computed anew
+    want = np.asarray(cells.clearance(other[1:, :2]) - term.clearance)[:, None]
+    np.testing.assert_array_equal(term.margins(other, ctx), want)
+    assert not np.array_equal(want, fresh[0])
+
+
+def test_iteration_budget_caps_in_closed_form():
+    from sqpnav.solvers.iteration_cap import IterationCap
+    from sqpnav.solvers.status import SolveStatus
+
+    b = IterationCap(200, decay=0.5, safety=2.0)
+    assert b.iterations("update") == 200  # no limit
+    b.set_limit(0.010)
+    assert b.iterations("update") == 200  # nothing measured yet
+    b.record("update", 0.004, 8)  # 0.5 ms per iteration
+    assert b.iterations("update") == 10  # 10 ms / (2 · 0.5 ms)
+    assert b.iterations("update", spent=0.004) == 6
+    assert b.iterations("setup") == 200  # measured apart
+    b.record("update", 0.001, 8)  # faster: the estimate decays by half, not to 0.125 ms
+    assert b.per_iteration["update"] == pytest.approx(0.25e-3)
+    b.record("update", 0.030, 10)  # slower: taken at once
+    assert b.per_iteration["update"] == pytest.approx(3e-3)
+    assert b.iterations("update") == 1
+    assert b.iterations("update", spent=0.006) == 0  # not one fits: skip
+    assert b.status(SolveStatus.MAX_ITERATIONS, 1) is SolveStatus.TIME_LIMIT
+    assert b.status(SolveStatus.MAX_ITERATIONS, 200) is SolveStatus.MAX_ITERATIONS
+    assert b.status(SolveStatus.SOLVED, 1) is SolveStatus.SOLVED
+    b.set_limit(None)
+    assert b.iterations("update") == 200
+    b.reset()
+    assert b.per_iteration == {"setup": 0.0, "update": 0.0}
+
+
+@pytest.mark.parametrize("solver", ["piqp", "proxqp"])
+def test_time_limit_of_sessions_without_one(solver):
+    """PIQP and ProxQP take the planner's time limit as an iteration cap; None changes nothing."""
+    planner, x0, cons, U = _problem(1)
+    assert planner._builder is not None
+    qp = planner._builder.build(_step_data(planner, x0, cons, U))
+    ref = make_backend(solver).solve(qp)
+    session = make_backend(solver)
+    first = session.solve(qp)  # measures the time per iteration
+    session.set_time_limit(None)
+    again = session.solve(qp)
+    assert first.status.ok and again.status.ok and ref.status.ok
+    np.testing.assert_array_equal(first.z, ref.z)
+    session.set_time_limit(1e-9)  # not one iteration fits: not run, no solution
+    cut = session.solve(qp)
+    assert cut.status.value == "time_limit" and cut.z is None and cut.iterations == 0
+    session.set_time_limit(None)
+    assert session.solve(qp).status.ok  # the workspace still solves

@@ -25,6 +25,7 @@ cost; warm starting from the previous solution is what reduces it.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,7 @@ import scipy.sparse as sp
 
 from sqpnav.qp.problem import QuadraticProgram, writeable
 from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp, usable_warm_start
+from sqpnav.solvers.iteration_cap import IterationCap
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure, marked, stack_marked
 from sqpnav.solvers.tolerances import solver_options
@@ -200,11 +202,24 @@ class ProxsuiteSession(CopyableSession):
         self.setups = 0
         self._solver: Any = None
         self._pattern: _Pattern | None = None
+        # ProxQP has no time limit: the planner's is turned into max_iter
+        self._budget = IterationCap(int(self.options.get("max_iter", 1)), safety=2.0)
 
     def reset(self) -> None:
-        """Drop the workspace; the next solve runs ``init`` again."""
+        """Drop the workspace (the next solve runs ``init`` again) and the time-limit state."""
         self._solver = None
         self._pattern = None
+        self._budget.reset()
+
+    def set_time_limit(self, seconds: float | None) -> None:
+        """Time limit [s] of the next solves, as an iteration cap (:class:`IterationCap`).
+
+        The cap is the time left after the workspace update divided by the
+        measured time per iteration of the previous solves (the configured
+        ``max_iter`` before the first one); a solve it stops returns
+        ``TIME_LIMIT``. ``None``: the configured ``max_iter`` only.
+        """
+        self._budget.set_limit(seconds)
 
     def _mu(self, solver: Any, warm: bool) -> tuple[float, float]:
         if warm:
@@ -222,7 +237,11 @@ class ProxsuiteSession(CopyableSession):
             pat = self._pattern
             # a cold solve re-runs ``init`` (≈2 ms, small next to ProxQP's solve): a
             # cold ``update`` + solve can inherit internal state of the last solve
-            if self._solver is None or pat is None or not use_warm or not pat.matches(qp):
+            cold = self._solver is None or pat is None or not use_warm or not pat.matches(qp)
+            kind = "setup" if cold else "update"
+            if self._budget.iterations(kind) == 0:  # not one iteration fits the time limit
+                return self._budget.skipped(self.name, kind)
+            if cold:
                 if pat is None or not pat.matches(qp):
                     pat = _Pattern(qp)
                     self.setups += 1
@@ -231,10 +250,12 @@ class ProxsuiteSession(CopyableSession):
                 for key, val in self.options.items():
                     setattr(solver.settings, key, val)
                 solver.settings.verbose = False
+                self._budget.cap = int(solver.settings.max_iter)
                 mu = self._mu(solver, use_warm)
                 solver.init(writeable(qp.P), qp.q, qp.A, qp.b, K, lo, hi, mu_eq=mu[0], mu_in=mu[1])
                 self._solver, self._pattern = solver, pat
             else:
+                assert pat is not None  # not cold: a kept pattern
                 K, lo, hi = pat.stacked(qp)
                 mu = self._mu(self._solver, use_warm)
                 self._solver.update(
@@ -254,6 +275,9 @@ class ProxsuiteSession(CopyableSession):
             self.reset()
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
         t1 = time.perf_counter()
+        max_iter = max(self._budget.iterations(kind, t1 - t0), 1)
+        if int(self._solver.settings.max_iter) != max_iter:
+            self._solver.settings.max_iter = max_iter
         try:
             if use_warm:
                 assert warm is not None
@@ -277,7 +301,7 @@ class ProxsuiteSession(CopyableSession):
                 self.name, exc, setup_ms=(t1 - t0) * 1e3, solve_ms=(time.perf_counter() - t1) * 1e3
             )
         t2 = time.perf_counter()
-        return _proxqp_result(
+        res = _proxqp_result(
             self.name,
             self._solver.results,
             qp.n,
@@ -286,6 +310,14 @@ class ProxsuiteSession(CopyableSession):
             (t1 - t0) * 1e3,
             (t2 - t1) * 1e3,
         )
+        # ProxQP's max_iter counts its outer iterations
+        self._budget.record(kind, t2 - t1, int(self._solver.results.info.iter_ext))
+        status = self._budget.status(res.status, max_iter)
+        if status is not res.status:
+            res = replace(
+                res, status=status, raw_status=f"{res.raw_status} (time limit: max_iter {max_iter})"
+            )
+        return res
 
 
 def _proxqp_result(

@@ -201,12 +201,19 @@ class StaticObstacles(SlackedHalfSpaces):
         """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``.
 
         The last positions and margins are kept: a plan's margins are asked for
-        several times (line search, result, limits) with the same states.
+        several times (line search, result, limits) with the same states, also as
+        one plan of the line search's last batch.
         """
         p = states[..., 1:, :2]
         last = self._last
-        if last is not None and last[0].shape == p.shape and np.array_equal(last[0], p):
-            return last[1].copy()
+        if last is not None:
+            if last[0].shape == p.shape and np.array_equal(last[0], p):
+                return last[1].copy()
+            if last[0].ndim == p.ndim + 1 and last[0].shape[1:] == p.shape:
+                # one plan of the last batch (the line search's accepted step)
+                same = np.flatnonzero((last[0] == p).all(axis=(-1, -2)))
+                if same.size:
+                    return last[1][same[0]].copy()
         out = np.asarray(self.cells.clearance(p) - self.clearance)[..., None]
         self._last = (p.copy(), out.copy())
         return out
