@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -64,7 +62,10 @@ class SparsePattern:
             self._template = sp.csc_matrix(
                 (np.zeros(self.nnz), self.indices, self.indptr), shape=self.shape
             )
-        out = copy.copy(self._template)
+        # copy.copy's result, without its __reduce_ex__ round trip (≈5 µs of ≈7)
+        template = self._template
+        out = object.__new__(type(template))
+        out.__dict__.update(template.__dict__)
         out.data = data
         return out
 

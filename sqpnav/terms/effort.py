@@ -38,10 +38,9 @@ class ControlEffort(Term):
     def cost_parts(
         self, states: np.ndarray, controls: np.ndarray, ctx: TermContext
     ) -> list[np.ndarray]:
-        """``w_i·Σ_k u_k[i]²`` (...,) per control component ``i``."""
-        return [
-            np.asarray(w * (controls[..., i] ** 2).sum(axis=-1)) for i, w in enumerate(self.weights)
-        ]
+        """``w_i·Σ_k u_k[i]²`` (...,) per control component ``i`` (all components at once)."""
+        total = self.weights * (controls * controls).sum(axis=-2)  # (..., nu)
+        return [total[..., i] for i in range(self.weights.size)]
 
     def cost(self, states: np.ndarray, controls: np.ndarray, ctx: TermContext) -> np.ndarray:
         """``Σ_k Σ_i w_i u_k[i]²`` (...,)."""

@@ -56,13 +56,14 @@ class ControlRate(Term):
     def cost_parts(
         self, states: np.ndarray, controls: np.ndarray, ctx: TermContext
     ) -> list[np.ndarray]:
-        """``w_i·(Σ_k (u_k[i] − u_{k−1}[i])²)`` (...,) per control component ``i``."""
-        parts = []
-        for i, w in enumerate(self.weights):
-            d = np.diff(controls[..., i], axis=-1)
-            d0 = controls[..., 0, i] - ctx.previous_control[i]
-            parts.append(np.asarray(w * ((d * d).sum(axis=-1) + d0 * d0)))
-        return parts
+        """``w_i·(Σ_k (u_k[i] − u_{k−1}[i])²)`` (...,) per control component ``i``.
+
+        All components at once (this runs in every merit evaluation).
+        """
+        d = controls[..., 1:, :] - controls[..., :-1, :]
+        d0 = controls[..., 0, :] - ctx.previous_control
+        total = self.weights * ((d * d).sum(axis=-2) + d0 * d0)  # (..., nu)
+        return [total[..., i] for i in range(self.weights.size)]
 
     def cost(self, states: np.ndarray, controls: np.ndarray, ctx: TermContext) -> np.ndarray:
         """``Σ_k Σ_i w_i (u_k[i] − u_{k−1}[i])²`` (...,)."""
