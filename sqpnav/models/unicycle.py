@@ -61,12 +61,15 @@ class Unicycle(VelocityUnicycle):
         lead = np.broadcast_shapes(x0.shape[:-1], u.shape[:-2])
         n = u.shape[-2]
         out = np.empty((*lead, n + 1, 3))
-        out[..., 0, :] = x0[..., None, :][..., 0, :]
-        out[..., 1:, 2] = x0[..., 2, None] + dt * np.cumsum(u[..., 1], axis=-1)
+        out[..., 0, :] = x0
+        out[..., 1:, 2] = x0[..., 2, None] + dt * u[..., 1].cumsum(axis=-1)
         th = out[..., :-1, 2]
         v = u[..., 0]
-        out[..., 1:, 0] = x0[..., 0, None] + dt * np.cumsum(v * np.cos(th), axis=-1)
-        out[..., 1:, 1] = x0[..., 1, None] + dt * np.cumsum(v * np.sin(th), axis=-1)
+        step = np.empty((*lead, n, 2))
+        np.multiply(v, np.cos(th), out=step[..., 0])
+        np.multiply(v, np.sin(th), out=step[..., 1])
+        # both position components in one (sequential) cumulative sum
+        out[..., 1:, :2] = x0[..., None, :2] + dt * step.cumsum(axis=-2)
         return out
 
     def jacobians(self, x: FloatArray, u: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
