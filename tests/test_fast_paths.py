@@ -192,9 +192,9 @@ def test_iteration_budget_caps_in_closed_form():
     assert b.per_iteration == {"setup": 0.0, "update": 0.0}
 
 
-@pytest.mark.parametrize("solver", ["piqp", "proxqp"])
+@pytest.mark.parametrize("solver", ["proxqp"])
 def test_time_limit_of_sessions_without_one(solver):
-    """PIQP and ProxQP take the planner's time limit as an iteration cap; None changes nothing."""
+    """ProxQP takes the planner's time limit as an iteration cap; None changes nothing."""
     planner, x0, cons, U = _problem(1)
     assert planner._builder is not None
     qp = planner._builder.build(_step_data(planner, x0, cons, U))

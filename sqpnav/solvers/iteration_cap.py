@@ -1,20 +1,22 @@
-"""A time limit for solvers that only take an iteration cap (PIQP, ProxQP).
+"""A time limit for a solver that only takes an iteration cap (ProxQP).
 
 The planner hands every backend with a ``set_time_limit(seconds)`` method the
 time left in its budget before each solve
 (:class:`~sqpnav.planner.solve.GuardedBackend`). OSQP and Clarabel take that
-limit themselves; PIQP and ProxQP have no time limit, only ``max_iter``.
-:class:`IterationCap` turns the limit into an iteration cap from the
-measured time per iteration of the session's previous solves (a decaying
-maximum, so one slow solve makes the next caps careful), and a solve stopped by
-such a cap reports :attr:`~sqpnav.solvers.status.SolveStatus.TIME_LIMIT`, as
+limit themselves; ProxQP has no time limit, only ``max_iter`` (its outer
+iterations). :class:`IterationCap` turns the limit into an iteration cap from
+the measured time per iteration of the session's previous solves (a decaying
+maximum, so one slow solve makes the next caps careful), and a solve stopped
+by such a cap reports :attr:`~sqpnav.solvers.status.SolveStatus.TIME_LIMIT`, as
 OSQP's and Clarabel's do: no solution, the planner's fallback, no session reset.
 
-ProxQP's sparse iterations are expensive on the planner's QPs (≈3 ms each at
-N = 25, M = 10 on a quiet 2-core machine; see :mod:`sqpnav.solvers.proxsuite_`):
-a 20 ms budget holds only about 6 of them, fewer than a warm-started solve
-needs, so under such a budget ProxQP returns ``TIME_LIMIT`` and the planner
-falls back (``docs/planner.md``, "Deadline per backend").
+ProxQP's iterations are expensive on the planner's QPs (a cold solve's first
+outer iteration alone took about 100 ms of CPU at N = 25, M = 10 on the shared
+2-core VM, a warm solve 5–25 ms): under a 20 ms budget it mostly returns
+``TIME_LIMIT`` and the planner falls back (``docs/planner.md``, "Deadline per
+backend"). PIQP keeps its fixed cap: its solves take 1–2 ms there, and a
+cap from the time left would cut the first QP of a plan on a loaded machine
+(where the planner's design lets the first QP run).
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ import piqp
 from sqpnav.errors import ConfigError
 from sqpnav.qp.problem import QuadraticProgram, read_only, writeable
 from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp
-from sqpnav.solvers.iteration_cap import IterationCap
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options
@@ -104,18 +103,6 @@ class PiqpSession(CopyableSession):
         self._solver: Any = None
         self._structure: QPStructure | None = None
         self._constant: tuple[Any, ...] = ()
-        # PIQP has no time limit: the planner's is turned into max_iter
-        self._budget = IterationCap(int(self.options.get("max_iter", 1)))
-
-    def set_time_limit(self, seconds: float | None) -> None:
-        """Time limit [s] of the next solves, as an iteration cap (:class:`IterationCap`).
-
-        The cap is the time left after the value update divided by the measured
-        time per iteration of the previous solves (the configured ``max_iter``
-        before the first one); a solve it stops returns ``TIME_LIMIT``.
-        ``None``: the configured ``max_iter`` only.
-        """
-        self._budget.set_limit(seconds)
 
     def reset(self) -> None:
         """Drop the workspace and its update count; the next solve builds it again.
@@ -128,25 +115,17 @@ class PiqpSession(CopyableSession):
         self._structure = None
         self._updates = 0
         self._constant = ()
-        self._budget.reset()
 
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """Solve ``qp``; solver failures become a status, never an exception."""
         check_qp(qp)  # a malformed QP must not reach the solver (raises InputError)
         t0 = time.perf_counter()
         try:
-            fresh = (
-                self._solver is None or self._structure is None or not self._structure.matches(qp)
-            )
-            kind = "setup" if fresh else "update"
-            if self._budget.iterations(kind) == 0:  # not one iteration fits the time limit
-                return self._budget.skipped(self.name, kind)
-            if fresh:
+            if self._solver is None or self._structure is None or not self._structure.matches(qp):
                 solver = piqp.SparseSolver()
                 for key, val in self.options.items():
                     setattr(solver.settings, key, val)
                 solver.settings.verbose = False
-                self._budget.cap = int(solver.settings.max_iter)
                 # PIQP's bindings need writeable arrays; the builder's shared P and
                 # bounds are read-only
                 solver.setup(*(writeable(v) for v in _data(qp)))
@@ -180,20 +159,14 @@ class PiqpSession(CopyableSession):
                     self._solver.settings.preconditioner_reuse_on_update = reuse
             self._constant = (qp.P, qp.lb, qp.ub)
             t1 = time.perf_counter()
-            max_iter = max(self._budget.iterations(kind, t1 - t0), 1)
-            if self._solver.settings.max_iter != max_iter:
-                self._solver.settings.max_iter = max_iter
             status_raw = self._solver.solve()
             t2 = time.perf_counter()
         except Exception as exc:  # a solver crash is a status, not an exception
             self.reset()
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
         raw = str(status_raw).split(".")[-1]
+        status = piqp_status(raw)
         res = self._solver.result
-        self._budget.record(kind, t2 - t1, int(res.info.iter))
-        status = self._budget.status(piqp_status(raw), max_iter)
-        if status is SolveStatus.TIME_LIMIT:
-            raw = f"{raw} (time limit: max_iter {max_iter})"
         z = np.array(res.x, dtype=np.float64)
         if not np.all(np.isfinite(z)):
             status = SolveStatus.NUMERICAL_ERROR if status.ok else status
