@@ -141,7 +141,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"Euler end point after {STEPS} steps is {drift:.3f} m from the arc's")
 
     if "model" in inspect.signature(sqpnav.Planner).parameters:
-        config = sqpnav.PlannerConfig(horizon=10, dt=args.dt)
+        # no wall-clock time budget: with the default (dt / 2) a loaded machine cuts the
+        # plan short (status deadline) and the printed status would depend on the load
+        config = sqpnav.PlannerConfig(horizon=10, dt=args.dt, time_budget_ms=None)
         planner = sqpnav.Planner(config, model=model)
         result = planner.plan(np.zeros(3), np.array([3.0, 1.0]))
         print(f"plan with the arc model: {result.status.value}, control {result.control}")
