@@ -96,16 +96,36 @@ class IterationBudget(Protocol):
         ...
 
 
-def heading_reference(x0: np.ndarray, goal: np.ndarray, heading_index: int | None = 2) -> float:
-    """Direction [rad] from ``x0``'s position to ``goal``, unwrapped next to its heading.
+#: [m] the heading term aims at the first reference stage at least this far from the robot
+HEADING_LOOKAHEAD = 1.0
 
-    The heading is ``x0[heading_index]`` [rad]; ``heading_index=None`` (a model
-    without a heading) gives 0.0 (no heading term uses it).
+
+def heading_reference(
+    x0: np.ndarray,
+    goal: np.ndarray,
+    heading_index: int | None = 2,
+    reference: np.ndarray | None = None,
+) -> float:
+    """Direction [rad] from ``x0``'s position to the heading target, unwrapped next to its heading.
+
+    The target is ``goal`` (2,) [m], or with a ``reference`` (N, 2) [m] its first
+    stage at least :data:`HEADING_LOOKAHEAD` from the robot (the goal when none
+    is): along a route through a door the robot faces the door, not the carrot
+    behind the wall, which matters most at rest, where turning changes nothing
+    but the heading cost. The planner's own reference, without a user's, is the
+    goal at every stage, so that case aims at the goal. The heading is
+    ``x0[heading_index]`` [rad]; ``heading_index=None`` (a model without a
+    heading) gives 0.0 (no heading term uses it).
     """
     if heading_index is None:
         return 0.0
     th = float(x0[heading_index])
-    d = goal - x0[:2]
+    target = goal
+    if reference is not None and len(reference):
+        far = np.hypot(reference[:, 0] - x0[0], reference[:, 1] - x0[1]) >= HEADING_LOOKAHEAD
+        if far.any():
+            target = reference[int(np.argmax(far))]
+    d = target - x0[:2]
     if float(np.hypot(d[0], d[1])) < 1e-9:
         return th
     err = float(np.arctan2(d[1], d[0]) - th)
@@ -130,7 +150,7 @@ def plan_cost(
     (a model without a heading).
     """
     flat0 = states.reshape(-1, *states.shape[-2:])[0, 0]
-    th_ref = heading_reference(flat0, goal, heading_index)
+    th_ref = heading_reference(flat0, goal, heading_index, reference)
     ctx = TermContext(flat0, reference, goal, previous_control, th_ref)
     return default_objective(weights, heading_index).cost(states, controls, ctx)
 
@@ -156,7 +176,8 @@ def merit(
     states = model.rollout(x0, controls, dt)
     h = model.heading_index
     obj = default_objective(weights, h) if objective is None else objective
-    ctx = TermContext(x0, reference, goal, previous_control, heading_reference(x0, goal, h), cons)
+    th_ref = heading_reference(x0, goal, h, reference)
+    ctx = TermContext(x0, reference, goal, previous_control, th_ref, cons)
     phi, J, marg = obj.evaluate(states, controls, ctx)
     return phi, J, marg, states
 
@@ -189,7 +210,7 @@ def run_sqp(
     alphas = np.asarray(settings.backtracking)
     t_lin = t_asm = t_sol = t_ls = 0.0
 
-    th_ref = heading_reference(x0, goal, model.heading_index)
+    th_ref = heading_reference(x0, goal, model.heading_index, reference)
     U = nominal_controls.copy()
     use_ls = settings.line_search is not False
     margins: np.ndarray | None = None

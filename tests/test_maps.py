@@ -301,6 +301,40 @@ def test_no_route_when_the_door_is_narrower_than_the_robot():
         plan_route(grid, (5.0, 1.0), (9.0, 1.0), clearance=0.3)
 
 
+def test_a_start_next_to_a_wall_escapes_to_the_nearest_free_cell_and_the_rest_keeps_clearance():
+    grid = _door_map()
+    sdf = SignedDistanceField.from_grid(grid)
+    start = np.array([4.6, 1.0])  # 0.3 m from the wall's face: inside the 0.4 m clearance
+    assert 0.0 <= float(sdf.values(start)) < 0.4
+    with pytest.raises(NoRouteError, match="start"):
+        plan_route(sdf, start, (9.0, 1.0), clearance=0.4)
+    route = plan_route(sdf, start, (9.0, 1.0), clearance=0.4, start_escape=0.5)
+    np.testing.assert_allclose(route[0], start)
+    np.testing.assert_allclose(route[-1], [9.0, 1.0])
+    # the first vertex after the start is the nearest cell centre that keeps the clearance
+    free = sdf.values_grid >= 0.4
+    ii, jj = np.nonzero(free)
+    c, s_ = np.cos(sdf.origin[2]), np.sin(sdf.origin[2])
+    u, v = (jj + 0.5) * sdf.resolution, (ii + 0.5) * sdf.resolution
+    centres = np.stack([sdf.origin[0] + c * u - s_ * v, sdf.origin[1] + s_ * u + c * v], axis=1)
+    nearest = np.linalg.norm(centres - start, axis=1).min()
+    assert np.linalg.norm(route[1] - start) == pytest.approx(nearest, abs=1e-9)
+    # past that first segment the route keeps the clearance, checked on the grid's squares
+    dense = np.vstack(
+        [
+            a + t * (b - a)
+            for a, b in itertools.pairwise(route[1:])
+            for t in np.linspace(0, 1, 60)[:, None]
+        ]
+    )
+    assert _dist_to_squares(dense, grid, grid.occupied_mask()).min() >= 0.4 - sdf.error_bound
+    # too far from any free cell, or inside the obstacle: no route, as without the option
+    with pytest.raises(NoRouteError, match="start"):
+        plan_route(sdf, start, (9.0, 1.0), clearance=0.4, start_escape=0.05)
+    with pytest.raises(NoRouteError, match="start"):
+        plan_route(sdf, (5.0, 1.0), (9.0, 1.0), clearance=0.4, start_escape=1.0)
+
+
 def test_path_reference_progress_is_monotone_and_stages_advance_at_the_speed():
     # a U-shaped corridor: the two legs pass within 1 m of each other
     path = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 1.0], [0.0, 1.0]])

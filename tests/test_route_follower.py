@@ -102,6 +102,45 @@ def test_a_blocked_robot_gets_a_route_through_the_other_door():
     np.testing.assert_allclose(f.route, first)
 
 
+def test_a_blocked_robot_keeps_its_way_when_the_other_one_is_far_longer():
+    # the other door is 5.75 m away: going round is 8 m longer than the way through the near one
+    sdf = SignedDistanceField.from_grid(_wall([(-1.0, 0.4), (5.0, 5.9)]))
+    stuck = np.array([-0.3, -0.8])
+    for detour, through_far_door in ((6.0, False), (10.0, True)):
+        f = RouteFollower(sdf, (0.0, 3.0), clearance=0.35, blocked_time=2.0, max_detour=detour)
+        for _ in range(21):
+            f.reference(stuck, 0.1)
+        assert f.replans == 1
+        route = f.route
+        length = np.linalg.norm(np.diff(route, axis=0), axis=1).sum()
+        direct = np.hypot(0.3, 0.8) + 3.0
+        if through_far_door:
+            assert 6.0 < length - direct < 10.0 and f.blocked_at
+        else:  # a fresh route from the robot through the same door, nothing marked
+            assert length < 1.2 * direct and not f.blocked_at
+            dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(route)])
+            assert -1.0 < dense[np.argmin(np.abs(dense[:, 1])), 0] < 0.4
+    with pytest.raises(ConfigError, match="max_detour"):
+        RouteFollower(sdf, (0.0, 3.0), clearance=0.35, max_detour=-1.0)
+
+
+def test_a_robot_pressed_against_a_wall_still_gets_a_new_route():
+    # yielding, the robot stopped 0.05 m from the wall, inside the route's clearance
+    sdf = SignedDistanceField.from_grid(_wall([(-0.6, 0.6)]))
+    f = RouteFollower(sdf, (0.0, 3.0), clearance=0.4, blocked_time=1.0)
+    stuck = np.array([1.5, -0.1 - R - 0.05])
+    assert float(sdf.values(stuck)) < 0.4
+    for _ in range(11):
+        ref, _ = f.reference(stuck, 0.1)
+    assert f.replans == 1
+    route = f.route
+    np.testing.assert_allclose(route[0], stuck)
+    # the new route leads from the robot to the door (not the first one from elsewhere)
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(route)])
+    assert -0.6 < dense[np.argmin(np.abs(dense[:, 1])), 0] < 0.6
+    assert np.linalg.norm(ref[0] - stuck) < 0.5
+
+
 def test_a_given_route_is_followed_as_it_is_and_inputs_are_checked():
     sdf = SignedDistanceField.from_grid(_wall([(2.0, 3.4)]))
     route = np.array([[0.0, -4.0], [2.7, -1.0], [2.7, 1.0], [0.0, 4.0]])
@@ -114,3 +153,49 @@ def test_a_given_route_is_followed_as_it_is_and_inputs_are_checked():
         RouteFollower(sdf, (0.0, 4.0), clearance=0.3, horizon=0)
     with pytest.raises(InputError, match="field must be"):
         RouteFollower(np.zeros((3, 3)), (0.0, 4.0), clearance=0.3)  # type: ignore[arg-type]
+
+
+def test_heading_reference_aims_at_the_first_reference_stage_a_lookahead_away():
+    from sqpnav.sqp import HEADING_LOOKAHEAD, heading_reference
+
+    x0 = np.array([1.5, -0.45, np.pi / 2])  # beside a door at x in [-0.6, 0.6], facing the wall
+    goal = np.array([-1.0, 3.0])  # the carrot behind the wall
+    ref = np.stack([np.linspace(1.3, -0.1, 10), np.full(10, -0.45)], axis=1)
+    ref[6:, 1] = np.linspace(-0.2, 1.0, 4)
+    far = np.hypot(*(ref - x0[:2]).T) >= HEADING_LOOKAHEAD
+    target = ref[int(np.argmax(far))]
+    expected = np.arctan2(*(target - x0[:2])[::-1])
+    assert heading_reference(x0, goal, 2, ref) == pytest.approx(expected)
+    assert heading_reference(x0, goal, 2) == pytest.approx(np.arctan2(3.45, -2.5))
+    # the planner's own reference (the goal at every stage) aims at the goal, as before
+    assert heading_reference(x0, goal, 2, np.tile(goal, (10, 1))) == heading_reference(x0, goal, 2)
+    # all stages within the lookahead: the goal
+    near = np.tile(x0[:2] + 0.1, (10, 1))
+    assert heading_reference(x0, goal, 2, near) == heading_reference(x0, goal, 2)
+    # unwrapped next to the current heading
+    x1 = np.array([0.0, 0.0, 3.0 * np.pi])
+    assert abs(heading_reference(x1, np.array([-5.0, -0.1]), 2) - 3.0 * np.pi) < np.pi
+
+
+def test_a_robot_stopped_facing_the_wall_beside_the_door_turns_and_goes_through():
+    # yielding beside the door left the robot at rest, 0.05 m from the wall, facing it: at
+    # v = 0 turning has no first-order effect, the restart along the route turns it round
+    grid = _wall([(-0.6, 0.6)])
+    sdf = SignedDistanceField.from_grid(grid)
+    cells = ObstacleCells(sdf)
+    cfg = PlannerConfig(robot_radius=R, dt=0.25, horizon=10, time_budget_ms=None)
+    model = Unicycle()
+    goal = np.array([-1.0, 3.0])
+    planner = Planner(cfg, static_map=cells)
+    follower = RouteFollower(sdf, goal, clearance=R + 0.1, speed=1.0, horizon=cfg.horizon)
+    x = np.array([1.5, -0.1 - R - 0.05, np.pi / 2])
+    reached = None
+    for step in range(80):
+        ref, carrot = follower.reference(x[:2], cfg.dt)
+        r = planner.plan(x, carrot, reference=ref)
+        x = model.step(x, r.control, cfg.dt)
+        assert cells.clearance(x[:2]) >= R - 1e-9  # never in the wall
+        if np.hypot(*(x[:2] - goal)) < 0.3:
+            reached = step
+            break
+    assert reached is not None and reached * cfg.dt < 12.0

@@ -287,15 +287,24 @@ def _closed_loop(seed: int) -> tuple[int, int, int]:
     goal = _free_point(grid, rng, 0.6)
     held = near = 0
     steps = 30
+    # a stage keeps sqrt((R + margin)² + (v_max·dt/2)²): the chord between two stages then
+    # keeps R + margin even where it passes a corner
+    step = cfg.v_bounds[1] * cfg.dt
+    stage_clearance = float(np.hypot(R + cfg.static_obstacles.margin, step / 2))
     for _ in range(steps):
         r = planner.plan(x, goal)
         m = r.margins["static"]
         assert m.shape == (cfg.horizon, 1)
         exact = _square_distance(grid, r.states[1:, :2])
-        np.testing.assert_allclose(m[:, 0], exact - R - cfg.static_obstacles.margin, atol=1e-9)
+        np.testing.assert_allclose(m[:, 0], exact - stage_clearance, atol=1e-9)
         if m.min() >= -1e-6:
             held += 1
-            assert exact.min() >= R + cfg.static_obstacles.margin - 1e-6
+            assert exact.min() >= stage_clearance - 1e-6
+            # and so does the straight path between the stages, with R + margin
+            pts = r.states[:, :2]
+            t = np.linspace(0.0, 1.0, 21)[:, None, None]
+            swept = (pts[:-1] + t * (pts[1:] - pts[:-1])).reshape(-1, 2)
+            assert _square_distance(grid, swept).min() >= R + cfg.static_obstacles.margin - 1e-6
         near += int(exact.min() < R + 0.3)
         x = model.step(x, r.control, cfg.dt)
         assert _square_distance(grid, x[None, :2])[0] >= R  # the executed motion, too

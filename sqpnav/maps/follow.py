@@ -20,7 +20,8 @@ disc of ``block_radius`` [m] marked as an obstacle where the route is blocked
 (the route point ``block_ahead`` [m] ahead of the robot; the radius shrinks
 so that the robot and its clearance stay outside it), so that the new
 route takes another way; when there is none it replans on the unmodified map
-(a fresh route from where the robot now is). ``replans`` counts them,
+(a fresh route from where the robot now is), and so it does when the other
+way is more than ``max_detour`` longer than that fresh route. ``replans`` counts them,
 ``blocked_at`` holds the marked centres.
 """
 
@@ -80,6 +81,12 @@ class RouteFollower:
     block_memory : float
         [s], > 0: how long a marked disc stays marked (later routes may use the
         place again: the person in the door has moved on).
+    max_detour : float
+        [m], ≥ 0: a route around the marked disc is taken only when it is at
+        most this much longer than the shortest route from the robot on the
+        unmarked map; a longer one is dropped and the robot keeps its way
+        (people in a corridor block it for a few seconds: going round the
+        building is not worth it).
 
     Attributes
     ----------
@@ -106,6 +113,7 @@ class RouteFollower:
         block_ahead: float = 0.8,
         goal_tolerance: float = 0.5,
         block_memory: float = 15.0,
+        max_detour: float = 6.0,
     ) -> None:
         if isinstance(field, OccupancyGrid):
             field = SignedDistanceField.from_grid(field)
@@ -128,6 +136,10 @@ class RouteFollower:
         self.block_ahead = nonnegative("block_ahead", block_ahead)
         self.goal_tolerance = nonnegative("goal_tolerance", goal_tolerance)
         self.block_memory = positive("block_memory", block_memory)
+        self.max_detour = nonnegative("max_detour", max_detour)
+        # a robot that stopped closer than the clearance to a wall (yielding) still gets
+        # a route: from its position to the nearest cell that keeps the clearance
+        self._escape = self.clearance + self.field.resolution
         self._given = None if route is None else as_array("route", route, (None, 2))
         self._start = None if start is None else as_array("start", start, (2,))
         self.reset()
@@ -145,7 +157,9 @@ class RouteFollower:
             self.path = PathReference(self._given)
         elif self._start is not None:
             self.path = PathReference(
-                plan_route(self.field, self._start, self.goal, self.clearance)
+                plan_route(
+                    self.field, self._start, self.goal, self.clearance, start_escape=self._escape
+                )
             )
 
     # ------------------------------------------------------------------ per step
@@ -165,7 +179,9 @@ class RouteFollower:
         p = as_array("position", position, (2,))
         step = positive("dt", dt)
         if self.path is None:
-            self.path = PathReference(plan_route(self.field, p, self.goal, self.clearance))
+            self.path = PathReference(
+                plan_route(self.field, p, self.goal, self.clearance, start_escape=self._escape)
+            )
         s = self.path.project(p)
         self._time += step
         self._history.append((self._time, s))
@@ -203,16 +219,25 @@ class RouteFollower:
         radius = min(self.block_radius, radius)
         discs = [*(c for _, c in self._marked), *([(centre, radius)] if radius > 0 else [])]
         blocked = self._with_discs(discs)
+        try:  # the shortest way from here on the map as it is
+            fresh: NDArray[np.float64] | None = plan_route(
+                self.field, p, self.goal, self.clearance, start_escape=self._escape
+            )
+        except NoRouteError:
+            fresh = None
         try:
-            route = plan_route(blocked, p, self.goal, self.clearance)
+            route = plan_route(blocked, p, self.goal, self.clearance, start_escape=self._escape)
+            if fresh is not None and _length(route) > _length(fresh) + self.max_detour:
+                # people in a corridor block it for a while: waiting beats going round
+                # the building (a map with no other way gets here too, through the raise)
+                raise NoRouteError(
+                    f"detour of {_length(route):.1f} m for a {_length(fresh):.1f} m way"
+                )
             self.blocked_at.append(centre)
             if radius > 0:
                 self._marked.append((self._time, (centre, radius)))
         except NoRouteError:
-            try:
-                route = plan_route(self.field, p, self.goal, self.clearance)
-            except NoRouteError:
-                route = None
+            route = fresh
         if route is not None:
             self.path = PathReference(route)
         self.replans += 1
@@ -235,3 +260,8 @@ class RouteFollower:
             vals = np.minimum(vals, np.hypot(x - ctr[0], y - ctr[1]) - rad)
         vals.setflags(write=False)
         return SignedDistanceField(values_grid=vals, resolution=f.resolution, origin=f.origin)
+
+
+def _length(route: NDArray[np.float64]) -> float:
+    """Arc length [m] of a polyline (K, 2)."""
+    return float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum())

@@ -63,6 +63,7 @@ def plan_route(
     clearance: float,
     *,
     simplify: bool = True,
+    start_escape: float = 0.0,
 ) -> NDArray[np.float64]:
     """Shortest route (K, 2) [m] from ``start`` (2,) to ``goal`` (2,) keeping ``clearance`` [m].
 
@@ -77,26 +78,40 @@ def plan_route(
         cell centres (the robot radius plus a margin).
     simplify : bool
         Remove the grid's staircase by line-of-sight shortcuts.
+    start_escape : float
+        [m], ≥ 0. A ``start`` closer than ``clearance`` to an obstacle but
+        outside it (a robot that stopped next to a wall to let people pass) is
+        joined by a straight segment to the nearest cell centre within this
+        distance that keeps the clearance, and the route goes on from there
+        (0: such a start raises, as before). The first segment is the only part
+        of the route closer than ``clearance`` to the obstacles.
 
     Raises
     ------
     NoRouteError
-        ``start`` or ``goal`` is closer than ``clearance`` to an obstacle, or
-        no route keeps it.
+        ``start`` or ``goal`` is closer than ``clearance`` to an obstacle (and,
+        for the start, no free cell lies within ``start_escape``), or no route
+        keeps it.
     """
     sdf = grid if isinstance(grid, SignedDistanceField) else SignedDistanceField.from_grid(grid)
     a = as_array("start", start, (2,))
     b = as_array("goal", goal, (2,))
     clr = nonnegative("clearance", clearance)
+    escape = nonnegative("start_escape", start_escape)
+    free = _free_mask(sdf, clr)
+    h, w = free.shape
+    entry: tuple[int, int] | None = None
     for name, p in (("start", a), ("goal", b)):
         d = float(sdf.values(p))
         if d < clr:
-            raise NoRouteError(
-                f"{name} {p.tolist()} is {d:.3f} m from an obstacle, closer than clearance {clr}"
-            )
-    free = _free_mask(sdf, clr)
-    h, w = free.shape
-    si, sj = _nearest_cell(sdf, a)
+            if name == "start" and escape > 0.0 and d >= 0.0:
+                entry = _nearest_free_cell(sdf, free, p, escape)
+            if entry is None:
+                raise NoRouteError(
+                    f"{name} {p.tolist()} is {d:.3f} m from an obstacle, closer than "
+                    f"clearance {clr}"
+                )
+    si, sj = _nearest_cell(sdf, a) if entry is None else entry
     gi, gj = _nearest_cell(sdf, b)
     if not (free[si, sj] and free[gi, gj]):
         raise NoRouteError(f"start or goal cell lies in the inflated obstacles (clearance {clr})")
@@ -130,8 +145,33 @@ def plan_route(
     nodes.reverse()
     cells = np.array(nodes, dtype=np.int64)
     pts = _cell_world(sdf, cells // w, cells % w)
+    if entry is not None:  # the start's segment to its free cell, then the cells
+        route = np.vstack([a, pts[:-1], b]) if len(pts) > 1 else np.vstack([a, pts, b])
+        if not simplify:
+            return route
+        return np.vstack([a, shortcut(route[1:], sdf, clr)])
     route = np.vstack([a, pts[1:-1], b]) if len(pts) > 2 else np.vstack([a, b])
     return shortcut(route, sdf, clr) if simplify else route
+
+
+def _nearest_free_cell(
+    sdf: SignedDistanceField, free: NDArray[np.bool_], p: NDArray[np.float64], radius: float
+) -> tuple[int, int] | None:
+    """The free cell (row, column) whose centre is nearest to ``p`` (2,) [m], within ``radius``."""
+    si, sj = _nearest_cell(sdf, p)
+    n = int(np.ceil(radius / sdf.resolution)) + 1
+    h, w = free.shape
+    i0, i1 = max(0, si - n), min(h, si + n + 1)
+    j0, j1 = max(0, sj - n), min(w, sj + n + 1)
+    ii, jj = np.nonzero(free[i0:i1, j0:j1])
+    if ii.size == 0:
+        return None
+    ii, jj = ii + i0, jj + j0
+    d = np.linalg.norm(_cell_world(sdf, ii, jj) - p, axis=1)
+    k = int(np.argmin(d))
+    if d[k] > radius:
+        return None
+    return int(ii[k]), int(jj[k])
 
 
 def _segment_clear(

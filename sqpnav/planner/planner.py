@@ -38,7 +38,7 @@ from sqpnav.errors import InputError
 from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.sdf import SignedDistanceField
-from sqpnav.models.base import DynamicsModel
+from sqpnav.models.base import DynamicsModel, planned_speeds
 from sqpnav.models.unicycle import Unicycle
 from sqpnav.planner import deadline as _deadline
 from sqpnav.planner.commands import enforce_limits
@@ -68,7 +68,7 @@ from sqpnav.planner.starts import (
     Start,
     alternative_starts,
     first_start,
-    goal_rollout,
+    reference_rollout,
     stalled_starts,
 )
 from sqpnav.prediction.gaussian import GaussianPrediction
@@ -175,7 +175,10 @@ class Planner:
         self._static: StaticObstacles | None = None
         if static_map is not None:
             self._static = StaticObstacles(
-                _obstacle_cells(static_map), cfg.robot_radius, cfg.static_obstacles
+                _obstacle_cells(static_map),
+                cfg.robot_radius,
+                cfg.static_obstacles,
+                step_length=_step_length(cfg),
             )
         self._comfort = _comfort_terms(cfg)
         self._set_clearance_field()
@@ -274,7 +277,9 @@ class Planner:
             self._set_clearance_field()
             return
         cfg = self.config
-        self._static = StaticObstacles(cells, cfg.robot_radius, cfg.static_obstacles)
+        self._static = StaticObstacles(
+            cells, cfg.robot_radius, cfg.static_obstacles, step_length=_step_length(cfg)
+        )
         self._set_clearance_field()
         self._builder = None
         self._ensure_capacity(self._capacity)
@@ -431,14 +436,18 @@ class Planner:
         alternatives: list[Start] = []
         at_rest = start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed, self.model)
         if at_rest:
-            rollout = goal_rollout(x0, g, u_prev, self._limits, N, cfg.dt)
-            phi_r = float(
-                merit(
-                    x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights,
-                    builder.objective,
-                )[0]
+            rollout = reference_rollout(x0, ref, g, u_prev, self._limits, N, cfg.dt)
+            phi_rs, _, _, states_r = merit(
+                x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights,
+                builder.objective,
             )  # fmt: skip
-            if rollout_is_better(outcome, phi_r):
+            phi_r = float(phi_rs)
+            # at rest beside a person or a wall the rollout's raw merit is often worse
+            # (it drives through them) while the SQP run from it finds the way round:
+            # a stall at v = 0 cannot, so a rollout that moves is always tried
+            speeds = planned_speeds(self.model, states_r, rollout)
+            moves = float(speeds.max(initial=0.0)) >= cfg.sqp.restart_speed
+            if moves or rollout_is_better(outcome, phi_r):
                 alternatives.append(("rollout", rollout))
         multistart = needs_multistart(outcome, cfg)
         if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
@@ -472,7 +481,12 @@ class Planner:
         t_finish = deadline.now()
         timings["prediction"] = (t_pred - t_start) * 1e3
         context = TermContext(
-            x0, ref, g, u_prev, heading_reference(x0, g, self.model.heading_index), obstacles.all
+            x0,
+            ref,
+            g,
+            u_prev,
+            heading_reference(x0, g, self.model.heading_index, ref),
+            obstacles.all,
         )
 
         if not best.qp_ok:
@@ -599,6 +613,11 @@ def _comfort_terms(config: PlannerConfig) -> tuple[Term, ...]:
             )
         )
     return tuple(out)
+
+
+def _step_length(cfg: PlannerConfig) -> float:
+    """The longest distance [m] the robot moves in one stage: the top speed × ``dt``."""
+    return float(max(abs(cfg.v_bounds[0]), abs(cfg.v_bounds[1])) * cfg.dt)
 
 
 def _obstacle_cells(static_map: object) -> ObstacleCells:

@@ -20,6 +20,7 @@ __all__ = [
     "first_start",
     "goal_rollout",
     "pass_points",
+    "reference_rollout",
     "stalled_starts",
     "steer_rollout",
 ]
@@ -58,6 +59,29 @@ def goal_rollout(
 ) -> np.ndarray:
     """Controls (N, 2) steering straight for ``goal`` (2,) [m] at the top speed."""
     return steer_rollout(x0, [goal], previous_control, limits.speed, limits, horizon, dt)
+
+
+def reference_rollout(
+    x0: np.ndarray,
+    reference: np.ndarray,
+    goal: np.ndarray,
+    previous_control: np.ndarray,
+    limits: ControlLimits,
+    horizon: int,
+    dt: float,
+) -> np.ndarray:
+    """Controls (N, 2) steering through the reference stages (N, 2) [m], then ``goal`` (2,) [m].
+
+    At the top speed. Without a reference of its own the planner's reference is
+    the goal at every stage, and this is :func:`goal_rollout`. With a route's
+    reference (a corridor, a door) the rollout turns toward the route instead of
+    driving straight at a goal behind a wall: a robot stopped beside a door,
+    facing the wall, gets a restart that turns round and heads for the door
+    (at ``v = 0`` turning has no first-order effect, so a warm start at rest
+    cannot find that turn by itself).
+    """
+    targets = [*np.asarray(reference, dtype=np.float64), np.asarray(goal, dtype=np.float64)]
+    return steer_rollout(x0, targets, previous_control, limits.speed, limits, horizon, dt)
 
 
 def first_start(

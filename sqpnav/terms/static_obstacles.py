@@ -60,12 +60,21 @@ class StaticObstacles(SlackedHalfSpaces):
         Rows per stage, search radius, margin and slack weights.
     name : str
         Key in ``PlanResult.margins`` and ``PlanResult.costs``.
+    step_length : float
+        [m], ≥ 0: the longest distance the robot moves in one stage (top speed
+        × ``dt``). The stages are points, the robot moves between them: the
+        straight segment between two stage centres that both keep ``c`` from an
+        obstacle point keeps ``sqrt(c² − (step_length/2)²)`` (its midpoint,
+        when the point is right beside it, e.g. a wall's end or a door frame),
+        so the stage clearance is ``sqrt((robot_radius + margin)² +
+        (step_length/2)²)`` for the whole swept path to keep ``robot_radius +
+        margin``. 0: the stages only.
 
     Attributes
     ----------
     clearance : float
-        ``robot_radius + settings.margin`` [m]: the smallest allowed distance
-        of the robot's centre to an occupied cell.
+        ``sqrt((robot_radius + settings.margin)² + (step_length/2)²)`` [m]: the
+        smallest allowed distance of a stage's centre to an occupied cell.
     """
 
     constrains = True
@@ -77,13 +86,19 @@ class StaticObstacles(SlackedHalfSpaces):
         robot_radius: float,
         settings: StaticObstacleSettings | None = None,
         name: str = "static",
+        step_length: float = 0.0,
     ) -> None:
         if not isinstance(cells, ObstacleCells):
             raise TypeError(f"cells must be an ObstacleCells, got {type(cells).__name__}")
         self._cells = cells
         self.settings = settings if settings is not None else StaticObstacleSettings()
         self.robot_radius = float(robot_radius)
-        self.clearance = self.robot_radius + self.settings.margin
+        self.step_length = float(step_length)
+        if not (self.step_length >= 0.0 and np.isfinite(self.step_length)):
+            raise ValueError(f"step_length must be finite and >= 0, got {step_length!r}")
+        self.clearance = float(
+            np.hypot(self.robot_radius + self.settings.margin, 0.5 * self.step_length)
+        )
         self.slack_linear = self.settings.slack_linear
         self.slack_quadratic = self.settings.slack_quadratic
         self.name = str(name)
