@@ -76,8 +76,9 @@ class CostWeights:
     with ``p_k`` the planned position [m], ``r_k`` the reference (the goal
     ``g`` when none is given), ``u_{−1}`` the previously applied control, ``σ_kj``
     the chance-constraint slacks [m] and ``θ_ref`` the direction from the
-    current position to the goal (unwrapped next to the current heading): it
-    keeps a waiting robot facing its goal. ``slack_linear`` is the
+    current position to the goal, or to the first reference stage at least 1 m
+    away when a reference is given (a route's, through a door), unwrapped next
+    to the current heading: it keeps a waiting robot facing its way. ``slack_linear`` is the
     exact-penalty weight: it must exceed the constraint multipliers for the
     slack to vanish whenever the chance constraints can be met. ``γ =
     slack_discount`` in (0, 1] weighs near stages above far ones (1: every

@@ -387,7 +387,7 @@ def test_plan_cost_equals_the_qp_objective_at_the_nominal_rollout(rng):
             ref,
             goal,
             u_prev,
-            heading_reference(x0, goal),
+            heading_reference(x0, goal, 2, ref),
         )
         qp = b.build(data)
         z = qp.layout.join(X[1:], U, np.zeros((12, qp.layout.capacity)))

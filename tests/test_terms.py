@@ -141,7 +141,7 @@ def test_the_planner_cost_is_the_sum_of_the_cost_terms(rng):
     w = CostWeights()
     z, data, _ = _random_problem(rng)
     X, U = _trajectory(z, data.x0)
-    th = heading_reference(data.x0, data.goal)
+    th = heading_reference(data.x0, data.goal, 2, data.reference)
     ctx = TermContext(data.x0, data.reference, data.goal, data.previous_control, th)
     terms = [
         ReferenceTracking(w.position),

@@ -225,6 +225,7 @@ class RouteFollower:
             )
         except NoRouteError:
             fresh = None
+        route: NDArray[np.float64] | None
         try:
             route = plan_route(blocked, p, self.goal, self.clearance, start_escape=self._escape)
             if fresh is not None and _length(route) > _length(fresh) + self.max_detour:
