@@ -171,3 +171,32 @@ def test_least_risk_keeps_the_manoeuvre_under_way() -> None:
         chosen = res.start.split(":", 1)[1]
         assert risks[chosen] <= (1 + RISK_TOLERANCE) * min(risks.values()) + 1e-9
         assert np.sign(res.control[1]) == np.sign(w_prev), (chosen, risks)
+
+
+def test_least_risk_manoeuvres_never_trade_the_walls_for_people() -> None:
+    # a 1.6 m corridor (walls |y| >= 0.8 m), the robot turned 0.5 rad toward a wall: the
+    # head-on person leaves no safe plan, and without the map the least-risk manoeuvre
+    # drives on across the corridor, into the wall
+    from sqpnav.maps import ObstacleCells, OccupancyGrid
+
+    walls = [[(-5.0, 0.8), (9.0, 0.8), (9.0, 1.0), (-5.0, 1.0)]]
+    walls.append([(-5.0, -1.0), (9.0, -1.0), (9.0, -0.8), (-5.0, -0.8)])
+    grid = OccupancyGrid.from_polygons(walls, 0.05, (-5.0, -2.0, 9.0, 2.0))
+    cells = ObstacleCells(grid)
+    x0 = np.array([0.0, 0.2, 0.5])
+    pred = _head_on(np.array([1.2, 0.2]))
+    free = Planner(_config("least_risk")).plan(
+        x0, np.array([8.0, 0.0]), pred, previous_control=[1.0, 0.0]
+    )
+    assert free.start.startswith("least_risk:")
+    assert cells.clearance(free.states[1:, :2]).min() < 0.0  # in the wall
+    planner = Planner(_config("least_risk"), static_map=grid)
+    res = planner.plan(x0, np.array([8.0, 0.0]), pred, previous_control=[1.0, 0.0])
+    assert res.status.value == "constraints_violated"
+    # every stage keeps the static term's clearance (exact distance to the cell squares)
+    stage_clearance = planner._static.clearance
+    assert cells.clearance(res.states[1:, :2]).min() >= stage_clearance - 1e-6
+    if res.start.startswith("least_risk:"):  # the manoeuvres it chose among kept the walls
+        kept = set(res.extras["no_safe_plan"])
+        assert kept and kept <= set(free.extras["no_safe_plan"])
+        assert free.start.split(":", 1)[1] not in kept

@@ -56,6 +56,7 @@ its risk.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -139,8 +140,16 @@ def least_risk_plan(
     model: DynamicsModel,
     config: PlannerConfig,
     limits: ControlLimits,
+    walls: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> PlanResult:
-    """The least-risk emergency manoeuvre for a plan with active slack (module docstring)."""
+    """The least-risk emergency manoeuvre for a plan with active slack (module docstring).
+
+    ``walls``: with a map, the static margins (N,) [m] of stage positions (N, 2)
+    [m] (the static-obstacle term's exact margins). A manoeuvre that comes closer
+    to a wall than allowed (and than the robot is now) is dropped: walls are
+    never traded against people. When every manoeuvre does, the QP's plan
+    (which keeps the walls first) is kept as it is.
+    """
     if model.heading_index is not None and not model.integrators:
         cands = _unicycle_candidates(result, previous_control, x0, config, limits)
     else:
@@ -153,6 +162,12 @@ def least_risk_plan(
         rolled[name] = (u, states)
         risks[name] = candidate_risk(states, obstacles, x0[:2], config.risk_discount)
     order = list(cands)
+    if walls is not None:
+        now = min(0.0, float(walls(x0[None, :2]).min()))
+        order = [n for n in order if float(walls(rolled[n][1][1:, :2]).min()) >= now - 1e-6]
+        if not order:
+            return result
+        risks = {n: risks[n] for n in order}
     least = min(risks.values())
     good = [n for n in order if risks[n] <= (1.0 + RISK_TOLERANCE) * least + 1e-9]
     span = np.maximum(limits.upper - limits.lower, 1e-9)

@@ -515,9 +515,11 @@ class Planner:
             else:
                 self._warm = None
         if result.status is PlanStatus.CONSTRAINTS_VIOLATED and cfg.no_safe_plan == "least_risk":
+            static = self._static
             result = least_risk_plan(
-                result, x0, obstacles.all, u_prev, self.model, cfg, self._limits
-            )
+                result, x0, obstacles.all, u_prev, self.model, cfg, self._limits,
+                walls=None if static is None else static.stage_margins,
+            )  # fmt: skip
             self._warm = None  # the kept controls are not the QP's
         result.timings = timings
         if not np.all(np.isfinite(result.controls)):  # never hand out a NaN command

@@ -212,6 +212,10 @@ class StaticObstacles(SlackedHalfSpaces):
         lower[:] = rhs.ravel()
 
     # ------------------------------------------------------------------ exact
+    def stage_margins(self, positions: np.ndarray) -> np.ndarray:
+        """Exact margins (...,) [m] of positions (..., 2) [m]: clearance minus :attr:`clearance`."""
+        return np.asarray(self._cells.clearance(positions), dtype=np.float64) - self.clearance
+
     def margins(self, states: np.ndarray, ctx: TermContext) -> np.ndarray:
         """``clearance(p_k) − r`` (..., N, 1) [m]: distance to the occupied cells minus ``r``.
 
