@@ -199,3 +199,38 @@ def test_a_robot_stopped_facing_the_wall_beside_the_door_turns_and_goes_through(
             reached = step
             break
     assert reached is not None and reached * cfg.dt < 12.0
+
+
+def test_stages_hidden_behind_a_wall_are_held_at_the_last_one_in_sight():
+    # the robot below the wall beside the door; the route goes right, up through the door
+    # and back left above the wall: the stages above the wall are out of its sight
+    sdf = SignedDistanceField.from_grid(_wall([(0.6, 1.6)]))
+    p = np.array([-0.2, -0.45])
+    route = np.array([p, [1.1, -0.45], [1.1, 0.45], [-1.5, 0.45]])
+    seen_all = RouteFollower(sdf, (-1.5, 0.45), clearance=0.35, route=route, horizon=10)
+    held = RouteFollower(
+        sdf, (-1.5, 0.45), clearance=0.35, route=route, horizon=10, sight_clearance=R
+    )
+    ref0, carrot0 = seen_all.reference(p, 0.25)
+    ref, carrot = held.reference(p, 0.25)
+
+    def in_sight(q: np.ndarray) -> bool:
+        s = np.linspace(0.0, 1.0, 400)[:, None]
+        return bool(sdf.values(p + s * (q - p)).min() >= R)
+
+    sight = [in_sight(q) for q in ref0]
+    k = sight.index(False)  # the first stage hidden behind the wall
+    assert k >= 1 and not in_sight(carrot0)
+    np.testing.assert_allclose(ref[:k], ref0[:k])  # the stages in sight are kept
+    np.testing.assert_allclose(ref[k:], np.broadcast_to(ref0[k - 1], ref[k:].shape))
+    np.testing.assert_allclose(carrot, ref0[k - 1])
+    # with everything in sight nothing changes
+    p2 = np.array([1.1, -0.7])
+    straight = np.array([p2, [1.1, 0.45], [-1.5, 0.45]])
+    f2 = RouteFollower(sdf, (-1.5, 0.45), clearance=0.35, route=straight, sight_clearance=R)
+    f3 = RouteFollower(sdf, (-1.5, 0.45), clearance=0.35, route=straight)
+    r2, _ = f2.reference(p2, 0.05)
+    r3, _ = f3.reference(p2, 0.05)
+    p = p2
+    assert all(in_sight(q) for q in r3[:5])
+    np.testing.assert_allclose(r2[:5], r3[:5])

@@ -87,6 +87,13 @@ class RouteFollower:
         unmarked map; a longer one is dropped and the robot keeps its way
         (people in a corridor block it for a few seconds: going round the
         building is not worth it).
+    sight_clearance : float, optional
+        [m], ≥ 0: stages (and the carrot) that the robot cannot see from where
+        it is (the segment to them comes closer than this to an obstacle: behind
+        a door frame, round a corner) are set to the last stage it can see, so
+        that the planner's reference and terminal goal never pull it straight at
+        the far side of a wall (a local minimum pressed against the wall when the
+        route turns back behind it). ``None``: no such check.
 
     Attributes
     ----------
@@ -114,6 +121,7 @@ class RouteFollower:
         goal_tolerance: float = 0.5,
         block_memory: float = 15.0,
         max_detour: float = 6.0,
+        sight_clearance: float | None = None,
     ) -> None:
         if isinstance(field, OccupancyGrid):
             field = SignedDistanceField.from_grid(field)
@@ -137,6 +145,9 @@ class RouteFollower:
         self.goal_tolerance = nonnegative("goal_tolerance", goal_tolerance)
         self.block_memory = positive("block_memory", block_memory)
         self.max_detour = nonnegative("max_detour", max_detour)
+        self.sight_clearance = (
+            None if sight_clearance is None else nonnegative("sight_clearance", sight_clearance)
+        )
         # a robot that stopped closer than the clearance to a wall (yielding) still gets
         # a route: from its position to the nearest cell that keeps the clearance
         self._escape = self.clearance + self.field.resolution
@@ -192,7 +203,37 @@ class RouteFollower:
         ref, carrot = self.path.stage_reference(
             p, self.speed, step, self.horizon, lookahead=self.lookahead
         )
+        if self.sight_clearance is not None:
+            ref, carrot = self._in_sight(p, ref, carrot)
         return ref, carrot
+
+    def _in_sight(
+        self, p: NDArray[np.float64], ref: NDArray[np.float64], carrot: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Stages (and the carrot) past the first one hidden from ``p`` by a wall, set to it.
+
+        A stage is in sight when the straight segment from ``p`` to it keeps
+        ``sight_clearance`` from the obstacles (the field sampled every half
+        cell). Stage 1 is always kept.
+        """
+        clr = float(self.sight_clearance)  # type: ignore[arg-type]
+        pts = np.vstack([ref, carrot[None]])
+        n = int(
+            np.ceil(float(np.linalg.norm(pts - p, axis=1).max()) / (0.5 * self.field.resolution))
+        )
+        t = np.linspace(0.0, 1.0, max(n, 2) + 1)[:, None, None]
+        samples = p + t * (pts - p)  # (S, N+1, 2)
+        seen = self.field.values(samples.reshape(-1, 2)).reshape(samples.shape[:2]).min(axis=0)
+        seen = seen >= clr - 1e-9
+        # the robot itself may stand closer to a wall than that: only look beyond it
+        seen |= np.linalg.norm(pts - p, axis=1) < self.field.resolution
+        hidden = np.flatnonzero(~seen[1:-1]) + 1  # stage 1 always kept
+        if hidden.size == 0 and seen[-1]:
+            return ref, carrot
+        last = int(hidden[0]) - 1 if hidden.size else len(ref) - 1
+        out = ref.copy()
+        out[last + 1 :] = ref[last]
+        return out, ref[last].copy()
 
     @property
     def route(self) -> NDArray[np.float64]:

@@ -74,7 +74,11 @@ class RouteReference:
     (``Observation.static_map.sdf``), started on the observation's route: stage
     ``k = 1..N`` at arc length ``s + k·speed·dt`` ahead of the robot's progress, the
     carrot ``lookahead`` beyond the last stage as the planner's goal, and a new route
-    around the blocked place when the progress stalls (the follower's rule).
+    around the blocked place when the progress stalls (the follower's rule). Stages
+    the robot cannot see (a wall closer than its radius to the segment to them:
+    behind a door frame, round a corner) are set to the last one it can
+    (``RouteFollower(sight_clearance=robot radius)``), so the reference never pulls
+    the robot at the far side of a wall.
 
     Parameters
     ----------
@@ -131,6 +135,7 @@ class RouteReference:
                 speed=self.speed,
                 horizon=self.horizon,
                 lookahead=self.lookahead,
+                sight_clearance=observation.robot_radius,
             )
         stages, carrot = self.follower.reference(observation.robot_state[:2], self.dt)
         return np.asarray(stages), np.asarray(carrot)
