@@ -210,3 +210,25 @@ def test_time_limit_of_sessions_without_one(solver):
     assert cut.status.value == "time_limit" and cut.z is None and cut.iterations == 0
     session.set_time_limit(None)
     assert session.solve(qp).status.ok  # the workspace still solves
+
+
+def test_structure_skips_only_the_shared_read_only_sides():
+    """QPStructure.matches compares every side except the very read-only array it has seen."""
+    from sqpnav.solvers.structure import QPStructure
+
+    planner, x0, cons, U = _problem(2)
+    assert planner._builder is not None
+    qp = planner._builder.build(_step_data(planner, x0, cons, U))
+    structure = QPStructure(qp)
+    again = planner._builder.build(_step_data(planner, x0, cons, U + 0.01))
+    assert again.lb is qp.lb and not qp.lb.flags.writeable  # the builder shares its bounds
+    assert structure.matches(again)
+    for name in ("lb", "ub", "c_lower", "c_upper"):
+        side = getattr(qp, name).copy()  # a writeable copy with one side made infinite/finite
+        i = int(np.flatnonzero(np.isfinite(side))[0]) if name in ("lb", "ub") else 0
+        side[i] = np.inf if name in ("ub", "c_upper") else -np.inf
+        if np.array_equal(np.isfinite(side), np.isfinite(getattr(qp, name))):
+            side[i] = 0.0
+        changed = dataclasses.replace(qp, **{name: side})
+        assert not structure.matches(changed), name
+        assert structure.matches(dataclasses.replace(qp, **{name: getattr(qp, name).copy()}))

@@ -75,11 +75,16 @@ class QPStructure:
         self.n = qp.n
         self.shapes = (qp.P.shape, qp.A.shape, qp.C.shape)
         self.patterns = [(m.indptr, m.indices) for m in (qp.P, qp.A, qp.C)]
-        self.finite = [np.isfinite(v) for v in (qp.c_lower, qp.c_upper, qp.lb, qp.ub)]
+        self.sides = (qp.c_lower, qp.c_upper, qp.lb, qp.ub)
+        self.finite = [np.isfinite(v) for v in self.sides]
 
     def matches(self, qp: QuadraticProgram) -> bool:
-        """Whether ``qp`` has exactly this structure."""
-        if qp.layout != self.layout or qp.n != self.n:
+        """Whether ``qp`` has exactly this structure.
+
+        A read-only side that is the very array seen at construction (the
+        builder's shared bounds) cannot have changed and is not compared again.
+        """
+        if (qp.layout is not self.layout and qp.layout != self.layout) or qp.n != self.n:
             return False
         if (qp.P.shape, qp.A.shape, qp.C.shape) != self.shapes:
             return False
@@ -90,5 +95,6 @@ class QPStructure:
                 return False
         sides = (qp.c_lower, qp.c_upper, qp.lb, qp.ub)
         return all(
-            np.array_equal(np.isfinite(v), f) for v, f in zip(sides, self.finite, strict=True)
+            (v is seen and not v.flags.writeable) or np.array_equal(np.isfinite(v), f)
+            for v, seen, f in zip(sides, self.sides, self.finite, strict=True)
         )
