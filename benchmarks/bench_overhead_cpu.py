@@ -1,0 +1,82 @@
+"""CPU time of the planner's Python around the QP solve, robust to a loaded machine.
+
+Runs ``--steps`` closed-loop steps of the ``sqpnav bench plan`` crowd (N = 25,
+M = 10 crossing people, PIQP, goal 7 m ahead, no time budget) and measures with
+``time.thread_time`` both ``Planner.plan`` and the backend's ``solve`` (value
+update + solve) of every step, so that time spent waiting for a core counts in
+neither. Prints the medians: plan CPU, solver CPU, their ratio, their
+difference, and the plan's p95 / median::
+
+    python benchmarks/bench_overhead_cpu.py --steps 200
+    python benchmarks/bench_overhead_cpu.py --steps 150 --map   # with the static map
+
+For an A/B of two trees, run it with ``PYTHONPATH=<tree>`` for each, alternating.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from sqpnav.bench import plan as bench
+from sqpnav.config import PlannerConfig
+from sqpnav.models import Unicycle
+from sqpnav.planner import Planner
+
+
+def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
+    """Medians over ``steps`` closed-loop steps (see the module docstring) [ms]."""
+    cfg = PlannerConfig().replace(
+        horizon=25, dt=0.1, max_iterations=iterations, max_obstacles=10, time_budget_ms=None
+    )
+    planner = Planner(cfg, static_map=bench.bench_map() if static_map else None)
+    solve = planner.backend.solve
+    spent: list[float] = []
+
+    def timed(qp, warm=None):  # type: ignore[no-untyped-def]
+        c0 = time.thread_time()
+        res = solve(qp, warm)
+        spent.append(time.thread_time() - c0)
+        return res
+
+    planner.backend.solve = timed  # type: ignore[method-assign]
+    people = bench.crossing_crowd(10, seed=0)
+    x, model = np.zeros(3), Unicycle()
+    plan_ms, solver_ms = [], []
+    for _ in range(steps):
+        pred = bench._prediction(people, 25)
+        spent.clear()
+        c0 = time.thread_time()
+        res = planner.plan(x, (7.0, 0.0), pred)
+        plan_ms.append((time.thread_time() - c0) * 1e3)
+        solver_ms.append(sum(spent) * 1e3)
+        x = model.step(x, res.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    p, s = np.array(plan_ms), np.array(solver_ms)
+    return {
+        "plan_cpu_ms": float(np.median(p)),
+        "solver_cpu_ms": float(np.median(s)),
+        "ratio": float(np.median(p / np.maximum(s, 1e-9))),
+        "overhead_ms": float(np.median(p - s)),
+        "p95_over_median": float(np.percentile(p, 95) / np.median(p)),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line (see the module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=200, help="closed-loop steps, 1..100000")
+    ap.add_argument("--iterations", type=int, default=1, help="max SQP iterations, 1..100 (1: RTI)")
+    ap.add_argument("--map", action="store_true", help="plan with bench_map() (static term)")
+    a = ap.parse_args(argv)
+    if not 1 <= a.steps <= 100_000 or not 1 <= a.iterations <= 100:
+        ap.error("--steps must be in 1..100000 and --iterations in 1..100")
+    run(10, a.iterations, a.map)  # warm-up: imports, first setups
+    out = run(a.steps, a.iterations, a.map)
+    print(" ".join(f"{k} {v:.3f}" for k, v in out.items()))
+
+
+if __name__ == "__main__":
+    main()
