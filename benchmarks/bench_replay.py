@@ -169,6 +169,12 @@ def main(argv: list[str] | None = None) -> int:
         help="first episode index (default 0: episodes 0..K-1; development runs use others)",
     )
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument(
+        "--chunk-size",
+        type=int,
+        default=None,
+        help="episodes per job: the JSON is rewritten after each (default: the runner's)",
+    )
     p.add_argument("--json", default=None)
     p.add_argument(
         "--report",
@@ -180,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.episodes < 1 or args.seed_offset < 0 or args.workers < 1:
         p.error("--episodes and --workers must be >= 1 and --seed-offset >= 0")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        p.error(f"--chunk-size must be >= 1, got {args.chunk_size}")
     sensing = SensingConfig(
         mode="tracker", detection_std=0.1, detection_range=6.0, miss_probability=0.05
     )
@@ -196,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
             scenarios, [planner], args.episodes, args.seed_offset, sensing, {planner: opts}
         )
         save = functools.partial(_save_partial, arm, list(rows), {}, sensing, args.json)
-        arm_rows = run_sweep(tasks, workers=args.workers, on_rows=save)
+        arm_rows = run_sweep(tasks, workers=args.workers, chunk_size=args.chunk_size, on_rows=save)
         for r in arm_rows:
             r["planner"] = arm
         rows += arm_rows
