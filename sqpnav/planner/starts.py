@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav.planner.limits import ControlLimits
+from sqpnav.planner.no_safe_plan import escape_controls
 from sqpnav.sqp import ConstraintData
 
 __all__ = [
@@ -205,14 +206,6 @@ def stalled_starts(
     for name, way in pass_points(x0, goal, obstacles, margins, limits):
         d = way - x0[:2]
         turn = float(np.angle(np.exp(1j * (np.arctan2(d[1], d[0]) - x0[h]))))
-        controls = np.zeros((N, 2))
-        left = turn
-        for k in range(N):
-            if abs(left) > 1e-9:
-                w = float(np.clip(left / dt, -w_max, w_max))
-                controls[k] = (0.0, w)
-                left -= w * dt
-            else:
-                controls[k] = (limits.speed, 0.0)
+        controls = escape_controls(turn, N, dt, 0.0, limits.speed, w_max)
         out.append((f"turn_{name}", limits.project(controls, previous_control, x0)))
     return out
