@@ -202,7 +202,7 @@ def print_table(table: dict, title: str) -> None:
     for r in table["rows"]:
         print(
             f"{r['N']:3d} {r['M']:3d} {r['N'] * r['M']:6d} {r['plan_ms']:14.3f} "
-            f"{r['solver_ms']:12.3f} {r['overhead_ratio']:12.2f} {r['qps_per_step']:9.0f} "
+            f"{r['solver_ms']:12.3f} {_ratio(r['overhead_ratio']):>12} {r['qps_per_step']:9.0f} "
             f"{r['solver_ms_per_qp']:6.3f} {r['iterations_per_qp']:8.1f} "
             f"{r['solver_ms_per_iteration']:8.4f}"
         )
@@ -280,19 +280,19 @@ def main() -> int:
     print(
         f"RTI step (max_iterations=1): plan {rti['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in rti['plan_ms_runs'])}), solver "
-        f"{rti['solver_ms']:.3f} ms, plan/solver {rti['overhead_ratio']:.2f} "
+        f"{rti['solver_ms']:.3f} ms, plan/solver {_ratio(rti['overhead_ratio'])} "
         f"({rti['qps_per_step']:.0f} QP/step)"
     )
     print(
         f"RTI step with full QP steps (line_search=False): plan {full['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in full['plan_ms_runs'])}), solver "
-        f"{full['solver_ms']:.3f} ms, plan/solver {full['overhead_ratio']:.2f}"
+        f"{full['solver_ms']:.3f} ms, plan/solver {_ratio(full['overhead_ratio'])}"
     )
     print(
         f"converged SQP plan: {sqp['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in sqp['plan_ms_runs'])}), solver "
         f"{sqp['solver_ms']:.3f} ms, "
-        f"plan/solver {sqp['overhead_ratio']:.2f} ({sqp['qps_per_step']:.0f} QP/step)"
+        f"plan/solver {_ratio(sqp['overhead_ratio'])} ({sqp['qps_per_step']:.0f} QP/step)"
     )
     print(
         f"OSQP iterations on the SQP run's QP sequence: "
@@ -334,3 +334,8 @@ def main() -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def _ratio(value: float | None) -> str:
+    """A plan / solver ratio for a table (``n/a``: no step ran the solver)."""
+    return "n/a" if value is None else f"{value:.2f}"

@@ -159,3 +159,12 @@ def test_static_map_ab_rows_alternate_and_keep_off_the_walls(capsys) -> None:  #
     # on both sides: one cell nearer)
     cells = ObstacleCells(bench_map())
     assert 1.25 - 1e-9 <= float(cells.clearance([0.0, 0.0])) <= 1.3 + 1e-9
+
+
+def test_overhead_ratio_counts_only_steps_that_ran_the_solver():
+    from sqpnav.bench.plan import _overhead_ratio
+
+    plan = np.array([4.0, 6.0, 9.0, 5.0])
+    solver = np.array([2.0, 0.0, 3.0, 0.0])  # steps 1 and 3: every solve cut by the deadline
+    assert _overhead_ratio(plan, solver) == pytest.approx(2.5)  # median of 2 and 3
+    assert _overhead_ratio(plan, np.zeros(4)) is None

@@ -151,7 +151,8 @@ def time_closed_loop(
     Returns a dict with ``N``, ``M``, ``solver``, ``max_iterations``, ``steps``,
     ``plan_ms`` / ``plan_p95_ms`` / ``plan_max_ms`` (wall time per step),
     ``solver_ms`` (the backend's update + solve time per step), ``overhead_ratio``
-    (median of plan / solver per step), ``qps_per_step``, ``solver_ms_per_qp``,
+    (median of plan / solver over the steps that ran the solver; ``None`` when
+    no step did, e.g. every solve cut by the deadline), ``qps_per_step``, ``solver_ms_per_qp``,
     ``iterations_per_qp``, ``solver_ms_per_iteration`` (medians) and
     ``statuses`` (plan status → count), and, so that a faster setting cannot
     hide a worse plan, ``goal_distance`` [m] (robot to goal after the last
@@ -248,7 +249,7 @@ def time_closed_loop(
         "time_budget_ms": cfg.time_budget_s * 1e3 if cfg.time_budget_s is not None else None,
         "deadline_steps": cut,
         "solver_ms": float(np.median(sol)),
-        "overhead_ratio": float(np.median(tot / np.maximum(sol, 1e-9))),
+        "overhead_ratio": _overhead_ratio(tot, sol),
         "qps_per_step": float(np.median(n_qp)),
         "solver_ms_per_qp": float(np.median(sol / qps)),
         "iterations_per_qp": float(np.median(np.array(n_it) / qps)),
@@ -436,3 +437,16 @@ def run_plan_bench(
                     if r["N"] == N and r["M"] == M:
                         r["sampling_ratio"] = ms / r["plan_ms"]
     return {"rows": rows, "exponents": exponents, "sampling": samp}
+
+
+def _overhead_ratio(plan_ms: np.ndarray, solver_ms: np.ndarray) -> float | None:
+    """Median of plan / solver time over the steps whose solver ran (``None``: none did).
+
+    ``plan_ms`` and ``solver_ms`` (steps,) [ms]. A step whose every solve the
+    deadline skipped has no solver time; dividing by it would report a
+    meaningless ratio of 1e9.
+    """
+    ran = solver_ms > 0
+    if not np.any(ran):
+        return None
+    return float(np.median(plan_ms[ran] / solver_ms[ran]))
