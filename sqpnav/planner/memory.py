@@ -7,8 +7,9 @@ adopts it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import overload
+from typing import Any, overload
 
 import numpy as np
 
@@ -120,13 +121,7 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
             f"memory.warm_start must be a WarmStart or None, got {type(memory.warm_start).__name__}"
         )
     backoff = memory.multistart_backoff
-    if (
-        not isinstance(backoff, tuple)
-        or len(backoff) != 2
-        or not all(
-            isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0 for v in backoff
-        )
-    ):
+    if not _is_pair_of(backoff, _is_count):
         raise InputError(f"memory.multistart_backoff must be two integers >= 0, got {backoff!r}")
     schedule = memory.start_schedule
     if (
@@ -141,17 +136,7 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
             f"got {schedule!r}"
         )
     est = memory.work_estimates
-    if (
-        not isinstance(est, tuple)
-        or len(est) != 2
-        or not all(
-            isinstance(v, float | int | np.floating | np.integer)
-            and not isinstance(v, bool)
-            and np.isfinite(v)
-            and v >= 0
-            for v in est
-        )
-    ):
+    if not _is_pair_of(est, _is_duration):
         raise InputError(f"memory.work_estimates must be two finite durations >= 0, got {est!r}")
     warm = _checked_warm_start(memory.warm_start)
     return PlannerMemory(
@@ -162,6 +147,25 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         (schedule[0], schedule[1]),
         (float(est[0]), float(est[1])),
     )
+
+
+def _is_pair_of(value: object, element_ok: Callable[[Any], bool]) -> bool:
+    """Whether ``value`` is a tuple of two elements, neither a bool, that pass ``element_ok``."""
+    return (
+        isinstance(value, tuple)
+        and len(value) == 2
+        and all(not isinstance(v, bool) and element_ok(v) for v in value)
+    )
+
+
+def _is_count(v: object) -> bool:
+    """Whether ``v`` is an integer ≥ 0."""
+    return isinstance(v, int | np.integer) and bool(v >= 0)
+
+
+def _is_duration(v: object) -> bool:
+    """Whether ``v`` is a finite real number ≥ 0 (a duration [s])."""
+    return isinstance(v, float | int | np.floating | np.integer) and bool(np.isfinite(v) and v >= 0)
 
 
 def _checked_warm_start(warm: WarmStart | None) -> WarmStart | None:
