@@ -312,6 +312,9 @@ def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
         ("start_schedule", (3, ()), "start_schedule"),
         ("work_estimates", (float("nan"), 0.0), "work_estimates"),
         ("work_estimates", (-1.0, 0.0), "work_estimates"),
+        ("work_estimates", (1j, 0.0), "work_estimates"),
+        ("multistart_backoff", (1, -1), "multistart_backoff"),
+        ("multistart_backoff", (True, 0), "multistart_backoff"),
     ],
 )
 def test_restore_rejects_a_bad_schedule_or_estimate_naming_the_field(field, value, message):
