@@ -40,6 +40,7 @@ from sqpnav.bench.plan import (
     DEADLINE_CASE,
     MODES,
     fit_exponent,
+    format_overhead_ratio,
     time_closed_loop,
     time_sampling,
 )
@@ -202,7 +203,8 @@ def print_table(table: dict, title: str) -> None:
     for r in table["rows"]:
         print(
             f"{r['N']:3d} {r['M']:3d} {r['N'] * r['M']:6d} {r['plan_ms']:14.3f} "
-            f"{r['solver_ms']:12.3f} {_ratio(r['overhead_ratio']):>12} {r['qps_per_step']:9.0f} "
+            f"{r['solver_ms']:12.3f} {format_overhead_ratio(r['overhead_ratio']):>12} "
+            f"{r['qps_per_step']:9.0f} "
             f"{r['solver_ms_per_qp']:6.3f} {r['iterations_per_qp']:8.1f} "
             f"{r['solver_ms_per_iteration']:8.4f}"
         )
@@ -280,19 +282,20 @@ def main() -> int:
     print(
         f"RTI step (max_iterations=1): plan {rti['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in rti['plan_ms_runs'])}), solver "
-        f"{rti['solver_ms']:.3f} ms, plan/solver {_ratio(rti['overhead_ratio'])} "
+        f"{rti['solver_ms']:.3f} ms, plan/solver {format_overhead_ratio(rti['overhead_ratio'])} "
         f"({rti['qps_per_step']:.0f} QP/step)"
     )
     print(
         f"RTI step with full QP steps (line_search=False): plan {full['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in full['plan_ms_runs'])}), solver "
-        f"{full['solver_ms']:.3f} ms, plan/solver {_ratio(full['overhead_ratio'])}"
+        f"{full['solver_ms']:.3f} ms, plan/solver {format_overhead_ratio(full['overhead_ratio'])}"
     )
     print(
         f"converged SQP plan: {sqp['plan_ms']:.3f} ms median "
         f"(runs: {', '.join(f'{v:.3f}' for v in sqp['plan_ms_runs'])}), solver "
         f"{sqp['solver_ms']:.3f} ms, "
-        f"plan/solver {_ratio(sqp['overhead_ratio'])} ({sqp['qps_per_step']:.0f} QP/step)"
+        f"plan/solver {format_overhead_ratio(sqp['overhead_ratio'])} "
+        f"({sqp['qps_per_step']:.0f} QP/step)"
     )
     print(
         f"OSQP iterations on the SQP run's QP sequence: "
@@ -334,8 +337,3 @@ def main() -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
-
-
-def _ratio(value: float | None) -> str:
-    """A plan / solver ratio for a table (``n/a``: no step ran the solver)."""
-    return "n/a" if value is None else f"{value:.2f}"

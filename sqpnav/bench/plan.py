@@ -450,3 +450,8 @@ def _overhead_ratio(plan_ms: np.ndarray, solver_ms: np.ndarray) -> float | None:
     if not np.any(ran):
         return None
     return float(np.median(plan_ms[ran] / solver_ms[ran]))
+
+
+def format_overhead_ratio(value: float | None) -> str:
+    """A row's ``overhead_ratio`` for a table: two decimals, ``n/a`` when no step ran the solver."""
+    return "n/a" if value is None else f"{value:.2f}"

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from sqpnav.bench.plan import MODES, run_plan_bench
+from sqpnav.bench.plan import MODES, format_overhead_ratio, run_plan_bench
 from sqpnav.config import TOLERANCE_PRESETS, PlannerConfig
 
 __all__ = ["register_plan", "run_plan"]
@@ -196,7 +196,7 @@ def _table(doc: dict[str, Any]) -> list[str]:
             f"{r['solver']:>9} {r['mode']:>4} {r['N']:>4} {r['M']:>3} "
             f"{'yes' if r['static_map'] else 'no':>3} {r['plan_ms']:8.3f} {r['plan_cpu_ms']:7.3f} "
             f"{r['plan_p95_ms']:7.2f} {r['plan_p99_ms']:7.2f} {budget:>6} {r['deadline_steps']:4d} "
-            f"{r['solver_ms']:9.3f} {_ratio(r['overhead_ratio']):>11} "
+            f"{r['solver_ms']:9.3f} {format_overhead_ratio(r['overhead_ratio']):>11} "
             f"{r['qps_per_step']:8.0f} {r['iterations_per_qp']:7.1f} "
             f"{r['goal_distance']:6.2f} {r['min_clearance']:7.2f}  {st}"
         )
@@ -292,8 +292,3 @@ def run_plan(args: Any) -> int:
         }
         write_json(doc, args.json_path, indent=1)
     return 0
-
-
-def _ratio(value: float | None) -> str:
-    """A plan / solver ratio for a table (``n/a``: no step ran the solver)."""
-    return "n/a" if value is None else f"{value:.2f}"
