@@ -3,7 +3,7 @@
     python examples/crowd_benchmark_api.py [--episodes 20] [--workers 2] [--no-plot]
 
 Runs CrowdNav's circle crossing (5 ORCA humans, invisible robot) with the
-ORCA robot, the seed's sampling MPC and straight-to-goal on the first
+ORCA robot, the sampling MPC baseline and straight-to-goal on the first
 ``--episodes`` test cases (seeds 1000, 1001, ...) in a process pool, then a
 Dask run of the same sweep when ``distributed`` is installed, and prints
 whether both give the same rows (timings aside). The figure (``--out``) shows each

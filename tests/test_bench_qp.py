@@ -10,8 +10,8 @@ import pytest
 import scipy.sparse as sp
 
 from sqpnav.bench.metrics import shifted_geometric_mean
-from sqpnav.bench.problems import export_npz, problem_set
-from sqpnav.bench.runner import load_results, run_benchmark, summarize
+from sqpnav.bench.problems import current_problem_name, export_npz, problem_set
+from sqpnav.bench.runner import load_results, run_benchmark, save_results, summarize
 from sqpnav.cli import bench_qp as cli
 from sqpnav.errors import ConfigError
 from sqpnav.qp import QPLayout, QuadraticProgram
@@ -204,6 +204,37 @@ def test_run_benchmark_reuses_previous_references():
     assert set(doc["references"]) == {p.name for p in probs}
     again = run_benchmark(probs, ["clarabel"], ["low"], previous=doc, cross_check=False)
     assert again["results"] == doc["results"]
+
+
+def test_a_results_file_with_old_problem_names_resumes_under_the_new_names(tmp_path, monkeypatch):
+    probs = problem_set(quick=True, names=["cl-corridor"])
+    assert probs and all(p.name.startswith("cl-corridor-N25-M2-s0-q") for p in probs)
+    doc = run_benchmark(probs, ["clarabel"], ["low"], cross_check=False)
+    # the same document as a results file written before the rename spelt it
+    old = json.loads(json.dumps(doc))
+    for r in old["results"]:
+        r["problem"] = r["problem"].replace("cl-corridor-", "cl-seed-")
+    old["references"] = {
+        k.replace("cl-corridor-", "cl-seed-"): v for k, v in old["references"].items()
+    }
+    assert all(r["problem"].startswith("cl-seed-") for r in old["results"])
+    save_results(old, tmp_path / "old.json")
+    loaded = load_results(tmp_path / "old.json")
+    assert {r["problem"] for r in loaded["results"]} == {p.name for p in probs}
+    assert set(loaded["references"]) == {p.name for p in probs}
+    # resuming solves nothing again: every row is found under its current name
+    from sqpnav.bench import runner
+
+    def refuse(*a, **k):
+        raise AssertionError("a row was solved again")
+
+    monkeypatch.setattr(runner, "reference_objective", refuse)
+    again = run_benchmark(probs, ["clarabel"], ["low"], previous=loaded, cross_check=False)
+    assert len(again["results"]) == len(doc["results"])
+    assert {r["problem"] for r in again["results"]} == {p.name for p in probs}
+    # names that were never renamed are read as they are
+    assert current_problem_name("step-N10-M2-iso-d1-s0") == "step-N10-M2-iso-d1-s0"
+    assert current_problem_name("cl-seed-N25-M2-s0/warm") == "cl-corridor-N25-M2-s0/warm"
 
 
 def test_load_missing_file(tmp_path):

@@ -1,4 +1,4 @@
-"""`sqpnav demo`: the seed scenario in closed loop reaches the goal without collision."""
+"""`sqpnav demo`: the corridor scenario in closed loop reaches the goal without collision."""
 
 from __future__ import annotations
 

@@ -34,7 +34,7 @@ def _mixture() -> MixturePrediction:
 
 
 class _HalfRisk:
-    """A user's prediction type: the seed's people, each row with δ = 0.02 at every stage."""
+    """A user's prediction type: the demo's people, each row with δ = 0.02 at every stage."""
 
     def constraint_rows(self, config: PlannerConfig) -> ConstraintRows:
         pred = corridor_prediction(config.horizon)

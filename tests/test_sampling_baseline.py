@@ -1,10 +1,10 @@
-"""The vectorized seed sampling MPC reproduces the seed's demo (docs/references.md).
+"""The vectorized sampling MPC baseline reproduces its corridor demo (docs/references.md).
 
 The reference below is an independent, deliberately plain loop
-implementation of the seed's algorithm (loops and the math module only):
+implementation of that sampling MPC (loops and the math module only):
 one-step track prediction before each evaluation, constant-control unicycle
-rollout with the seed's angle wrap, goal + control + squared chance-penalty
-cost with the seed's eps terms and z table.
+rollout with its angle wrap, goal + control + squared chance-penalty
+cost with its eps terms and z table (all restated in docs/references.md).
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def ref_plan(x0, goal, tracks, dt, n_steps, v_range, w_range, n_v, n_w, delta, r
     return best, best_j
 
 
-# ---------------------------------------------------------------- the seed demo
+# ---------------------------------------------------------------- the corridor demo
 
 DEMO_TRACKS = [(3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7)]
 POS_SIGMA, VEL_SIGMA, OBS_R = 0.15, 0.3, 0.35
@@ -144,9 +144,9 @@ def reference():
     )
 
 
-def test_seed_demo_reproduced(reference):
+def test_corridor_demo_reproduced(reference):
     (v_ref, w_ref), j_ref = reference
-    # The seed's printed result.
+    # The published result of this demo (docs/references.md).
     assert v_ref == pytest.approx(1.2, abs=1e-12)
     assert w_ref == pytest.approx(1.08, abs=1e-12)
     assert j_ref == pytest.approx(760.41, abs=0.005)

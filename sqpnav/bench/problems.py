@@ -8,7 +8,7 @@ Two families:
   covariance shape (``iso``: round, ``ell``: elongated and rotated),
   ``near``: obstacles on the nominal path (active slacks). Solved cold.
 * ``cl-…``: QPs along a closed-loop run of :class:`~sqpnav.planner.Planner`
-  (the corridor demo's crossing, problem names ``cl-seed-…``, or a random crowd
+  (the corridor demo's crossing, problem names ``cl-corridor-…``, or a random crowd
   of ``M`` people), exactly as the planner hands them to its solver, each
   twice: ``…/cold`` (no initial guess) and ``…/warm`` (the planner's
   primal-dual warm start: the previous SQP iterate, or the previous plan
@@ -36,7 +36,35 @@ from sqpnav.qp import QPBuilder, QPLayout, QuadraticProgram, StepData
 from sqpnav.risk import linearize_chance_constraints, z_value
 from sqpnav.solvers.base import WarmStart
 
-__all__ = ["BenchProblem", "export_npz", "problem_set", "step_qp"]
+__all__ = ["BenchProblem", "current_problem_name", "export_npz", "problem_set", "step_qp"]
+
+# Old problem-name prefixes and their current spelling (renamed in 2026-12).
+_RENAMED_PREFIXES: dict[str, str] = {"cl-seed-": "cl-corridor-"}
+
+
+def current_problem_name(name: str) -> str:
+    """The current name of a benchmark problem that a results file may spell the old way.
+
+    Problem names that were renamed (``cl-seed-…`` became ``cl-corridor-…``)
+    are mapped to their current spelling; every other name is returned as it
+    is. :func:`sqpnav.bench.runner.load_results` applies it, so a results
+    file written before a rename resumes and compares under the new names.
+
+    Parameters
+    ----------
+    name : str
+        A problem name as stored in a results file, e.g. ``cl-seed-N25-M2-s0/warm``.
+
+    Returns
+    -------
+    str
+        The name :func:`problem_set` uses for that problem.
+    """
+    for old, new in _RENAMED_PREFIXES.items():
+        if name.startswith(old):
+            return new + name[len(old) :]
+    return name
+
 
 DT = 0.1
 U_LO = np.array([0.0, -1.8])
@@ -144,7 +172,7 @@ def _closed_loop(scenario: str, N: int, M: int, seed: int, steps: int) -> tuple:
     """(qp, warm) pairs as the planner passes them along a closed-loop run (cached)."""
     rng = np.random.default_rng(seed)
     P0 = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
-    if scenario == "seed":
+    if scenario == "corridor":  # the two crossers of ``sqpnav demo``
         ped = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
         goal = np.array([6.0, 0.0])
     else:  # a crowd crossing the robot's way
@@ -216,9 +244,10 @@ def _step_specs(quick: bool) -> list[tuple[str, dict]]:
 
 
 def _cl_specs(quick: bool) -> list[tuple[str, dict]]:
+    corridor = dict(scenario="corridor", N=25, M=2, seed=0)
     if quick:
-        return [("cl-seed-N25-M2-s0", dict(scenario="seed", N=25, M=2, seed=0, steps=6, every=3))]
-    out = [("cl-seed-N25-M2-s0", dict(scenario="seed", N=25, M=2, seed=0, steps=40, every=4))]
+        return [("cl-corridor-N25-M2-s0", dict(corridor, steps=6, every=3))]
+    out = [("cl-corridor-N25-M2-s0", dict(corridor, steps=40, every=4))]
     for N, M, seed in ((25, 5, 1), (25, 10, 2), (50, 10, 3)):
         out.append(
             (

@@ -16,7 +16,7 @@ import qpsolvers
 
 from sqpnav.bench.atomic import write_atomic
 from sqpnav.bench.metrics import percentile, shifted_geometric_mean
-from sqpnav.bench.problems import BenchProblem
+from sqpnav.bench.problems import BenchProblem, current_problem_name
 from sqpnav.errors import InputError
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import SolverBackend
@@ -351,7 +351,12 @@ def save_results(doc: dict[str, Any], path: str | Path) -> None:
 
 
 def load_results(path: str | Path) -> dict[str, Any]:
-    """Read a results document (empty when the file does not exist)."""
+    """Read a results document (empty when the file does not exist).
+
+    Problem names a rename has changed are read under their current spelling
+    (:func:`~sqpnav.bench.problems.current_problem_name`), in the rows and in
+    the reference objectives.
+    """
     p = Path(path)
     if not p.exists() or os.path.realpath(p) == os.path.realpath(os.devnull):
         return {}
@@ -359,8 +364,12 @@ def load_results(path: str | Path) -> dict[str, Any]:
         raise InputError(f"{str(path)!r} is not a regular file, so not a results file")
     doc = json.loads(p.read_text())
     for r in doc.get("results", []):
+        if isinstance(r.get("problem"), str):
+            r["problem"] = current_problem_name(r["problem"])
         for k in ("iterations", "raw_status"):
             r.setdefault(k, None)
+    if isinstance(doc.get("references"), dict):
+        doc["references"] = {current_problem_name(k): v for k, v in doc["references"].items()}
     out = _unclean(doc)
     for r in out.get("results", []):
         if r.get("iterations") is not None and isinstance(r["iterations"], float):
