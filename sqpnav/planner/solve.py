@@ -21,6 +21,7 @@ from sqpnav.planner.deadline import Deadline
 from sqpnav.qp.builder import QPBuilder
 from sqpnav.qp.problem import QuadraticProgram
 from sqpnav.solvers.base import WarmStart
+from sqpnav.solvers.inexact import inexact_solution
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.tolerances import PRESETS
 from sqpnav.solvers.verification import VERIFICATION_FACTOR, finite_vector
@@ -101,6 +102,8 @@ class GuardedBackend:
         if not isinstance(res, QPResult):
             return self._rejected(f"backend returned {type(res).__name__}, not a QPResult")
         t0 = time.perf_counter()
+        if self.deadline is not None and res.status is SolveStatus.TIME_LIMIT:
+            res = self._inexact(res, qp)
         why = res.verify(qp, self.tolerance)
         self.verify_s += time.perf_counter() - t0
         if not why:
@@ -114,6 +117,20 @@ class GuardedBackend:
             return replace(res, z=z, **_clean_duals(res, qp))
         status = res.status.value if isinstance(res.status, SolveStatus) else repr(res.status)
         return self._rejected(f"{raw or status} with {why}", res.iterations)
+
+    def _inexact(self, res: QPResult, qp: QuadraticProgram) -> QPResult:
+        """A time-limited iterate as an inexact solution when the rule allows it.
+
+        :func:`~sqpnav.solvers.inexact.inexact_solution` (bounds and slacks
+        completed, every row group within :attr:`tolerance`); the deadline
+        records ``"qp_time_limit"``. Else ``res`` as it is.
+        """
+        out = inexact_solution(res, qp, self.tolerance)
+        if out is None:
+            return res
+        assert self.deadline is not None
+        self.deadline.skip("qp_time_limit")
+        return out
 
     def _rejected(self, why: str, iterations: object = None) -> QPResult:
         self.errors.append(why)

@@ -18,6 +18,7 @@ pattern or set of bounded variables rebuilds the workspace.
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from types import SimpleNamespace
@@ -72,6 +73,8 @@ _RENAMED = {"polish": "polishing", "warm_start": "warm_starting"}
 #: time) and give the same iterates as a one-shot solve of the same QP
 #: OSQP's own default time limit [s] (``1e10``: none)
 _NO_TIME_LIMIT = 1e10
+#: the smallest time limit [s] handed to OSQP (its ``0`` means no limit)
+_MIN_TIME_LIMIT = 1e-6
 _SESSION_DEFAULTS: dict[str, Any] = {"verbose": False, "warm_starting": True}
 
 
@@ -203,6 +206,8 @@ class OsqpSession(CopyableSession):
         self._pattern: _Pattern | None = None
         tl = self.options.get("time_limit")
         self._time_limit: float | None = None if tl is None else float(tl)
+        #: the time limit [s] now in the workspace's settings (of one ``solve`` call)
+        self._applied: float | None = self._time_limit
 
     def reset(self) -> None:
         """Drop the workspace; the next solve runs ``setup`` again."""
@@ -210,20 +215,28 @@ class OsqpSession(CopyableSession):
         self._pattern = None
 
     def set_time_limit(self, seconds: float | None) -> None:
-        """Time limit [s] of the next solves: ``min(seconds, options' time_limit)``.
+        """Time limit [s] of each next :meth:`solve` call: ``min(seconds, options' time_limit)``.
 
-        ``None`` restores the configured limit. A solve that reaches it
-        returns OSQP's ``run time limit reached`` (a failed solve). The planner
-        sets it to the time left in its budget before every solve.
+        ``None`` restores the configured limit. The limit covers the whole call:
+        the value update, the ADMM iterations and the refinement (OSQP's own
+        limit counts per ``solve`` of its workspace, so the session hands it
+        what is left of this one after the update, and the refinement what is
+        left after the first solve). A solve that reaches it returns OSQP's
+        ``run time limit reached`` (a failed solve; the iterate is returned as
+        ``z`` with its multipliers, see :meth:`solve`). The planner sets it to
+        the time left in its budget before every solve.
         """
         configured = self.options.get("time_limit")
         cap = _NO_TIME_LIMIT if configured is None else float(configured)
         limit = cap if seconds is None else min(float(seconds), cap)
-        if limit == self._time_limit:
-            return
         self._time_limit = float(limit)
-        if self._solver is not None:
-            self._solver.update_settings(time_limit=self._time_limit)
+
+    def _apply_limit(self, seconds: float) -> None:
+        """Write the time limit [s] of the next workspace ``solve`` (when it changed)."""
+        seconds = min(max(float(seconds), _MIN_TIME_LIMIT), _NO_TIME_LIMIT)
+        if self._solver is not None and seconds != self._applied:
+            self._solver.update_settings(time_limit=seconds)
+            self._applied = seconds
 
     def _setup(self, qp: QuadraticProgram) -> None:
         pat = _Pattern(qp)
@@ -238,6 +251,7 @@ class OsqpSession(CopyableSession):
             warnings.simplefilter("ignore")
             solver.setup(P, q, K, lo, hi, **opts)
         self._solver, self._pattern = solver, pat
+        self._applied = opts.get("time_limit")
         self.setups += 1
 
     # ----------------------------------------------------------------- solve
@@ -259,6 +273,9 @@ class OsqpSession(CopyableSession):
                 Px, Ax, q, lo, hi = pat.values(qp)
                 self._solver.update(Px=Px, Ax=Ax, q=q, l=lo, u=hi)
             self._warm_start(warm, pat, qp.n)
+            left = self._time_left(time.perf_counter() - t0)
+            if math.isfinite(left) or self._applied != self._time_limit:
+                self._apply_limit(left if math.isfinite(left) else _NO_TIME_LIMIT)
         except Exception as exc:  # a solver error is a status, not an exception
             self.reset()
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
@@ -267,7 +284,9 @@ class OsqpSession(CopyableSession):
             res = self._solver.solve(raise_error=False)
             iters = int(res.info.iter)
             if self.refine and res.info.status_val == 1 and res.info.status_polish != 1:
-                res, iters = self._refine(res, iters)
+                left = self._time_left(time.perf_counter() - t0)
+                if left > 0.0:
+                    res, iters = self._refine(res, iters, left)
         except Exception as exc:
             self.reset()
             return QPResult.crashed(
@@ -284,8 +303,16 @@ class OsqpSession(CopyableSession):
         finite = bool(np.all(np.isfinite(z)))
         if status.ok and not finite:
             status = SolveStatus.NUMERICAL_ERROR
+        y_arr = np.asarray(y, dtype=np.float64)
         if not status.ok:
             z_out = z if finite else None
+            # the iterate a time limit stopped comes with its multipliers: the planner may
+            # take it as an inexact step (GuardedBackend) and warm-start the next solve
+            duals = (
+                pat.duals(y_arr)
+                if status is SolveStatus.TIME_LIMIT and finite and np.all(np.isfinite(y_arr))
+                else (None, None, None)
+            )
             return QPResult(
                 z_out,
                 status,
@@ -293,9 +320,12 @@ class OsqpSession(CopyableSession):
                 iterations=iters,
                 setup_ms=(t1 - t0) * 1e3,
                 solve_ms=(t2 - t1) * 1e3,
+                y_eq=duals[0],
+                y_ineq=duals[1],
+                y_box=duals[2],
                 raw_status=raw,
             )
-        y_eq, y_in, y_box = pat.duals(np.asarray(y, dtype=np.float64))
+        y_eq, y_in, y_box = pat.duals(y_arr)
         return QPResult(
             z=z,
             status=status,
@@ -315,16 +345,30 @@ class OsqpSession(CopyableSession):
             },
         )
 
-    def _refine(self, first: Any, iters: int) -> tuple[Any, int]:
+    def _time_left(self, spent: float) -> float:
+        """What remains [s] of the time limit once ``spent`` [s] of it went (``inf``: no limit)."""
+        limit = self._time_limit
+        if limit is None or limit >= _NO_TIME_LIMIT:
+            return math.inf
+        return limit - spent
+
+    def _refine(self, first: Any, iters: int, time_left: float = math.inf) -> tuple[Any, int]:
         """Continue from ``first``'s iterate with tolerances ×0.1, then restore them.
 
         The refined result replaces ``first`` only when its polish succeeded or
         neither residual got worse: continued ADMM can also drift (seen: 20000
         more iterations ending at a dual residual 25× the first one's).
+        ``time_left`` [s]: what the session's time limit leaves after the first
+        solve; the continuation runs under it (OSQP's limit counts per ``solve``
+        call, so without this a refined solve could take twice the limit), and a
+        continuation stopped by it keeps ``first``.
         """
         kept = _snapshot(first)
         eps_abs, eps_rel = self.options.get("eps_abs", 1e-3), self.options.get("eps_rel", 1e-3)
+        bounded = math.isfinite(time_left)
         self._solver.update_settings(eps_abs=0.1 * eps_abs, eps_rel=0.1 * eps_rel)
+        if bounded:
+            self._apply_limit(time_left)
         try:
             res = self._solver.solve(raise_error=False)
         finally:
