@@ -69,6 +69,7 @@ COLUMNS = (
     "min_distance",
     "plan_ms_median",
     "plan_ms_p95",
+    "plan_cpu_ms_p95",
 )
 
 
@@ -98,8 +99,12 @@ def merged_rows(paths: list[str]) -> list[dict[str, Any]]:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
         times = data.get("plan_ms") or [[] for _ in data["episodes"]]
-        for r, ms in zip(data["episodes"], times, strict=True):
-            rows.append(dict(r, _plan_ms=ms))
+        cpu = data.get("plan_cpu_ms")  # absent in files written before 2026-12-15
+        for i, (r, ms) in enumerate(zip(data["episodes"], times, strict=True)):
+            row = dict(r, _plan_ms=ms)
+            if cpu is not None:
+                row["_plan_cpu_ms"] = cpu[i]
+            rows.append(row)
     return rows
 
 
@@ -147,6 +152,7 @@ def _report(
                     "summary": summary,
                     "episodes": public_rows(rows),
                     "plan_ms": [r.get("_plan_ms", []) for r in rows],
+                    "plan_cpu_ms": [r.get("_plan_cpu_ms", []) for r in rows],
                     "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
                     "sensing": sensing.to_dict() | {"detection_range": 6.0},
                 },

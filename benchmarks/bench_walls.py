@@ -61,6 +61,7 @@ def _save(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     report = {"summary": summarize(rows), "episodes": public_rows(rows), **meta}
     report["plan_ms"] = [r.get("_plan_ms", []) for r in rows]
+    report["plan_cpu_ms"] = [r.get("_plan_cpu_ms", []) for r in rows]
     tmp.write_text(json.dumps(report, indent=1, default=str), encoding="utf-8")
     os.replace(tmp, path)
 
@@ -72,6 +73,9 @@ def _load(path: Path) -> list[dict[str, Any]]:
     rows = report.get("episodes", [])
     for r, ms in zip(rows, report.get("plan_ms", [[]] * len(rows)), strict=False):
         r["_plan_ms"] = ms
+    if "plan_cpu_ms" in report:  # absent in files written before 2026-12-15
+        for r, ms in zip(rows, report["plan_cpu_ms"], strict=False):
+            r["_plan_cpu_ms"] = ms
     return rows
 
 

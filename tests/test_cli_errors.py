@@ -12,6 +12,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sqpnav.cli import main
@@ -248,8 +249,9 @@ def test_bench_crowd_json_to_stdout_table_to_stderr(capsys):
     assert main(argv) == 0
     out, err = capsys.readouterr()
     doc = _strict_json(out)
-    assert set(doc) == {"summary", "episodes", "plan_ms", "config"}
-    assert len(doc["plan_ms"]) == len(doc["episodes"])  # per-episode plan times, for resume
+    assert set(doc) == {"summary", "episodes", "plan_ms", "plan_cpu_ms", "config"}
+    # per-episode plan wall and CPU times, for resume
+    assert len(doc["plan_ms"]) == len(doc["plan_cpu_ms"]) == len(doc["episodes"])
     assert [s["humans"] for s in doc["summary"]] == [1, 2]
     assert all(CROWD_SUMMARY_KEYS <= set(s) for s in doc["summary"])
     assert len(doc["episodes"]) == 2 and doc["config"]["planners"] == ["straight"]
@@ -265,6 +267,22 @@ def test_bench_crowd_csv_and_json_files(tmp_path, capsys):
     assert doc["config"]["episodes"] == 1 and doc["config"]["seed_offset"] == 0
     header, row = cs.read_text().splitlines()
     assert header.startswith("planner,scenario,humans,episode,seed") and row.startswith("straight")
+
+
+def test_bench_crowd_resume_keeps_the_per_step_cpu_times(tmp_path, capsys):
+    js = tmp_path / "c.json"
+    argv = [*TINY_CROWD, "--episodes", "2", "--humans", "1", "--no-progress", "--json", str(js)]
+    assert main(argv) == 0
+    first = _strict_json(js.read_text())
+    steps = first["plan_cpu_ms"]
+    assert all(len(ms) == e["steps"] for ms, e in zip(steps, first["episodes"], strict=True))
+    pooled = np.concatenate([np.asarray(ms, dtype=float) for ms in steps])
+    assert first["summary"][0]["plan_cpu_ms_p95"] == pytest.approx(np.percentile(pooled, 95))
+    # a second run resumes every row: the summary is rebuilt from the saved step times
+    assert main(argv) == 0
+    again = _strict_json(js.read_text())
+    assert again["plan_cpu_ms"] == first["plan_cpu_ms"]
+    assert again["summary"][0]["plan_cpu_ms_p95"] == first["summary"][0]["plan_cpu_ms_p95"]
 
 
 GUARANTEE_KEYS = {

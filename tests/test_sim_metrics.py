@@ -97,6 +97,53 @@ def test_aggregate_nav_time_over_successes_only():
     assert s["fallbacks"] == 2 and s["total_steps"] == 10
 
 
+def test_plan_cpu_time_statistics_per_episode_and_pooled():
+    log = _log()
+    log.plan_cpu_ms = np.array([0.5, 1.5, 2.5, math.nan, 50.0])
+    m = episode_metrics(log)
+    finite = np.array([0.5, 1.5, 2.5, 50.0])
+    assert m["plan_cpu_ms_median"] == pytest.approx(np.median(finite))
+    assert m["plan_cpu_ms_p95"] == pytest.approx(np.percentile(finite, 95))
+    assert m["plan_cpu_ms_max"] == 50.0
+    # a log without CPU times (made before they were recorded) gives NaN, not an error
+    assert math.isnan(episode_metrics(_log())["plan_cpu_ms_p95"])
+    rows = [m, episode_metrics(_log())]
+    steps = [np.array([1.0, 2.0, 3.0]), np.array([10.0])]
+    s = aggregate(rows, [np.ones(3), np.ones(1)], steps)
+    pooled = np.concatenate(steps)  # pooled over the steps, not over episode medians
+    assert s["plan_cpu_ms_median"] == pytest.approx(np.median(pooled))
+    assert s["plan_cpu_ms_p95"] == pytest.approx(np.percentile(pooled, 95))
+    assert s["plan_cpu_ms_max"] == 10.0
+    # without per-step arrays the rows' medians are pooled; none at all → None
+    assert aggregate(rows)["plan_cpu_ms_median"] == pytest.approx(m["plan_cpu_ms_median"])
+    assert aggregate([episode_metrics(_log())])["plan_cpu_ms_median"] is None
+
+
+def test_an_episode_records_the_policys_cpu_time_apart_from_its_wall_time():
+    import time
+
+    from sqpnav.sim.policy import Decision, UnicycleCommand
+    from sqpnav.sim.scenarios import get_scenario
+    from sqpnav.sim.world import run_episode
+
+    class Sleeper:
+        """Waits 20 ms per step without using the CPU, and stands still."""
+
+        def reset(self):
+            pass
+
+        def act(self, obs):
+            time.sleep(0.02)
+            return Decision(UnicycleCommand(0.0, 0.0))
+
+    sc = get_scenario("circle_crossing", humans=1, time_limit=1.75)
+    log = run_episode(sc, 0, Sleeper())
+    assert log.plan_cpu_ms.shape == log.plan_ms.shape == (log.steps,)
+    assert np.all(log.plan_ms >= 20.0)  # sleep() waits at least that long
+    # the thread slept: it used far less CPU than the wall time it took
+    assert np.all(log.plan_cpu_ms < 0.5 * log.plan_ms)
+
+
 def test_collider_present_time_counts_from_the_persons_appearance():
     from dataclasses import replace
 

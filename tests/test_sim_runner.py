@@ -88,6 +88,9 @@ SUMMARY_KEYS = {
     "plan_ms_median",
     "plan_ms_p95",
     "plan_ms_max",
+    "plan_cpu_ms_median",
+    "plan_cpu_ms_p95",
+    "plan_cpu_ms_max",
     "solver_failures",
     "fallbacks",
 }
@@ -111,6 +114,9 @@ EPISODE_KEYS = {
     "plan_ms_median",
     "plan_ms_p95",
     "plan_ms_max",
+    "plan_cpu_ms_median",
+    "plan_cpu_ms_p95",
+    "plan_cpu_ms_max",
     "solver_failures",
     "fallbacks",
 }

@@ -109,7 +109,9 @@ time to collision with a person at current velocities, capped at 10 s),
 wall_collision (ended in a wall collision), min_wall_distance [m] (smallest
 clearance to the walls), path_irregularity [rad/m] (turning beyond the route's
 per metre, docs/walls.md), jerk [m/s^3], plan_ms_median / _p95 / _max
-[ms] (policy wall time per step), solver_failures (steps whose planner status
+[ms] (policy wall time per step), plan_cpu_ms_median / _p95 / _max [ms] (its
+CPU time: the clock of the SQP policy's time budget, dt/2 by default),
+solver_failures (steps whose planner status
 was not solved), fallbacks."""
 
 
@@ -296,8 +298,8 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
             "scenario, humans, episodes, total_steps, every metric above (rates for the\n"
             "outcomes; nav_time over successes) and its <metric>_ci [low, high];\n"
             "episodes: one row per episode (planner, scenario, humans, episode, seed, steps,\n"
-            "has_status and the metrics); plan_ms: each episode's plan times [ms], aligned\n"
-            "with episodes; config: {scenarios, planners, episodes,\n"
+            "has_status and the metrics); plan_ms, plan_cpu_ms: each episode's plan wall and\n"
+            "CPU times [ms], aligned with episodes; config: {scenarios, planners, episodes,\n"
             "seed_offset, sensing, command, config_file, set, options, planner_configs\n"
             "(the full PlannerConfig of each SQP policy)}}. Undefined numbers are null.\n"
             "The file is rewritten (atomically) as episodes finish and on Ctrl-C; rerunning\n"
@@ -554,6 +556,7 @@ _MARKDOWN_COLUMNS = (
     ("path_irregularity", "irregularity [rad/m]", False),
     ("plan_ms_median", "plan ms", False),
     ("plan_ms_p95", "p95 ms", False),
+    ("plan_cpu_ms_p95", "p95 CPU ms", False),
 )
 
 
@@ -642,13 +645,16 @@ def _crowd_resume(path: str, run: dict[str, Any]) -> dict[tuple[Any, ...], dict[
             f"{', '.join(differ)}; delete it or write to another file"
         )
     plan_ms = report.get("plan_ms") or [[] for _ in episodes]
+    plan_cpu_ms = report.get("plan_cpu_ms")  # absent in files written before 2026-12-15
     out: dict[tuple[Any, ...], dict[str, Any]] = {}
-    for row, ms in zip(episodes, plan_ms, strict=False):
+    for i, (row, ms) in enumerate(zip(episodes, plan_ms, strict=False)):
         if not isinstance(row, dict) or any(k not in row for k in ("planner", "scenario")):
             raise SqpnavError(f"argument --json: {path!r} has malformed episode rows")
         # undefined numbers were saved as null: back to NaN for the summary
         full = {k: (float("nan") if v is None else v) for k, v in row.items()}
         full["_plan_ms"] = [float("nan") if v is None else v for v in (ms or [])]
+        if isinstance(plan_cpu_ms, list) and i < len(plan_cpu_ms):
+            full["_plan_cpu_ms"] = [float("nan") if v is None else v for v in plan_cpu_ms[i]]
         out[_episode_key(full)] = full
     return out
 
@@ -717,6 +723,7 @@ def crowd_command(args: argparse.Namespace) -> int:
                 "episodes": public_rows(rows),
                 # per-episode plan times [ms], aligned with episodes (resume and summary)
                 "plan_ms": [list(r.get("_plan_ms", [])) for r in rows],
+                "plan_cpu_ms": [list(r.get("_plan_cpu_ms", [])) for r in rows],
                 "config": {**run, **recorded_config(args), "record_dir": record_dir},
             }
 

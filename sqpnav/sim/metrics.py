@@ -38,7 +38,10 @@ Per episode (:func:`episode_metrics`):
 - ``jerk`` [m/s³]: mean norm of the third finite difference of the
   robot's positions (``Δ²v/dt²`` of the per-step velocities);
 - ``plan_ms_median``, ``plan_ms_p95``, ``plan_ms_max`` [ms]: wall time of
-  the policy per step;
+  the policy per step; ``plan_cpu_ms_median``, ``plan_cpu_ms_p95``,
+  ``plan_cpu_ms_max`` [ms]: its CPU time (the planning thread's), the clock
+  of the crowd policy's time budget, comparable with the budget on a loaded
+  machine;
 - ``solver_failures``: steps whose planner status was present and neither
   ``"solved"`` nor ``"deadline"`` (a safe plan cut short by the time budget);
   ``fallbacks``: steps flagged as fallback;
@@ -187,6 +190,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "plan_ms_median": float(np.median(ms)) if ms.size else math.nan,
         "plan_ms_p95": float(np.percentile(ms, 95)) if ms.size else math.nan,
         "plan_ms_max": float(np.max(ms)) if ms.size else math.nan,
+        **_time_stats("plan_cpu_ms", np.asarray(log.plan_cpu_ms, dtype=np.float64)),
         "solver_failures": int(failures),
         "fallbacks": int(np.count_nonzero(log.fallbacks)),
         "has_status": any(s is not None for s in log.statuses),
@@ -212,8 +216,22 @@ def _clean(v: float) -> float | None:
     return None if not math.isfinite(v) else v
 
 
+def _time_stats(key: str, ms: FloatArray) -> dict[str, float]:
+    """``{key}_median``, ``{key}_p95``, ``{key}_max`` of step times ``ms`` (NaN when empty)."""
+    ms = ms[np.isfinite(ms)]
+    if not ms.size:
+        return {f"{key}_median": math.nan, f"{key}_p95": math.nan, f"{key}_max": math.nan}
+    return {
+        f"{key}_median": float(np.median(ms)),
+        f"{key}_p95": float(np.percentile(ms, 95)),
+        f"{key}_max": float(np.max(ms)),
+    }
+
+
 def aggregate(
-    rows: Iterable[dict[str, Any]], plan_ms: Iterable[FloatArray] | None = None
+    rows: Iterable[dict[str, Any]],
+    plan_ms: Iterable[FloatArray] | None = None,
+    plan_cpu_ms: Iterable[FloatArray] | None = None,
 ) -> dict[str, Any]:
     """Summary of episode metric rows with 95 % CIs (non-finite values → ``None``).
 
@@ -224,6 +242,10 @@ def aggregate(
     plan_ms : iterable of ndarray, optional
         Per-episode step times [ms], pooled for the median/p95/max; without
         them the per-episode medians are pooled instead.
+    plan_cpu_ms : iterable of ndarray, optional
+        Per-episode step CPU times [ms], pooled the same way into
+        ``plan_cpu_ms_median`` / ``_p95`` / ``_max`` (from the rows'
+        ``plan_cpu_ms_median`` without them; ``None`` when no row has it).
     """
     rows = list(rows)
     n = len(rows)
@@ -266,6 +288,13 @@ def aggregate(
     out["plan_ms_median"] = float(np.median(pooled)) if pooled.size else None
     out["plan_ms_p95"] = float(np.percentile(pooled, 95)) if pooled.size else None
     out["plan_ms_max"] = float(np.max(pooled)) if pooled.size else None
+    if plan_cpu_ms is not None:
+        cpu = np.concatenate(
+            [np.asarray(a, dtype=np.float64).ravel() for a in plan_cpu_ms] or [np.zeros(0)]
+        )
+    else:
+        cpu = np.array([r.get("plan_cpu_ms_median", math.nan) for r in rows], dtype=np.float64)
+    out.update({k: _clean(v) for k, v in _time_stats("plan_cpu_ms", cpu).items()})
     out["solver_failures"] = int(sum(r["solver_failures"] for r in rows))
     out["fallbacks"] = int(sum(r["fallbacks"] for r in rows))
     out["total_steps"] = int(sum(r["steps"] for r in rows))

@@ -47,7 +47,14 @@ __all__ = [
 ]
 
 #: Row fields that depend on wall-clock time (excluded from determinism checks).
-TIMING_FIELDS = ("plan_ms_median", "plan_ms_p95", "plan_ms_max")
+TIMING_FIELDS = (
+    "plan_ms_median",
+    "plan_ms_p95",
+    "plan_ms_max",
+    "plan_cpu_ms_median",
+    "plan_cpu_ms_p95",
+    "plan_cpu_ms_max",
+)
 
 
 @dataclass(frozen=True)
@@ -133,6 +140,7 @@ def run_tasks_chunk(tasks: Sequence[EpisodeTask]) -> list[dict[str, Any]]:
         }
         row.update(episode_metrics(log))
         row["_plan_ms"] = log.plan_ms.tolist()
+        row["_plan_cpu_ms"] = log.plan_cpu_ms.tolist()
         rows.append(row)
     return rows
 
@@ -302,7 +310,13 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (planner, scenario, humans), grp in groups.items():
         s = {"planner": planner, "scenario": scenario, "humans": humans}
-        s.update(aggregate(grp, [np.asarray(r.get("_plan_ms", []), dtype=np.float64) for r in grp]))
+        wall = [np.asarray(r.get("_plan_ms", []), dtype=np.float64) for r in grp]
+        cpu = (
+            [np.asarray(r["_plan_cpu_ms"], dtype=np.float64) for r in grp]
+            if all("_plan_cpu_ms" in r for r in grp)
+            else None
+        )
+        s.update(aggregate(grp, wall, cpu))
         out.append(s)
     return out
 

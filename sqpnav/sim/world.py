@@ -269,6 +269,10 @@ class EpisodeLog:
         (present and, with ``Scenario.occlusion``, not hidden by a wall).
     plan_ms : ndarray, shape (T,)
         Wall time of each ``policy.act`` call [ms].
+    plan_cpu_ms : ndarray, shape (T,)
+        CPU time of the calling thread in each ``policy.act`` call [ms]
+        (``time.thread_time``): the clock the crowd policy's time budget is
+        measured on, so it can be compared with the budget whatever the load.
     statuses : list of (str or None)
         Planner status per step.
     fallbacks : ndarray of bool, shape (T,)
@@ -303,6 +307,7 @@ class EpisodeLog:
     wall_clearances: FloatArray = field(default_factory=lambda: np.zeros(0))
     route: FloatArray | None = None
     in_sight: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    plan_cpu_ms: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 class Simulation:
@@ -522,6 +527,7 @@ def run_episode(
     wall_clear: list[float] = []
     sight: list[np.ndarray] = []
     plan_ms: list[float] = []
+    plan_cpu_ms: list[float] = []
     statuses: list[str | None] = []
     fallbacks: list[bool] = []
     decisions: list[Decision] = []
@@ -529,9 +535,10 @@ def run_episode(
     for _ in range(scenario.max_steps + 1):
         obs = sim.observation()
         sight.append(sim.last_in_sight.copy())
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         decision = policy.act(obs)
         plan_ms.append((time.perf_counter() - t0) * 1e3)
+        plan_cpu_ms.append((time.thread_time() - c0) * 1e3)
         outcome, c, replaced = sim.step(decision.command)
         states.append(sim.robot_state.copy())
         humans.append(sim.state.positions.copy())
@@ -558,6 +565,7 @@ def run_episode(
         human_radii=init.human_radii.copy(),
         clearances=np.array(clear),
         plan_ms=np.array(plan_ms),
+        plan_cpu_ms=np.array(plan_cpu_ms),
         statuses=statuses,
         fallbacks=np.array(fallbacks, dtype=bool),
         goal=init.robot_goal.copy(),
