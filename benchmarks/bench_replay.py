@@ -37,7 +37,7 @@ import time
 from typing import Any
 
 from sqpnav.sim import SensingConfig, get_scenario, make_tasks, run_sweep, summarize
-from sqpnav.sim.runner import public_rows
+from sqpnav.sim.runner import public_rows, restore_step_times, step_times
 
 ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp": ("sqp", {"motion_model": "recorded", "no_safe_plan": "least_risk"}),
@@ -98,13 +98,9 @@ def merged_rows(paths: list[str]) -> list[dict[str, Any]]:
     for path in paths:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
-        times = data.get("plan_ms") or [[] for _ in data["episodes"]]
-        cpu = data.get("plan_cpu_ms")  # absent in files written before 2026-12-15
-        for i, (r, ms) in enumerate(zip(data["episodes"], times, strict=True)):
-            row = dict(r, _plan_ms=ms)
-            if cpu is not None:
-                row["_plan_cpu_ms"] = cpu[i]
-            rows.append(row)
+        chunk = [dict(r) for r in data["episodes"]]
+        restore_step_times(chunk, data)
+        rows.extend(chunk)
     return rows
 
 
@@ -151,8 +147,7 @@ def _report(
                 {
                     "summary": summary,
                     "episodes": public_rows(rows),
-                    "plan_ms": [r.get("_plan_ms", []) for r in rows],
-                    "plan_cpu_ms": [r.get("_plan_cpu_ms", []) for r in rows],
+                    **step_times(rows),
                     "arms": {a: [ARMS[a][0], repr(ARMS[a][1])] for a in ARMS},
                     "sensing": sensing.to_dict() | {"detection_range": 6.0},
                 },

@@ -33,7 +33,7 @@ from typing import Any
 from sqpnav.cli.sim import markdown_table
 from sqpnav.config import ComfortSettings
 from sqpnav.sim import get_scenario, make_tasks, run_sweep, summarize
-from sqpnav.sim.runner import public_rows
+from sqpnav.sim.runner import public_rows, restore_step_times, step_times
 
 SCENES = ("hallway", "doorway", "blind_corner", "office")
 
@@ -60,8 +60,7 @@ def _key(row: dict[str, Any]) -> tuple[str, str, int]:
 def _save(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     report = {"summary": summarize(rows), "episodes": public_rows(rows), **meta}
-    report["plan_ms"] = [r.get("_plan_ms", []) for r in rows]
-    report["plan_cpu_ms"] = [r.get("_plan_cpu_ms", []) for r in rows]
+    report.update(step_times(rows))
     tmp.write_text(json.dumps(report, indent=1, default=str), encoding="utf-8")
     os.replace(tmp, path)
 
@@ -71,11 +70,7 @@ def _load(path: Path) -> list[dict[str, Any]]:
         return []
     report = json.loads(path.read_text(encoding="utf-8"))
     rows = report.get("episodes", [])
-    for r, ms in zip(rows, report.get("plan_ms", [[]] * len(rows)), strict=False):
-        r["_plan_ms"] = ms
-    if "plan_cpu_ms" in report:  # absent in files written before 2026-12-15
-        for r, ms in zip(rows, report["plan_cpu_ms"], strict=False):
-            r["_plan_cpu_ms"] = ms
+    restore_step_times(rows, report)
     return rows
 
 

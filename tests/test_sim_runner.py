@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -242,3 +243,22 @@ def test_cli_scheduler_option_runs_on_dask(tmp_path):
     a = json.loads(out_dask.read_text())["episodes"]
     b = json.loads(out_pool.read_text())["episodes"]
     assert _strip(a) == _strip(b)
+
+
+def test_step_times_round_trip_through_a_saved_report():
+    from sqpnav.sim.runner import restore_step_times, step_times
+
+    rows = [
+        {"_plan_ms": [1.0, math.nan], "_plan_cpu_ms": [0.5, 0.25]},
+        {"_plan_ms": [2.0], "_plan_cpu_ms": [math.inf]},
+    ]
+    saved = json.loads(json.dumps(step_times(rows)))  # strict JSON: no NaN literals
+    assert saved == {"plan_ms": [[1.0, None], [2.0]], "plan_cpu_ms": [[0.5, 0.25], [None]]}
+    back: list[dict] = [{}, {}]
+    restore_step_times(back, saved)
+    assert back[0]["_plan_ms"][0] == 1.0 and math.isnan(back[0]["_plan_ms"][1])
+    assert back[0]["_plan_cpu_ms"] == [0.5, 0.25] and math.isnan(back[1]["_plan_cpu_ms"][0])
+    # a report written before the CPU time was recorded: the rows get no CPU times
+    old: list[dict] = [{}, {}]
+    restore_step_times(old, {"plan_ms": saved["plan_ms"]})
+    assert all("_plan_cpu_ms" not in r for r in old) and old[1]["_plan_ms"] == [2.0]

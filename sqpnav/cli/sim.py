@@ -644,19 +644,16 @@ def _crowd_resume(path: str, run: dict[str, Any]) -> dict[tuple[Any, ...], dict[
             f"argument --json: {path!r} holds a bench crowd run with other "
             f"{', '.join(differ)}; delete it or write to another file"
         )
-    plan_ms = report.get("plan_ms") or [[] for _ in episodes]
-    plan_cpu_ms = report.get("plan_cpu_ms")  # absent in files written before 2026-12-15
-    out: dict[tuple[Any, ...], dict[str, Any]] = {}
-    for i, (row, ms) in enumerate(zip(episodes, plan_ms, strict=False)):
+    from sqpnav.sim.runner import restore_step_times
+
+    rows: list[dict[str, Any]] = []
+    for row in episodes:
         if not isinstance(row, dict) or any(k not in row for k in ("planner", "scenario")):
             raise SqpnavError(f"argument --json: {path!r} has malformed episode rows")
         # undefined numbers were saved as null: back to NaN for the summary
-        full = {k: (float("nan") if v is None else v) for k, v in row.items()}
-        full["_plan_ms"] = [float("nan") if v is None else v for v in (ms or [])]
-        if isinstance(plan_cpu_ms, list) and i < len(plan_cpu_ms):
-            full["_plan_cpu_ms"] = [float("nan") if v is None else v for v in plan_cpu_ms[i]]
-        out[_episode_key(full)] = full
-    return out
+        rows.append({k: (float("nan") if v is None else v) for k, v in row.items()})
+    restore_step_times(rows, report)
+    return {_episode_key(r): r for r in rows}
 
 
 def _json_ready(x: Any) -> Any:
@@ -672,7 +669,14 @@ def crowd_command(args: argparse.Namespace) -> int:
     every second, and once more on Ctrl-C), and a rerun of the same command resumes:
     the episodes already in FILE are not run again.
     """
-    from sqpnav.sim.runner import dask_executor, make_tasks, public_rows, run_sweep, summarize
+    from sqpnav.sim.runner import (
+        dask_executor,
+        make_tasks,
+        public_rows,
+        run_sweep,
+        step_times,
+        summarize,
+    )
 
     prog = "sqpnav bench crowd"
     json_file = args.json_out if args.json_out and args.json_out != "-" else None
@@ -722,8 +726,7 @@ def crowd_command(args: argparse.Namespace) -> int:
                 "summary": summarize(rows),
                 "episodes": public_rows(rows),
                 # per-episode plan times [ms], aligned with episodes (resume and summary)
-                "plan_ms": [list(r.get("_plan_ms", [])) for r in rows],
-                "plan_cpu_ms": [list(r.get("_plan_cpu_ms", [])) for r in rows],
+                **step_times(rows),
                 "config": {**run, **recorded_config(args), "record_dir": record_dir},
             }
 

@@ -40,8 +40,10 @@ __all__ = [
     "EpisodeTask",
     "dask_executor",
     "make_tasks",
+    "restore_step_times",
     "run_sweep",
     "run_tasks_chunk",
+    "step_times",
     "summarize",
     "worker_init",
 ]
@@ -319,6 +321,54 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         s.update(aggregate(grp, wall, cpu))
         out.append(s)
     return out
+
+
+#: the per-step time arrays a row carries (private field) and their key in a saved report
+_STEP_TIMES = (("_plan_ms", "plan_ms"), ("_plan_cpu_ms", "plan_cpu_ms"))
+
+
+def step_times(rows: Sequence[dict[str, Any]]) -> dict[str, list[list[Any]]]:
+    """The rows' per-step plan times for a saved report, aligned with the rows.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Episode rows from :func:`run_sweep` (their private ``_plan_ms`` and
+        ``_plan_cpu_ms`` lists; missing ones saved as empty).
+
+    Returns
+    -------
+    dict
+        ``{"plan_ms": [...], "plan_cpu_ms": [...]}``: one list of step times
+        [ms] per row (wall and CPU time); non-finite values as ``None``.
+    """
+    return {
+        key: [[v if math.isfinite(v) else None for v in r.get(priv, [])] for r in rows]
+        for priv, key in _STEP_TIMES
+    }
+
+
+def restore_step_times(rows: Sequence[dict[str, Any]], report: dict[str, Any]) -> None:
+    """Put a saved report's per-step times (:func:`step_times`) back on its rows.
+
+    ``None`` becomes NaN. A report without ``plan_cpu_ms`` (written before the
+    CPU time was recorded) leaves the rows without it, so :func:`summarize`
+    pools the rows' own CPU medians instead. The rows are updated in place.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The report's episode rows, in its order.
+    report : dict
+        The saved report (keys ``plan_ms`` / ``plan_cpu_ms``, each aligned with
+        the rows when present).
+    """
+    for priv, key in _STEP_TIMES:
+        saved = report.get(key)
+        if not isinstance(saved, list):
+            continue
+        for r, ms in zip(rows, saved, strict=False):
+            r[priv] = [math.nan if v is None else float(v) for v in (ms or [])]
 
 
 def public_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
