@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sqpnav.errors import ConfigError
 from sqpnav.sim import get_scenario, make_policy, make_tasks, run_sweep
 from sqpnav.sim.adapters import CrowdMotionModel
 from sqpnav.sim.geometry import swept_clearance
@@ -99,6 +100,76 @@ def test_sqp_circle_crossing_regression(planner):
     rows = run_sweep(make_tasks([sc], [planner], 10, seed_offset=2000), workers=1)
     assert [r["outcome"] for r in rows] == ["success"] * 10
     assert all(r["fallbacks"] == 0 for r in rows)
+
+
+def test_motion_model_across_velocity_narrowing_monte_carlo():
+    """cross_ratio r: the velocity random walk with across-velocity spreads scaled by r.
+
+    Sampled: initial velocity and per-step changes with standard deviations (σ, rσ)
+    along / across the person's velocity, position moved with the new velocity each
+    step. The model's covariances must match the samples' (Monte Carlo), be the
+    isotropic ones along the velocity, and ``pos² + r²(σ² − pos²)`` across it.
+    """
+    mm = CrowdMotionModel(start_vel_std=None, cross_ratio=0.3, cross_speeds=(0.4, 0.8))
+    iso = CrowdMotionModel(start_vel_std=None)
+    dt, n = 0.25, 10
+    heading = np.deg2rad(35.0)
+    u = np.array([np.cos(heading), np.sin(heading)])
+    perp = np.array([-u[1], u[0]])
+    speeds = (1.2, 0.6, 0.2)  # ratio 0.3, halfway (0.65), isotropic (1)
+    pos = [[0.0, 0.0], [5.0, 0.0], [-5.0, 0.0]]
+    obs = _observation(pos, [s * u for s in speeds])
+    pred, ref = mm(obs, n, dt), iso(obs, n, dt)
+    np.testing.assert_allclose(mm.cross_ratios(np.array(speeds)), [0.3, 0.65, 1.0])
+    rng = np.random.default_rng(7)
+    samples = 40000
+    for j, (s, r) in enumerate(zip(speeds, (0.3, 0.65, 1.0), strict=True)):
+
+        def draw(std: float, shape: tuple[int, ...], r: float = r) -> np.ndarray:
+            a = rng.normal(0.0, std, shape)
+            c = rng.normal(0.0, r * std, shape)
+            return a[..., None] * u + c[..., None] * perp
+
+        p = np.asarray(pos[j]) + rng.normal(0.0, mm.pos_std, (samples, 2))
+        v = s * u + draw(mm.vel_std, (samples,))
+        for ell in range(1, n + 1):
+            v = v + draw(mm.accel_std, (samples,))
+            p = p + dt * v
+            if ell in (3, n):
+                cov = np.cov((p - pred.means[j, ell]).T)
+                want = pred.covariances[j, ell]
+                d = np.sqrt(np.diag(want))
+                # the sample covariance's standard error per entry, 5 of them
+                tol = 5.0 * np.sqrt((np.outer(d, d) ** 2 + want**2) / samples)
+                assert np.all(np.abs(cov - want) <= tol), (cov, want)
+        c_mm, c_iso = pred.covariances[j], ref.covariances[j]
+        along = np.einsum("i,kij,j->k", u, c_mm, u)
+        across = np.einsum("i,kij,j->k", perp, c_mm, perp)
+        np.testing.assert_allclose(along, c_iso[:, 0, 0], rtol=1e-12)
+        expect = mm.pos_std**2 + r**2 * (c_iso[:, 0, 0] - mm.pos_std**2)
+        np.testing.assert_allclose(across, expect, rtol=1e-12)
+        np.testing.assert_allclose(pred.means[j], ref.means[j])
+    # a standing person is not narrowed (no direction), and the default is isotropic
+    standing = _observation([[1.0, 1.0]], [[0.0, 0.0]])
+    np.testing.assert_allclose(mm(standing, n, dt).covariances, iso(standing, n, dt).covariances)
+    with pytest.raises(ConfigError, match="cross_ratio"):
+        CrowdMotionModel(cross_ratio=1.5)
+    with pytest.raises(ConfigError, match="cross_speeds"):
+        CrowdMotionModel(cross_speeds=(0.9, 0.5))
+
+
+def test_sqp_policy_wall_scenes_narrow_across():
+    """The SQP policy's default prediction: isotropic in open crowds, narrowed on wall scenes."""
+    pytest.importorskip("sqpnav.planner")
+    from sqpnav.sim.adapters import WALL_CROSS_RATIO
+
+    assert make_policy("sqp", get_scenario("circle_crossing")).predictor.cross_ratio == 1.0
+    for name in ("hallway", "office"):
+        pol = make_policy("sqp", get_scenario(name))
+        assert pol.predictor.cross_ratio == WALL_CROSS_RATIO
+        assert make_policy("deterministic", get_scenario(name)).predictor.cross_ratio < 1.0
+    sensing = make_policy("sqp", get_scenario("hallway"), {"motion_model": "sensing"})
+    assert sensing.predictor is None
 
 
 def test_sqp_policy_motion_model_options():

@@ -34,6 +34,7 @@ from sqpnav.sim.policy import (
 from sqpnav.sim.routing import RouteCarrot, RouteReference
 
 __all__ = [
+    "WALL_CROSS_RATIO",
     "CrowdMotionModel",
     "PlannerPolicy",
     "PlannerUnavailable",
@@ -41,6 +42,10 @@ __all__ = [
     "sampling_policy",
     "sqp_policy",
 ]
+
+#: :attr:`CrowdMotionModel.cross_ratio` of the SQP policy on the wall scenes
+#: (:data:`sqpnav.sim.scenarios.WALL_LAYOUTS`; see the class notes)
+WALL_CROSS_RATIO = 0.5
 
 #: ``(observation, horizon, dt) -> prediction``: a policy's own prediction of the crowd
 Predictor = Callable[[Observation, int, float], GaussianPrediction]
@@ -257,6 +262,29 @@ class CrowdMotionModel:
         [m]; only used for the swept-segment inflation.
     robot_speed : float
         Robot speed bound [m/s] for the inflation (0 disables the inflation).
+    cross_ratio : float
+        In [0, 1]: the standard deviations of a fast walker's initial velocity
+        and velocity changes across its velocity, relative to along it (1:
+        isotropic, the default).
+    cross_speeds : tuple of float
+        ``(low, high)`` [m/s]: the across ratio is 1 up to ``low`` and
+        ``cross_ratio`` from ``high`` on, linear in between (:meth:`cross_ratios`).
+
+    Notes
+    -----
+    Across-velocity narrowing. A walking person keeps their direction better
+    than their speed: of the simulated ORCA humans in the four wall scenes
+    (``orca`` robot, development episodes 5000..5007, constant-velocity
+    errors 0.5, 1.25 and 2.5 s ahead), the isotropic model's one-sided
+    ``δ = 0.01`` bound is exceeded about 0.01 of the time along the velocity
+    at every speed, and across it too below 0.6 m/s (people starting,
+    stopping, turning at doors), but only 0.001 of the time at 0.6–0.9 m/s
+    and never at ≥ 0.9 m/s; with ``cross_ratio`` 0.5 (:data:`WALL_CROSS_RATIO`)
+    across stays within 0.0003–0.005 there, at most half of δ
+    (``docs/walls.md``). The recorded ETH/UCY people, pooled over speeds and
+    seen through the tracker, show no such anisotropy (fitted
+    across/along 0.93–0.99 per step): hence the isotropic default, and
+    :data:`WALL_CROSS_RATIO` for the policy on the wall scenes only.
     """
 
     accel_std: float = 0.1
@@ -268,6 +296,8 @@ class CrowdMotionModel:
     static_std: float = 0.02
     robot_radius: float = 0.3
     robot_speed: float = 1.0
+    cross_ratio: float = 1.0
+    cross_speeds: tuple[float, float] = (0.5, 0.9)
 
     def __post_init__(self) -> None:
         for name in (
@@ -281,6 +311,16 @@ class CrowdMotionModel:
         ):
             nonnegative(f"motion_model.{name}", getattr(self, name))
         nonnegative("motion_model.robot_speed", self.robot_speed)
+        if not 0.0 <= self.cross_ratio <= 1.0:
+            raise ConfigError(
+                f"motion_model.cross_ratio must be in [0, 1], got {self.cross_ratio!r}"
+            )
+        lo, hi = self.cross_speeds
+        if not (0.0 <= lo < hi and math.isfinite(hi)):
+            raise ConfigError(
+                "motion_model.cross_speeds must be (low, high) with 0 <= low < high, "
+                f"got {self.cross_speeds!r}"
+            )
         if self.start_vel_std is not None:
             nonnegative("motion_model.start_vel_std", self.start_vel_std)
 
@@ -292,12 +332,40 @@ class CrowdMotionModel:
         half = 0.5 * (self.robot_speed + speeds) * dt
         return np.asarray(np.sqrt(r**2 + half**2) - r)
 
+    def cross_ratios(self, speeds: np.ndarray) -> np.ndarray:
+        """Across-velocity standard-deviation ratio (M,) of people at ``speeds`` (M,) [m/s].
+
+        1 up to ``cross_speeds[0]``, ``cross_ratio`` from ``cross_speeds[1]``,
+        linear in between.
+        """
+        lo, hi = self.cross_speeds
+        f = np.clip((np.asarray(speeds, dtype=np.float64) - lo) / (hi - lo), 0.0, 1.0)
+        return np.asarray(1.0 - f * (1.0 - self.cross_ratio))
+
     def _noise(self, dt: float, accel_std: float) -> np.ndarray:
         q1 = accel_std**2 * np.array([[dt * dt, dt], [dt, 1.0]])
         q = np.zeros((4, 4))
         q[np.ix_([0, 2], [0, 2])] = q1
         q[np.ix_([1, 3], [1, 3])] = q1
         return q
+
+    def _narrow_across(self, covs: np.ndarray, vel: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """Walking people's isotropic covariances (n, N+1, 2, 2) narrowed across their velocity.
+
+        Scaling the initial velocity and the per-step velocity-change standard
+        deviations by ``r`` scales the growth of the position variance by ``r²``
+        (it is linear in both), so across the unit velocity ``u`` the variance is
+        ``pos_std² + r²(σ² − pos_std²)`` where ``σ²`` is the isotropic one.
+        """
+        r = self.cross_ratios(speeds)
+        moving = speeds > 1e-9
+        u = np.zeros_like(vel)
+        u[moving] = vel[moving] / speeds[moving, None]
+        perp = np.stack([-u[:, 1], u[:, 0]], axis=1)  # (n, 2), zero when not moving
+        grow = np.maximum(covs[:, :, 0, 0] - self.pos_std**2, 0.0)  # (n, N+1)
+        cut = (1.0 - r**2)[:, None] * grow
+        outer = perp[:, None, :, None] * perp[:, None, None, :]  # (n, 1, 2, 2)
+        return np.asarray(covs - cut[:, :, None, None] * outer)
 
     def __call__(self, observation: Observation, horizon: int, dt: float) -> GaussianPrediction:
         """The prediction over ``horizon`` steps of ``dt`` [s] (humans, then static discs)."""
@@ -318,10 +386,10 @@ class CrowdMotionModel:
         if observation.step == 0 and self.start_vel_std is not None:
             v_walk = self.start_vel_std
         groups = (
-            (~still, v_walk, self.accel_std),
-            (still, self.still_std, self.still_std),
+            (~still, v_walk, self.accel_std, True),
+            (still, self.still_std, self.still_std, False),
         )
-        for mask, v_std, a_std in groups:
+        for mask, v_std, a_std, walking in groups:
             if not np.any(mask):
                 continue
             p0 = np.diag([self.pos_std**2] * 2 + [v_std**2] * 2)
@@ -335,6 +403,8 @@ class CrowdMotionModel:
             )
             idx = np.flatnonzero(mask)
             means[idx], covs[idx] = part.means, part.covariances
+            if walking and self.cross_ratio < 1.0:
+                covs[idx] = self._narrow_across(covs[idx], vel[idx], speeds[idx])
         means[m:] = discs[:, None, :2]
         covs[m:] = self.static_std**2 * np.eye(2)
         radii = np.concatenate([rad, discs[:, 2]])

@@ -18,7 +18,7 @@ from typing import Any
 
 from sqpnav.errors import ConfigError
 from sqpnav.sim.policy import RobotPolicy
-from sqpnav.sim.scenarios import Scenario
+from sqpnav.sim.scenarios import WALL_LAYOUTS, Scenario
 
 __all__ = [
     "PLANNER_NAMES",
@@ -63,17 +63,33 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
     return {**opts, "motion_model": model}
 
 
+def _wall_motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
+    """On the wall scenes, the default prediction narrowed across fast walkers' velocity.
+
+    ``CrowdMotionModel(cross_ratio=WALL_CROSS_RATIO)`` unless ``motion_model`` is given
+    (see :class:`~sqpnav.sim.adapters.CrowdMotionModel`'s notes).
+    """
+    if sc.layout not in WALL_LAYOUTS or opts.get("motion_model", "default") != "default":
+        return opts
+    from sqpnav.sim.adapters import WALL_CROSS_RATIO, CrowdMotionModel
+
+    model = CrowdMotionModel(
+        robot_radius=sc.robot_radius, robot_speed=sc.v_max, cross_ratio=WALL_CROSS_RATIO
+    )
+    return {**opts, "motion_model": model}
+
+
 def _sqp(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.sim.adapters import sqp_policy
 
-    opts = {"robot_model": sc.robot_model, **opts}
+    opts = _wall_motion_model(sc, {"robot_model": sc.robot_model, **opts})
     return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts))
 
 
 def _deterministic(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.sim.adapters import deterministic_policy
 
-    opts = {"robot_model": sc.robot_model, **opts}
+    opts = _wall_motion_model(sc, {"robot_model": sc.robot_model, **opts})
     return deterministic_policy(
         sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts)
     )
