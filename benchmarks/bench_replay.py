@@ -9,6 +9,8 @@ and 5 % misses, through sqpnav's tracker. Arms (name: planner and options):
 - ``sqp_motion``: ``sqp`` with the fitted mean prediction instead of constant velocity
   (``motion_model="recorded_motion"``, :mod:`sqpnav.prediction.fitted`);
 - ``sqp_keep``: the same prediction, slack plans executed as they are;
+- ``sqp_confirmed``: ``sqp`` planning on the confirmed tracks only (no
+  :class:`~sqpnav.sim.tentative.TentativePeople` for the people not yet confirmed);
 - ``sqp_crowd``: the crowd benchmark's SQP policy unchanged (ORCA-fitted prediction);
 - ``sqp_backup``: ``sqp`` allowed to reverse (``v_bounds = (−0.5, 1)``);
 - ``sqp_holonomic``: ``sqp`` planning for and driving a holonomic robot
@@ -43,6 +45,10 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp": ("sqp", {"motion_model": "recorded", "no_safe_plan": "least_risk"}),
     "sqp_motion": ("sqp", {"motion_model": "recorded_motion", "no_safe_plan": "least_risk"}),
     "sqp_keep": ("sqp", {"motion_model": "recorded"}),
+    "sqp_confirmed": (
+        "sqp",
+        {"motion_model": "recorded", "no_safe_plan": "least_risk", "tentative_people": False},
+    ),
     "sqp_crowd": ("sqp", {}),
     "sqp_backup": (
         "sqp",

@@ -87,6 +87,10 @@ class PlannerPolicy:
         it (``planner.plan(..., reference=...)``) and its carrot as the goal
         (:class:`~sqpnav.sim.routing.RouteReference`); takes precedence over
         ``route_lookahead``.
+    tentative : callable ``(observation, horizon, dt) -> GaussianPrediction``, optional
+        Obstacles for the people the tracker has not confirmed yet (e.g.
+        :class:`sqpnav.sim.tentative.TentativePeople`), appended to the
+        prediction; ``None``: the prediction alone.
 
     Notes
     -----
@@ -114,8 +118,10 @@ class PlannerPolicy:
         predictor: Predictor | None = None,
         route_lookahead: float | None = None,
         route_reference: RouteReference | None = None,
+        tentative: Predictor | None = None,
     ) -> None:
         self.planner = planner
+        self.tentative = tentative
         self.name = name
         self.horizon = int(horizon)
         self.dt = float(dt)
@@ -161,6 +167,10 @@ class PlannerPolicy:
             pred = self.predictor(observation, self.horizon, self.dt)
         else:
             pred = observation.predict(self.horizon, self.dt)
+        if self.tentative is not None:
+            from sqpnav.sim.tentative import append_obstacles
+
+            pred = append_obstacles(pred, self.tentative(observation, self.horizon, self.dt))
         self._use_map(observation)
         state = self._planner_state(observation)
         if self.route_reference is not None and observation.route is not None:
@@ -459,6 +469,7 @@ def sqp_policy(
     name: str = "sqp",
     motion_model: CrowdMotionModel | str | None = "default",
     robot_model: str = "crowdnav_unicycle",
+    tentative_people: Any = True,
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -492,6 +503,12 @@ def sqp_policy(
     (``Planner.set_static_map``, the static-obstacle term) and, with a route,
     the per-stage reference along it at ``v_max`` with a 1 m carrot
     (:class:`~sqpnav.sim.routing.RouteReference`).
+
+    ``tentative_people``: with tracker sensing, the people the tracker has not
+    confirmed yet constrain the first second of the plan
+    (:class:`sqpnav.sim.tentative.TentativePeople`); ``True`` (default): with
+    this robot's radius and speed, a ``TentativePeople``: that one, ``False`` or
+    ``None``: confirmed tracks only.
     """
     planner_cls, config_cls = _import_planner()
     from sqpnav.models import make_model
@@ -523,10 +540,31 @@ def sqp_policy(
     # the time budget on the planning thread's CPU time: a shared machine's load must not
     # change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock)
     from sqpnav.planner import deadline
+    from sqpnav.sim.tentative import TentativePeople
 
+    tentative: Predictor | None
+    if tentative_people is True:
+        tentative = TentativePeople(robot_radius=robot_radius, robot_speed=v_max)
+    elif tentative_people is False or tentative_people is None:
+        tentative = None
+    elif isinstance(tentative_people, TentativePeople):
+        tentative = tentative_people
+    else:
+        raise ConfigError(
+            "tentative_people must be True, False, None or a TentativePeople, "
+            f"got {tentative_people!r}"
+        )
     planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
     route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0)
-    return PlannerPolicy(planner, name, cfg.horizon, cfg.dt, predictor, route_reference=route)
+    return PlannerPolicy(
+        planner,
+        name,
+        cfg.horizon,
+        cfg.dt,
+        predictor,
+        route_reference=route,
+        tentative=tentative,
+    )
 
 
 def deterministic_policy(

@@ -134,6 +134,14 @@ class Observation:
     detections : ndarray, shape (D, 2), optional
         This step's raw position detections [m] (the true positions with
         ground truth), in no particular order.
+    tentative_states : ndarray, shape (T, 4), optional
+        The tracker's tentative tracks (people seen fewer than ``confirm_hits``
+        times, not in ``human_*``): state estimates ``[x, y, vx, vy]`` [m, m/s];
+        ``None`` when the sensing mode has none (ground truth).
+    tentative_covariances : ndarray, shape (T, 4, 4), optional
+        Their state covariances (wide: a new track's velocity is a prior).
+    tentative_radii : ndarray, shape (T,), optional
+        Their radii [m].
     """
 
     time: float
@@ -156,6 +164,9 @@ class Observation:
     human_ids: np.ndarray | None = None
     human_covariances: FloatArray | None = None
     detections: FloatArray | None = None
+    tentative_states: FloatArray | None = None
+    tentative_covariances: FloatArray | None = None
+    tentative_radii: FloatArray | None = None
 
     def predict(self, horizon: int, dt: float) -> GaussianPrediction:
         """Prediction over ``horizon`` steps of ``dt`` [s] (see :attr:`predictor`)."""

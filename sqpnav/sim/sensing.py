@@ -113,8 +113,10 @@ class Sensed:
 
     Positions (M, 2) [m], velocities (M, 2) [m/s], radii (M,) [m], static discs (K, 3),
     a predictor ``(horizon, dt) → prediction``, identities (M,) (track ids; person
-    indices in ground truth), state covariances (M, 4, 4) or None, and this step's raw
-    detections (D, 2) [m] (the true positions in ground truth).
+    indices in ground truth), state covariances (M, 4, 4) or None, this step's raw
+    detections (D, 2) [m] (the true positions in ground truth), and the tracker's
+    tentative (not yet confirmed) tracks: states ``[x, y, vx, vy]`` (T, 4), covariances
+    (T, 4, 4), radii (T,) (``None`` in ground truth, where nobody is unconfirmed).
     """
 
     positions: FloatArray
@@ -125,6 +127,9 @@ class Sensed:
     ids: np.ndarray | None = None
     covariances: FloatArray | None = None
     detections: FloatArray | None = None
+    tentative_states: FloatArray | None = None
+    tentative_covariances: FloatArray | None = None
+    tentative_radii: FloatArray | None = None
 
 
 def _visible(positions: FloatArray, robot_xy: FloatArray, cfg: SensingConfig) -> np.ndarray:
@@ -269,8 +274,22 @@ class TrackerSensor:
                 cache[key] = _with_static(tracker.predict(horizon, dt), discs, cfg.static_std)
             return cache[key]
 
+        tent = self._tracker.tentative_tracks
+        t = len(tent)
         return Sensed(
-            pos, vel, rad, discs, predictor, ids=ids, covariances=covs, detections=detections
+            pos,
+            vel,
+            rad,
+            discs,
+            predictor,
+            ids=ids,
+            covariances=covs,
+            detections=detections,
+            tentative_states=np.array([tr.mean for tr in tent], dtype=np.float64).reshape(t, 4),
+            tentative_covariances=np.array(
+                [tr.covariance for tr in tent], dtype=np.float64
+            ).reshape(t, 4, 4),
+            tentative_radii=np.array([tr.radius for tr in tent], dtype=np.float64).reshape(t),
         )
 
 

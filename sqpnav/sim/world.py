@@ -422,6 +422,9 @@ class Simulation:
             human_ids=sensed.ids,
             human_covariances=sensed.covariances,
             detections=sensed.detections,
+            tentative_states=sensed.tentative_states,
+            tentative_covariances=sensed.tentative_covariances,
+            tentative_radii=sensed.tentative_radii,
         )
 
     def step(self, command: Command) -> tuple[Outcome | None, float, bool]:

@@ -117,12 +117,13 @@ class TrackerConfig:
 
 @dataclass(frozen=True, eq=False, slots=True)
 class Track:
-    """Snapshot of one confirmed track after a frame.
+    """Snapshot of one track after a frame (confirmed, or tentative with ``id = -1``).
 
     Attributes
     ----------
     id : int
-        Stable identifier, assigned at confirmation (0, 1, 2, ... per tracker).
+        Stable identifier, assigned at confirmation (0, 1, 2, ... per tracker);
+        ``-1`` for a tentative track.
     mean : ndarray, shape (4,)
         State estimate ``[x, y, vx, vy]`` [m, m, m/s, m/s] (read-only).
     covariance : ndarray, shape (4, 4)
@@ -234,6 +235,17 @@ class Tracker:
         return list(self._snapshot)
 
     @property
+    def tentative_tracks(self) -> list[Track]:
+        """Tentative (not yet confirmed) tracks after the last frame, oldest first.
+
+        Their ``id`` is ``-1`` (ids are assigned at confirmation). A person
+        who has just come into view is one of these for ``confirm_hits − 1``
+        frames: a planner that must not ignore them can constrain them with
+        their (wide) state covariance, see :class:`sqpnav.sim.tentative.TentativePeople`.
+        """
+        return list(self._tentative_snapshot)
+
+    @property
     def num_tentative(self) -> int:
         """Number of tentative (not yet confirmed) tracks."""
         return int(np.count_nonzero(~self._confirmed))
@@ -257,6 +269,7 @@ class Tracker:
         self._next_id = 0
         self._frame = 0
         self._snapshot: tuple[Track, ...] = ()
+        self._tentative_snapshot: tuple[Track, ...] = ()
 
     # ------------------------------------------------------------------ main loop
 
@@ -325,7 +338,8 @@ class Tracker:
             self._confirmed[new] = True
 
         self._frame += 1
-        self._snapshot = self._make_snapshot()
+        self._snapshot = self._make_snapshot(self._confirmed_index())
+        self._tentative_snapshot = self._make_snapshot(np.flatnonzero(~self._confirmed))
         return list(self._snapshot)
 
     def _associate(self, z: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
@@ -390,8 +404,7 @@ class Tracker:
             n > 0, self._rad_sum[idx] / np.maximum(n, 1), self._config.default_radius
         ).astype(np.float64)
 
-    def _make_snapshot(self) -> tuple[Track, ...]:
-        idx = self._confirmed_index()
+    def _make_snapshot(self, idx: NDArray[np.intp]) -> tuple[Track, ...]:
         if idx.size == 0:
             return ()
         mean = self._mean[idx]
