@@ -9,11 +9,14 @@ from scipy.stats import norm
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import ConfigError
 from sqpnav.planner import Planner
+from sqpnav.planner.limits import ControlLimits
 from sqpnav.planner.no_safe_plan import (
     ESCAPE_HEADINGS,
     RISK_TOLERANCE,
     candidate_risk,
     escape_controls,
+    least_risk_plan,
+    union_risk,
 )
 from sqpnav.prediction import GaussianPrediction
 from sqpnav.sim.geometry import swept_clearance
@@ -52,6 +55,84 @@ def test_candidate_risk_is_the_discounted_half_space_bound() -> None:
     d = 3.0 - states[1:, 0]
     expected = max(0.9**k * norm.sf((d[k] - 0.6) / SIGMA) for k in range(3))
     assert candidate_risk(states, cons, states[0, :2], 0.9) == pytest.approx(expected, rel=1e-9)
+
+
+def test_union_risk_is_the_discounted_union_of_half_space_bounds() -> None:
+    # two standing people, one ahead on the line, one beside it (any direction n works)
+    people = np.array([[1.6, 0.0], [1.0, 0.7]])
+    n = 3
+    means = np.broadcast_to(people[:, None, :], (2, n, 2)).copy()
+    covs = np.broadcast_to(SIGMA**2 * np.eye(2), (2, n, 2, 2)).copy()
+    cons = ConstraintData(means, covs, np.array([0.6, 0.6]), np.full((n, 2), 2.33))
+    states = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [1.5, 0.0, 0.0]])
+    expected = 0.0
+    for k in range(n):
+        for j in range(2):
+            d = float(np.hypot(*(states[k + 1, :2] - people[j])))  # along n = p - mu
+            expected += 0.9**k * norm.sf((d - 0.6) / SIGMA)
+    assert union_risk(states, cons, states[0, :2], 0.9) == pytest.approx(expected, rel=1e-9)
+    assert expected > 1.0  # a union bound, not a probability: it does not saturate at 1
+    assert candidate_risk(states, cons, states[0, :2], 0.9) <= expected
+
+
+def test_risk_tells_apart_manoeuvres_that_all_start_inside_an_ellipse() -> None:
+    # the robot is 0.5 m from a standing person (inside R = 0.6): stage 1 is at risk
+    # about 1 for every manoeuvre; staying costs every stage, leaving only the first ones
+    n = 10
+    person = np.array([0.0, 0.5])
+    cons = ConstraintData(
+        np.broadcast_to(person, (1, n, 2)).copy(),
+        np.broadcast_to(SIGMA**2 * np.eye(2), (1, n, 2, 2)).copy(),
+        np.array([0.6]),
+        np.full((n, 1), 2.33),
+    )
+    stay = np.zeros((n + 1, 3))
+    leave = np.zeros((n + 1, 3))
+    # turns on the spot for two stages, then straight away from the person at 1 m/s
+    leave[:, 1] = -0.25 * np.maximum(np.arange(n + 1) - 2, 0)
+    r_stay = union_risk(stay, cons, stay[0, :2], 0.9)
+    r_leave = union_risk(leave, cons, leave[0, :2], 0.9)
+    # the worst single term is the same (> 0.7) for both: it ties them
+    worst = norm.sf((0.5 - 0.6) / SIGMA)
+    assert worst > 0.7
+    for states in (stay, leave):
+        assert candidate_risk(states, cons, states[0, :2], 0.9) == pytest.approx(worst)
+    assert r_stay == pytest.approx(worst * sum(0.9**k for k in range(n)), rel=1e-9)
+    assert r_leave < (1 + RISK_TOLERANCE) ** -1 * r_stay  # beyond the tie tolerance
+
+
+def _rule_choice(previous_control, goal):
+    """The least-risk rule's choice when every candidate ties (nobody within reach)."""
+    cfg = _config("least_risk")
+    planner = Planner(cfg)
+    x0 = np.array([0.0, 0.0, 0.0])
+    far = _head_on(np.array([40.0, 30.0]), speed=0.0)
+    res = planner.plan(x0, np.array([8.0, 0.0]), far, previous_control=previous_control)
+    cons = ConstraintData(
+        far.means[:, 1:], far.covariances[:, 1:], np.array([0.6]), np.full((10, 1), 2.33)
+    )
+    limits = ControlLimits.from_model(planner.model, cfg)
+    out = least_risk_plan(
+        res, x0, cons, np.asarray(previous_control, float), planner.model, cfg, limits, goal=goal
+    )
+    assert max(out.extras["no_safe_plan"].values()) < 1e-12  # every candidate ties
+    return out
+
+
+def test_at_rest_waiting_loses_ties_to_progress() -> None:
+    # at rest, the command closest to the last control is always `brake`: with that tie
+    # rule alone a stopped robot waits whenever the risks tie
+    goal = np.array([8.0, 0.0])
+    assert _rule_choice([0.0, 0.0], None).start == "least_risk:brake"
+    out = _rule_choice([0.0, 0.0], goal)
+    assert out.start != "least_risk:brake"
+    gain = np.hypot(*goal) - np.hypot(*(out.states[-1, :2] - goal))
+    assert gain > 0.3 * 0.25  # more than one slow step nearer the goal
+    # a goal behind: progress means turning round
+    behind = _rule_choice([0.0, 0.0], np.array([-8.0, 0.0]))
+    assert behind.states[-1, 0] < -0.075
+    # moving, the manoeuvre under way is kept (closest to the last control)
+    assert _rule_choice([0.3, 1.8], goal).start == "least_risk:yield_left"
 
 
 def test_head_on_person_no_safe_plan_least_risk() -> None:

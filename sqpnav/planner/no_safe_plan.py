@@ -44,14 +44,29 @@ is exactly a zero-slack constraint); the candidate's risk is
 ``max_k γ^(k−1) max_j p_kj`` with ``γ = risk_discount`` (a risk later in the
 horizon weighs less: the robot replans before it comes). The candidates
 within :data:`RISK_TOLERANCE` (relative) of the least risk ``r*`` (risk ≤
-``(1 + 0.25) r* + 1e-9``) are equally good; among them the one whose first
-command is closest to the last control wins (``|Δv|/v_range +
-|Δω|/ω_range``: the manoeuvre under way is kept instead of flip-flopping
-between left and right from one step to the next), then the slower first
-command, then the order above. The
-result keeps the status ``constraints_violated``; its ``start`` is
-``"least_risk:<name>"`` and ``extras["no_safe_plan"]`` maps every candidate to
-its risk.
+``(1 + 0.25) r* + 1e-9``) are equally good. That worst term saturates (at
+about Φ(1) and above as soon as the robot is inside somebody's ellipse at
+stage 1, every candidate among three people within a metre scores about the
+same), so among the equally good ones only those within the same tolerance of
+the least **union bound** ``Σ_k γ^(k−1) Σ_j p_kj`` (:func:`union_risk`: it
+keeps counting how many stages and people a manoeuvre stays in conflict
+with) stay. Among those, the one whose first command is closest to the last
+control wins (``|Δv|/v_range + |Δω|/ω_range``: the manoeuvre under way is
+kept instead of flip-flopping between left and right from one step to the
+next), then the slower first command, then the order above.
+
+**When waiting stops paying.** At rest (last speed ≤ :data:`REST_SPEED`) the
+closest command to the last control is always ``brake``: with that tie rule
+alone a stopped robot never leaves a tie, and it waits while people walk
+into it. So at rest, among the equally good candidates, those whose rollout
+ends nearer the goal (by more than one slow step, ``slack_speed·dt``) come
+first: waiting is chosen only when it is less risky, beyond the tolerance,
+than every manoeuvre that makes progress.
+
+The result keeps the status ``constraints_violated``; its ``start`` is
+``"least_risk:<name>"``, ``extras["no_safe_plan"]`` maps every candidate to
+its risk and ``extras["no_safe_plan_union"]`` the equally good ones to their
+union bound.
 """
 
 from __future__ import annotations
@@ -72,16 +87,20 @@ from sqpnav.sqp import ConstraintData, nonlinear_margins
 __all__ = [
     "ESCAPE_HEADINGS",
     "NO_SAFE_PLAN_RULES",
+    "REST_SPEED",
     "RISK_TOLERANCE",
     "candidate_risk",
     "escape_controls",
     "least_risk_plan",
+    "union_risk",
 ]
 
 #: Values of ``PlannerConfig.no_safe_plan``.
 NO_SAFE_PLAN_RULES = ("keep", "least_risk")
 #: Relative risk within which candidates count as equally good (module docstring).
 RISK_TOLERANCE = 0.25
+#: Last speed [m/s] at or below which the robot is at rest (the waiting rule).
+REST_SPEED = 0.05
 #: Heading changes [deg] of the ``escape_<φ>`` candidates.
 ESCAPE_HEADINGS = (0, 45, -45, 90, -90, 135, -135, 180)
 
@@ -106,6 +125,17 @@ def escape_controls(
     return out
 
 
+def _stage_bounds(
+    states: np.ndarray, obstacles: ConstraintData, x0_pos: np.ndarray, discount: float
+) -> np.ndarray:
+    """Discounted half-space bounds ``γ^(k−1) p_kj`` (N, M) of a rollout's stages."""
+    mu, cov = obstacles.stage_major()
+    _, _, spread, proj, _ = stage_directions(states[1:, :2], mu, cov, x0_pos)
+    zhat = (proj - obstacles.safety_radii) / np.maximum(spread, 1e-12)
+    p = norm.sf(zhat)  # (N, M)
+    return np.asarray(discount ** np.arange(p.shape[0]))[:, None] * p
+
+
 def candidate_risk(
     states: np.ndarray, obstacles: ConstraintData, x0_pos: np.ndarray, discount: float
 ) -> float:
@@ -113,23 +143,38 @@ def candidate_risk(
 
     Parameters
     ----------
-    states : (N+1, nx)
+    states : ndarray, shape (N+1, nx)
         Rollout, positions first [m] (stage 0 is the current state).
     obstacles : ConstraintData
         The request's obstacles (``M`` of them).
-    x0_pos : (2,)
+    x0_pos : ndarray, shape (2,)
         Current position [m] (the degenerate-direction rule).
     discount : float
         ``γ`` in (0, 1].
+
+    Returns
+    -------
+    float
+        ``max_k γ^(k−1) max_j p_kj`` in [0, 1].
     """
     if obstacles.num_obstacles == 0:
         return 0.0
-    mu, cov = obstacles.stage_major()
-    _, _, spread, proj, _ = stage_directions(states[1:, :2], mu, cov, x0_pos)
-    zhat = (proj - obstacles.safety_radii) / np.maximum(spread, 1e-12)
-    p = norm.sf(zhat)  # (N, M)
-    weights = discount ** np.arange(p.shape[0])
-    return float(np.max(weights * p.max(axis=1)))
+    return float(_stage_bounds(states, obstacles, x0_pos, discount).max())
+
+
+def union_risk(
+    states: np.ndarray, obstacles: ConstraintData, x0_pos: np.ndarray, discount: float
+) -> float:
+    """Discounted union bound ``Σ_k γ^(k−1) Σ_j p_kj`` of a rollout (the tie measure).
+
+    Same parameters as :func:`candidate_risk`. Undiscounted it bounds the
+    probability of any collision over the horizon; it is ≥ the worst term and
+    may exceed 1: it keeps counting the stages and people a manoeuvre stays in
+    conflict with when the worst term saturates.
+    """
+    if obstacles.num_obstacles == 0:
+        return 0.0
+    return float(_stage_bounds(states, obstacles, x0_pos, discount).sum())
 
 
 def least_risk_plan(
@@ -141,6 +186,7 @@ def least_risk_plan(
     config: PlannerConfig,
     limits: ControlLimits,
     walls: Callable[[np.ndarray], np.ndarray] | None = None,
+    goal: np.ndarray | None = None,
 ) -> PlanResult:
     """The least-risk emergency manoeuvre for a plan with active slack (module docstring).
 
@@ -149,6 +195,9 @@ def least_risk_plan(
     to a wall than allowed (and than the robot is now) is dropped: walls are
     never traded against people. When every manoeuvre does, the QP's plan
     (which keeps the walls first) is kept as it is.
+
+    ``goal``: the goal (2,) [m] for the waiting rule at rest (``None``: no
+    progress preference).
     """
     if model.heading_index is not None and not model.integrators:
         cands = _unicycle_candidates(result, previous_control, x0, config, limits)
@@ -170,15 +219,32 @@ def least_risk_plan(
         risks = {n: risks[n] for n in order}
     least = min(risks.values())
     good = [n for n in order if risks[n] <= (1.0 + RISK_TOLERANCE) * least + 1e-9]
+    union = {n: union_risk(rolled[n][1], obstacles, x0[:2], config.risk_discount) for n in good}
+    u_least = min(union.values())
+    good = [n for n in good if union[n] <= (1.0 + RISK_TOLERANCE) * u_least + 1e-9]
     span = np.maximum(limits.upper - limits.lower, 1e-9)
 
     def change(name: str) -> float:
         return float(np.sum(np.abs(rolled[name][0][0] - previous_control) / span))
 
-    best = min(good, key=lambda n: (round(change(n), 9), abs(rolled[n][0][0, 0]), order.index(n)))
+    at_rest = abs(float(previous_control[0])) <= REST_SPEED
+
+    def waits(name: str) -> bool:
+        if goal is None or not at_rest:
+            return False
+        g = np.asarray(goal, dtype=np.float64)[:2]
+        end = rolled[name][1][-1, :2]
+        progress = float(np.hypot(*(x0[:2] - g)) - np.hypot(*(end - g)))
+        return progress <= config.slack_speed * config.dt
+
+    best = min(
+        good,
+        key=lambda n: (waits(n), round(change(n), 9), abs(rolled[n][0][0, 0]), order.index(n)),
+    )
     u, states = rolled[best]
     extras = dict(result.extras)
     extras["no_safe_plan"] = dict(risks)
+    extras["no_safe_plan_union"] = dict(union)
     return replace(
         result,
         control=u[0].copy(),

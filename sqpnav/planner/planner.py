@@ -518,7 +518,7 @@ class Planner:
             static = self._static
             result = least_risk_plan(
                 result, x0, obstacles.all, u_prev, self.model, cfg, self._limits,
-                walls=None if static is None else static.stage_margins,
+                walls=None if static is None else static.stage_margins, goal=g,
             )  # fmt: skip
             self._warm = None  # the kept controls are not the QP's
         result.timings = timings
