@@ -23,6 +23,7 @@ from sqpnav._validation import nonnegative
 from sqpnav.baselines.sampling import SamplingConfig, SamplingMPCPlanner
 from sqpnav.errors import ConfigError
 from sqpnav.prediction import GaussianPrediction
+from sqpnav.sim.geometry import swept_inflation, velocity_walk_noise
 from sqpnav.sim.policy import (
     Command,
     Decision,
@@ -32,6 +33,7 @@ from sqpnav.sim.policy import (
     UnicycleCommand,
 )
 from sqpnav.sim.routing import RouteCarrot, RouteReference
+from sqpnav.sim.tentative import TentativePeople, append_obstacles
 
 __all__ = [
     "WALL_CROSS_RATIO",
@@ -168,8 +170,6 @@ class PlannerPolicy:
         else:
             pred = observation.predict(self.horizon, self.dt)
         if self.tentative is not None:
-            from sqpnav.sim.tentative import append_obstacles
-
             pred = append_obstacles(pred, self.tentative(observation, self.horizon, self.dt))
         self._use_map(observation)
         state = self._planner_state(observation)
@@ -336,11 +336,7 @@ class CrowdMotionModel:
 
     def inflation(self, radii: np.ndarray, speeds: np.ndarray, dt: float) -> np.ndarray:
         """Radius inflation ``a`` (M,) [m] for radii (M,) [m] and speeds (M,) [m/s]."""
-        if self.robot_speed == 0.0:
-            return np.zeros_like(radii)
-        r = radii + self.robot_radius
-        half = 0.5 * (self.robot_speed + speeds) * dt
-        return np.asarray(np.sqrt(r**2 + half**2) - r)
+        return swept_inflation(radii, speeds, self.robot_radius, self.robot_speed, dt)
 
     def cross_ratios(self, speeds: np.ndarray) -> np.ndarray:
         """Across-velocity standard-deviation ratio (M,) of people at ``speeds`` (M,) [m/s].
@@ -353,11 +349,7 @@ class CrowdMotionModel:
         return np.asarray(1.0 - f * (1.0 - self.cross_ratio))
 
     def _noise(self, dt: float, accel_std: float) -> np.ndarray:
-        q1 = accel_std**2 * np.array([[dt * dt, dt], [dt, 1.0]])
-        q = np.zeros((4, 4))
-        q[np.ix_([0, 2], [0, 2])] = q1
-        q[np.ix_([1, 3], [1, 3])] = q1
-        return q
+        return velocity_walk_noise(dt, accel_std)
 
     def _narrow_across(self, covs: np.ndarray, vel: np.ndarray, speeds: np.ndarray) -> np.ndarray:
         """Walking people's isotropic covariances (n, N+1, 2, 2) narrowed across their velocity.
@@ -540,7 +532,6 @@ def sqp_policy(
     # the time budget on the planning thread's CPU time: a shared machine's load must not
     # change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock)
     from sqpnav.planner import deadline
-    from sqpnav.sim.tentative import TentativePeople
 
     tentative: Predictor | None
     if tentative_people is True:

@@ -110,3 +110,34 @@ def segment_segment_distance(
     c4 = cross(s, p1_ - q0_)
     intersect = (c1 * c2 < 0) & (c3 * c4 < 0)
     return np.asarray(np.where(intersect, 0.0, d))
+
+
+def swept_inflation(
+    radii: np.ndarray, speeds: np.ndarray, robot_radius: float, robot_speed: float, dt: float
+) -> np.ndarray:
+    """Radius inflation ``a = sqrt(R² + (d/2)²) − R`` (M,) [m] of the chord bound.
+
+    ``R`` = radii (M,) [m] + ``robot_radius``; ``d = (robot_speed + speeds)·dt``
+    (the most a person at ``speeds`` (M,) [m/s] and the robot can close in one
+    step of ``dt`` [s]): samples at least ``R + a`` apart keep the swept segment
+    between them at least ``R`` apart. ``robot_speed = 0``: no inflation.
+    """
+    if robot_speed == 0.0:
+        return np.zeros_like(radii)
+    r = radii + robot_radius
+    half = 0.5 * (robot_speed + speeds) * dt
+    return np.asarray(np.sqrt(r**2 + half**2) - r)
+
+
+def velocity_walk_noise(dt: float, accel_std: float) -> np.ndarray:
+    """Per-step process noise (4, 4) of ``[x, y, vx, vy]`` for a velocity random walk.
+
+    Each step the velocity changes by ``N(0, accel_std² I)`` [m/s] and the
+    position moves with the new velocity over ``dt`` [s]: per axis
+    ``accel_std² [[dt², dt], [dt, 1]]``.
+    """
+    q1 = accel_std**2 * np.array([[dt * dt, dt], [dt, 1.0]])
+    q = np.zeros((4, 4))
+    q[np.ix_([0, 2], [0, 2])] = q1
+    q[np.ix_([1, 3], [1, 3])] = q1
+    return q

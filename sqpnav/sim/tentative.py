@@ -31,7 +31,7 @@ the prediction, with an honest covariance:
   estimate is taken to be that person (a detection that fell outside the
   association gate) and left out;
 - the radius gets the swept-segment inflation of
-  :meth:`sqpnav.sim.adapters.CrowdMotionModel.inflation` with the speed
+  ``sqpnav.sim.geometry.swept_inflation`` (as the crowd model's) with the speed
   estimate.
 
 In :func:`sqpnav.sim.adapters.sqp_policy` this is on by default
@@ -47,7 +47,7 @@ import numpy as np
 
 from sqpnav._validation import nonnegative, positive
 from sqpnav.prediction import GaussianPrediction
-from sqpnav.sim.adapters import CrowdMotionModel
+from sqpnav.sim.geometry import swept_inflation, velocity_walk_noise
 from sqpnav.sim.policy import Observation
 
 __all__ = ["FAR", "TentativePeople", "append_obstacles"]
@@ -130,10 +130,7 @@ class TentativePeople:
         states = np.asarray(observation.tentative_states, dtype=np.float64).reshape(-1, 4)[idx]
         covs = np.asarray(observation.tentative_covariances, dtype=np.float64).reshape(-1, 4, 4)
         radii = np.asarray(observation.tentative_radii, dtype=np.float64).reshape(-1)[idx]
-        walk = CrowdMotionModel(
-            accel_std=self.accel_std, robot_radius=self.robot_radius, robot_speed=self.robot_speed
-        )
-        q = walk._noise(dt, self.accel_std)
+        q = velocity_walk_noise(dt, self.accel_std)
         pred = GaussianPrediction.constant_velocity(
             states, covs[idx], radii, horizon, dt, process_noise=q
         )
@@ -145,5 +142,5 @@ class TentativePeople:
             norm = np.maximum(np.hypot(away[..., 0], away[..., 1]), 1e-9)[..., None]
             means[:, last + 1 :] += FAR * away / norm
         speeds = np.hypot(states[:, 2], states[:, 3])
-        r = radii + walk.inflation(radii, speeds, dt)
+        r = radii + swept_inflation(radii, speeds, self.robot_radius, self.robot_speed, dt)
         return GaussianPrediction(means, pred.covariances, r)
