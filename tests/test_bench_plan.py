@@ -47,6 +47,21 @@ def test_closed_loop_accounts_for_every_step_and_solve() -> None:
     assert r["calls"][0][1] is None
 
 
+def test_closed_loop_cpu_percentiles_of_the_steps(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import sqpnav.bench.plan as bench_plan
+
+    # the loop reads the process CPU clock at the start and the end of every step
+    durations = [0.004] * 9 + [0.020]  # [s]: one step five times the others
+    readings = iter(t for i, d in enumerate(durations) for t in (float(i), i + d))
+    monkeypatch.setattr(bench_plan.time, "process_time", lambda: next(readings))
+    r = time_closed_loop(8, 2, steps=len(durations), max_iterations=1)
+    ms = np.array(durations) * 1e3
+    assert r["plan_cpu_ms"] == pytest.approx(np.median(ms))
+    assert r["plan_cpu_p95_ms"] == pytest.approx(np.percentile(ms, 95))
+    assert r["plan_cpu_p99_ms"] == pytest.approx(np.percentile(ms, 99))
+    assert r["cpu_p95_over_median"] == pytest.approx(np.percentile(ms, 95) / np.median(ms))
+
+
 def test_closed_loop_without_people() -> None:
     r = time_closed_loop(8, 0, steps=3, max_iterations=1)
     assert r["statuses"] == {"solved": 3}

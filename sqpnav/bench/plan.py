@@ -161,7 +161,9 @@ def time_closed_loop(
     predicted mean velocity). With ``record=True`` also ``calls``: every
     ``(qp, warm_start, iterations)`` the backend was given, in order.
     Also ``plan_p99_ms``, ``p95_over_median`` (wall time), ``plan_cpu_p99_ms``
-    (99th percentile of the process CPU time per step), ``time_budget_ms``
+    and ``plan_cpu_p95_ms`` (99th and 95th percentiles of the process CPU time per
+    step), ``cpu_p95_over_median`` (the same ratio in CPU time: the work's spread,
+    which a loaded machine's wall times hide), ``time_budget_ms``
     (the planner's budget, ``None``: none) and ``deadline_steps`` (steps the budget
     cut short). ``goal_distance`` [m]: the goal is ``(goal_distance, 0)``;
     ``q_vel`` [m²/s³]: velocity process noise of the people's prediction.
@@ -246,6 +248,8 @@ def time_closed_loop(
         "plan_p99_ms": float(np.percentile(tot, 99)),
         "p95_over_median": float(np.percentile(tot, 95) / max(float(np.median(tot)), 1e-9)),
         "plan_cpu_p99_ms": float(np.percentile(cpu, 99)),
+        "plan_cpu_p95_ms": float(np.percentile(cpu, 95)),
+        "cpu_p95_over_median": float(np.percentile(cpu, 95) / max(float(np.median(cpu)), 1e-9)),
         "time_budget_ms": cfg.time_budget_s * 1e3 if cfg.time_budget_s is not None else None,
         "deadline_steps": cut,
         "solver_ms": float(np.median(sol)),
