@@ -19,6 +19,7 @@ from sqpnav.sqp import SQPOutcome
 __all__ = [
     "MultistartBackoff",
     "StartSchedule",
+    "arriving",
     "needs_multistart",
     "rest_or_failed",
     "rollout_is_better",
@@ -152,8 +153,18 @@ def stalled(
         return False
     if worst_margin(outcome) < -sqp.margin_tolerance:
         return False
-    reach = sqp.restart_speed * config.horizon * config.dt
-    return float(np.hypot(*(np.asarray(goal[:2]) - x0[:2]))) > reach
+    return not arriving(x0, goal, config)
+
+
+def arriving(x0: np.ndarray, goal: np.ndarray, config: PlannerConfig) -> bool:
+    """Whether the goal (2,) [m] is within ``restart_speed·N·dt`` of the robot state ``x0``.
+
+    That is what a plan at rest (speeds below ``SQPSettings.restart_speed``)
+    could cover: a robot at rest that near its goal is arriving, not stalled,
+    so neither the rollout retry nor the stall starts are worth their solves.
+    """
+    reach = config.sqp.restart_speed * config.horizon * config.dt
+    return float(np.hypot(*(np.asarray(goal[:2]) - x0[:2]))) <= reach
 
 
 def rollout_is_better(outcome: SQPOutcome, rollout_merit: float) -> bool:

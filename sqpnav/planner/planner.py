@@ -54,6 +54,7 @@ from sqpnav.planner.memory import (
 from sqpnav.planner.multistart import (
     MultistartBackoff,
     StartSchedule,
+    arriving,
     needs_multistart,
     rest_or_failed,
     rollout_is_better,
@@ -444,10 +445,11 @@ class Planner:
             phi_r = float(phi_rs)
             # at rest beside a person or a wall the rollout's raw merit is often worse
             # (it drives through them) while the SQP run from it finds the way round:
-            # a stall at v = 0 cannot, so a rollout that moves is always tried
+            # a stall at v = 0 cannot, so a rollout that moves is always tried, unless
+            # the robot is arriving (a second QP per step at the goal that never wins)
             speeds = planned_speeds(self.model, states_r, rollout)
             moves = float(speeds.max(initial=0.0)) >= cfg.sqp.restart_speed
-            if moves or rollout_is_better(outcome, phi_r):
+            if (moves and not arriving(x0, g, cfg)) or rollout_is_better(outcome, phi_r):
                 alternatives.append(("rollout", rollout))
         multistart = needs_multistart(outcome, cfg)
         if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
