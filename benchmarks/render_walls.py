@@ -5,6 +5,7 @@ people (grey and dotted while a wall hides them from the robot) and the predicte
 ellipses, every second step at 60 dpi (each file well under 1.5 MB).
 
     python benchmarks/render_walls.py [--planner sqp] [--episode 0] [--out docs/img]
+    python benchmarks/render_walls.py --scene doorway --episode 3 --suffix _worst
 """
 
 from __future__ import annotations
@@ -29,13 +30,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "img"))
     p.add_argument("--frame-step", type=int, default=2)
     p.add_argument("--dpi", type=float, default=60.0)
+    p.add_argument("--suffix", default="", help="file name walls_<scene><suffix>.gif")
     args = p.parse_args(argv)
     out = Path(args.out)
     for name in [s for s in args.scene.split(",") if s]:
         sc = get_scenario(name)
         log = run_episode(sc, args.episode, make_policy(args.planner, sc), record_decisions=True)
         m = episode_metrics(log)
-        path = out / f"walls_{name}.gif"
+        path = out / f"walls_{name}{args.suffix}.gif"
         title = f"{name}, {args.planner}, episode {args.episode}: {log.outcome} at {log.time:.1f} s"
         render_episode(log, path, title=title, frame_step=args.frame_step, dpi=args.dpi)
         print(
