@@ -154,7 +154,6 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         jerk = float(np.mean(np.hypot(jerk_vec[:, 0], jerk_vec[:, 1])))
     else:
         jerk = 0.0
-    ms = log.plan_ms
     # "deadline": a plan cut short by the time budget that meets every chance constraint
     failures = sum(1 for s in log.statuses if s is not None and s not in ("solved", "deadline"))
     collided = log.outcome == "collision"
@@ -187,9 +186,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "min_wall_distance": float(wc.min()) if wc.size else math.inf,
         "path_irregularity": float(irregularity),
         "jerk": jerk,
-        "plan_ms_median": float(np.median(ms)) if ms.size else math.nan,
-        "plan_ms_p95": float(np.percentile(ms, 95)) if ms.size else math.nan,
-        "plan_ms_max": float(np.max(ms)) if ms.size else math.nan,
+        **_time_stats("plan_ms", np.asarray(log.plan_ms, dtype=np.float64)),
         **_time_stats("plan_cpu_ms", np.asarray(log.plan_cpu_ms, dtype=np.float64)),
         "solver_failures": int(failures),
         "fallbacks": int(np.count_nonzero(log.fallbacks)),
@@ -226,6 +223,26 @@ def _time_stats(key: str, ms: FloatArray) -> dict[str, float]:
         f"{key}_p95": float(np.percentile(ms, 95)),
         f"{key}_max": float(np.max(ms)),
     }
+
+
+def _pooled_stats(
+    key: str, steps: Iterable[FloatArray] | None, rows: list[dict[str, Any]], optional: bool
+) -> dict[str, float | None]:
+    """:func:`_time_stats` of per-episode step times pooled over the episodes.
+
+    Without ``steps`` the rows' ``{key}_median`` are pooled instead (missing
+    ones count as undefined when ``optional``); undefined results are ``None``.
+    """
+    if steps is not None:
+        ms = np.concatenate(
+            [np.asarray(a, dtype=np.float64).ravel() for a in steps] or [np.zeros(0)]
+        )
+    else:
+        name = f"{key}_median"
+        ms = np.array(
+            [r.get(name, math.nan) if optional else r[name] for r in rows], dtype=np.float64
+        )
+    return {k: _clean(v) for k, v in _time_stats(key, ms).items()}
 
 
 def aggregate(
@@ -278,23 +295,9 @@ def aggregate(
         m, lo, hi = mean_ci(vals)
         out[key] = _clean(m)
         out[f"{key}_ci"] = [_clean(lo), _clean(hi)]
-    if plan_ms is not None:
-        pooled = np.concatenate(
-            [np.asarray(a, dtype=np.float64).ravel() for a in plan_ms] or [np.zeros(0)]
-        )
-    else:
-        pooled = np.array([r["plan_ms_median"] for r in rows], dtype=np.float64)
-    pooled = pooled[np.isfinite(pooled)]
-    out["plan_ms_median"] = float(np.median(pooled)) if pooled.size else None
-    out["plan_ms_p95"] = float(np.percentile(pooled, 95)) if pooled.size else None
-    out["plan_ms_max"] = float(np.max(pooled)) if pooled.size else None
-    if plan_cpu_ms is not None:
-        cpu = np.concatenate(
-            [np.asarray(a, dtype=np.float64).ravel() for a in plan_cpu_ms] or [np.zeros(0)]
-        )
-    else:
-        cpu = np.array([r.get("plan_cpu_ms_median", math.nan) for r in rows], dtype=np.float64)
-    out.update({k: _clean(v) for k, v in _time_stats("plan_cpu_ms", cpu).items()})
+    out.update(_pooled_stats("plan_ms", plan_ms, rows, optional=False))
+    # rows made before the CPU time was recorded have none
+    out.update(_pooled_stats("plan_cpu_ms", plan_cpu_ms, rows, optional=True))
     out["solver_failures"] = int(sum(r["solver_failures"] for r in rows))
     out["fallbacks"] = int(sum(r["fallbacks"] for r in rows))
     out["total_steps"] = int(sum(r["steps"] for r in rows))
