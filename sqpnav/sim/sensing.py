@@ -31,6 +31,7 @@ import numpy as np
 from sqpnav._validation import FloatArray, nonnegative, positive
 from sqpnav.errors import ConfigError
 from sqpnav.prediction import GaussianPrediction
+from sqpnav.sim.tentative import append_obstacles
 
 __all__ = [
     "SENSING_MODES",
@@ -154,11 +155,7 @@ def _with_static(pred: GaussianPrediction, discs: FloatArray, std: float) -> Gau
     k = discs.shape[0]
     means = np.broadcast_to(discs[:, None, :2], (k, n1, 2))
     covs = np.broadcast_to(std**2 * np.eye(2), (k, n1, 2, 2))
-    return GaussianPrediction(
-        np.concatenate([pred.means, means]),
-        np.concatenate([pred.covariances, covs]),
-        np.concatenate([pred.radii, discs[:, 2]]),
-    )
+    return append_obstacles(pred, GaussianPrediction(means, covs, discs[:, 2]))
 
 
 class GroundTruthSensor:
