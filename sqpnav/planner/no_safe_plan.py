@@ -129,6 +129,8 @@ def _stage_bounds(
     states: np.ndarray, obstacles: ConstraintData, x0_pos: np.ndarray, discount: float
 ) -> np.ndarray:
     """Discounted half-space bounds ``γ^(k−1) p_kj`` (N, M) of a rollout's stages."""
+    if obstacles.num_obstacles == 0:
+        return np.zeros((states.shape[0] - 1, 0))
     mu, cov = obstacles.stage_major()
     _, _, spread, proj, _ = stage_directions(states[1:, :2], mu, cov, x0_pos)
     zhat = (proj - obstacles.safety_radii) / np.maximum(spread, 1e-12)
@@ -157,9 +159,7 @@ def candidate_risk(
     float
         ``max_k γ^(k−1) max_j p_kj`` in [0, 1].
     """
-    if obstacles.num_obstacles == 0:
-        return 0.0
-    return float(_stage_bounds(states, obstacles, x0_pos, discount).max())
+    return float(_stage_bounds(states, obstacles, x0_pos, discount).max(initial=0.0))
 
 
 def union_risk(
@@ -172,8 +172,6 @@ def union_risk(
     may exceed 1: it keeps counting the stages and people a manoeuvre stays in
     conflict with when the worst term saturates.
     """
-    if obstacles.num_obstacles == 0:
-        return 0.0
     return float(_stage_bounds(states, obstacles, x0_pos, discount).sum())
 
 
@@ -205,11 +203,13 @@ def least_risk_plan(
         cands = _pursuit_candidates(result, previous_control, x0, model, config, limits)
     risks: dict[str, float] = {}
     rolled: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    bounds: dict[str, np.ndarray] = {}  # each candidate's stage bounds, for both measures
     for name, controls in cands.items():
         u = limits.project(controls, previous_control, x0)
         states = model.rollout(x0, u, config.dt)
         rolled[name] = (u, states)
-        risks[name] = candidate_risk(states, obstacles, x0[:2], config.risk_discount)
+        bounds[name] = _stage_bounds(states, obstacles, x0[:2], config.risk_discount)
+        risks[name] = float(bounds[name].max(initial=0.0))  # candidate_risk
     order = list(cands)
     if walls is not None:
         now = min(0.0, float(walls(x0[None, :2]).min()))
@@ -219,7 +219,7 @@ def least_risk_plan(
         risks = {n: risks[n] for n in order}
     least = min(risks.values())
     good = [n for n in order if risks[n] <= (1.0 + RISK_TOLERANCE) * least + 1e-9]
-    union = {n: union_risk(rolled[n][1], obstacles, x0[:2], config.risk_discount) for n in good}
+    union = {n: float(bounds[n].sum()) for n in good}  # union_risk
     u_least = min(union.values())
     good = [n for n in good if union[n] <= (1.0 + RISK_TOLERANCE) * u_least + 1e-9]
     span = np.maximum(limits.upper - limits.lower, 1e-9)
