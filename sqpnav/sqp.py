@@ -99,6 +99,12 @@ class IterationBudget(Protocol):
 #: [m] the heading term aims at the first reference stage at least this far from the robot
 HEADING_LOOKAHEAD = 1.0
 
+#: [m] a heading target nearer than this holds the current heading: the direction to a
+#: point within a robot's localization error (a few cm) is noise, and chasing it spins a
+#: robot at rest on its goal (the direction to a goal 2e-5 m away turns with every
+#: micrometre the robot moves: 1.4 rad/s of spin at rest before this rule)
+HEADING_HOLD_DISTANCE = 0.05
+
 
 def heading_reference(
     x0: np.ndarray,
@@ -115,7 +121,9 @@ def heading_reference(
     but the heading cost. The planner's own reference, without a user's, is the
     goal at every stage, so that case aims at the goal. The heading is
     ``x0[heading_index]`` [rad]; ``heading_index=None`` (a model without a
-    heading) gives 0.0 (no heading term uses it).
+    heading) gives 0.0 (no heading term uses it). A target within
+    :data:`HEADING_HOLD_DISTANCE` of the robot gives the current heading: at
+    its goal the robot keeps the heading it arrived with.
     """
     if heading_index is None:
         return 0.0
@@ -126,7 +134,7 @@ def heading_reference(
         if far.any():
             target = reference[int(np.argmax(far))]
     d = target - x0[:2]
-    if float(np.hypot(d[0], d[1])) < 1e-9:
+    if float(np.hypot(d[0], d[1])) < HEADING_HOLD_DISTANCE:
         return th
     err = float(np.arctan2(d[1], d[0]) - th)
     return float(th + (err + np.pi) % (2.0 * np.pi) - np.pi)
