@@ -183,3 +183,35 @@ def test_overhead_ratio_counts_only_steps_that_ran_the_solver():
     solver = np.array([2.0, 0.0, 3.0, 0.0])  # steps 1 and 3: every solve cut by the deadline
     assert _overhead_ratio(plan, solver) == pytest.approx(2.5)  # median of 2 and 3
     assert _overhead_ratio(plan, np.zeros(4)) is None
+
+
+def test_travel_statistics_are_those_of_the_steps_before_arrival():
+    from sqpnav.bench.plan import _overhead_ratio, _travel_stats
+
+    plan = np.array([4.0, 6.0, 9.0, 5.0, 1.0, 1.0, 1.0])  # [ms]: at rest after step 4
+    cpu = plan - 0.5
+    solver = np.array([2.0, 3.0, 3.0, 2.5, 0.1, 0.1, 0.1])
+    t = _travel_stats(plan, cpu, solver, arrival=4)
+    assert (t["arrival_step"], t["travel_steps"]) == (4, 4)
+    head = plan[:4]
+    assert t["travel_p95_over_median"] == pytest.approx(np.percentile(head, 95) / np.median(head))
+    assert t["travel_cpu_p95_over_median"] == pytest.approx(
+        np.percentile(cpu[:4], 95) / np.median(cpu[:4])
+    )
+    assert t["travel_overhead_ratio"] == pytest.approx(_overhead_ratio(head, solver[:4]))
+    # never arrived: every step travelled
+    t = _travel_stats(plan, cpu, solver, arrival=None)
+    assert t["travel_steps"] == 7
+    assert t["travel_p95_over_median"] == pytest.approx(np.percentile(plan, 95) / np.median(plan))
+    # arrived after one step: no spread to report
+    t = _travel_stats(plan, cpu, solver, arrival=1)
+    assert t["travel_p95_over_median"] is None and t["travel_overhead_ratio"] is None
+
+
+def test_closed_loop_reports_when_the_robot_arrived() -> None:
+    far = time_closed_loop(8, 0, steps=3, max_iterations=1)
+    assert far["arrival_step"] is None and far["travel_steps"] == 3  # 7 m away after 0.3 s
+    near = time_closed_loop(8, 0, steps=30, max_iterations=1, goal_distance=0.8)
+    # 0.8 m at up to 1 m/s: within the robot radius (0.25 m by default) after a few steps
+    assert near["arrival_step"] is not None and 1 <= near["arrival_step"] < 30
+    assert near["travel_steps"] == near["arrival_step"]

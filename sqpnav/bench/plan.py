@@ -174,6 +174,11 @@ def time_closed_loop(
     :func:`bench_map` (row key ``static_map``; ``min_wall_clearance`` [m], the
     smallest distance of the robot's disc to the map's cells). ``plan_cpu_ms``:
     the process CPU time per step (median), beside the wall time.
+    ``arrival_step``, ``travel_steps``, ``travel_p95_over_median``,
+    ``travel_cpu_p95_over_median``, ``travel_overhead_ratio``: the same ratios
+    over the steps before the robot first came within its radius of the goal
+    (the default loop of 200 steps reaches a goal 7 m ahead in about 80: the
+    rest are plans at rest on the goal).
     """
     start = base if base is not None else PlannerConfig()
     cfg = start.replace(
@@ -211,7 +216,8 @@ def time_closed_loop(
     statuses: dict[str, int] = {}
     clearance = wall_clearance = np.inf
     cut = 0
-    for _ in range(steps):
+    arrival: int | None = None
+    for k in range(steps):
         step_ms.clear()
         step_its.clear()
         pred = _prediction(people, N, q_vel)
@@ -226,6 +232,8 @@ def time_closed_loop(
         n_it.append(sum(step_its))
         statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
         x = model.step(x, r.control, DT)
+        if arrival is None and np.hypot(x[0] - goal[0], x[1] - goal[1]) <= cfg.robot_radius:
+            arrival = k + 1
         people[:, :2] += DT * people[:, 2:]
         if M:
             gap = np.hypot(*(people[:, :2] - x[:2]).T) - PERSON_RADIUS - cfg.robot_radius
@@ -246,10 +254,10 @@ def time_closed_loop(
         "plan_max_ms": float(tot.max()),
         "plan_cpu_ms": float(np.median(cpu)),
         "plan_p99_ms": float(np.percentile(tot, 99)),
-        "p95_over_median": float(np.percentile(tot, 95) / max(float(np.median(tot)), 1e-9)),
+        "p95_over_median": _spread(tot),
         "plan_cpu_p99_ms": float(np.percentile(cpu, 99)),
         "plan_cpu_p95_ms": float(np.percentile(cpu, 95)),
-        "cpu_p95_over_median": float(np.percentile(cpu, 95) / max(float(np.median(cpu)), 1e-9)),
+        "cpu_p95_over_median": _spread(np.array(cpu)),
         "time_budget_ms": cfg.time_budget_s * 1e3 if cfg.time_budget_s is not None else None,
         "deadline_steps": cut,
         "solver_ms": float(np.median(sol)),
@@ -263,6 +271,7 @@ def time_closed_loop(
         "min_clearance": clearance,
         "static_map": bool(static_map),
     }
+    out.update(_travel_stats(tot, np.array(cpu), sol, arrival))
     if cells is not None:
         out["min_wall_clearance"] = wall_clearance
     if record:
@@ -441,6 +450,39 @@ def run_plan_bench(
                     if r["N"] == N and r["M"] == M:
                         r["sampling_ratio"] = ms / r["plan_ms"]
     return {"rows": rows, "exponents": exponents, "sampling": samp}
+
+
+def _spread(times: np.ndarray) -> float:
+    """p95 / median of per-step times (n,) [any unit] (the median floored at 1e-9)."""
+    return float(np.percentile(times, 95) / max(float(np.median(times)), 1e-9))
+
+
+def _travel_stats(
+    plan_ms: np.ndarray, cpu_ms: np.ndarray, solver_ms: np.ndarray, arrival: int | None
+) -> dict[str, Any]:
+    """The spread and overhead ratios over the steps before the robot reached its goal.
+
+    ``plan_ms``, ``cpu_ms``, ``solver_ms``: (steps,) per-step wall, CPU and
+    solver time [ms]; ``arrival``: the number of steps after which the robot was
+    first within its radius of the goal (``None``: never). A loop that reaches
+    its goal early spends most of its steps at rest there, where a plan is
+    cheap: the whole loop's median is then that of a robot at rest. Returns
+    ``arrival_step``, ``travel_steps`` and, over those steps,
+    ``travel_p95_over_median``, ``travel_cpu_p95_over_median`` and
+    ``travel_overhead_ratio`` (``None`` when fewer than two steps travelled).
+    """
+    n = len(plan_ms) if arrival is None else arrival
+    out: dict[str, Any] = {"arrival_step": arrival, "travel_steps": n}
+    if n < 2:
+        out.update(
+            travel_p95_over_median=None, travel_cpu_p95_over_median=None, travel_overhead_ratio=None
+        )
+        return out
+    wall, cpu = plan_ms[:n], cpu_ms[:n]
+    out["travel_p95_over_median"] = _spread(wall)
+    out["travel_cpu_p95_over_median"] = _spread(cpu)
+    out["travel_overhead_ratio"] = _overhead_ratio(wall, solver_ms[:n])
+    return out
 
 
 def _overhead_ratio(plan_ms: np.ndarray, solver_ms: np.ndarray) -> float | None:
