@@ -167,20 +167,62 @@ def test_an_expired_budget_cuts_the_multistart_and_schedules_the_cut_starts_firs
     planner = Planner(cfg, clock=FakeClock(1e-3))
     model = Unicycle()
     x = np.zeros(3)
-    cut_steps = 0
+    cut_steps = unbuilt_steps = 0
     for _ in range(30):
+        pending = planner._schedule.pending
         r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
         assert np.all(np.isfinite(r.control))
         skipped = r.extras.get("deadline_skipped", [])
-        if any(s.startswith("start:") for s in skipped):
+        cut = [s[6:] for s in skipped if s[:6] == "start:"]
+        if cut or "starts" in skipped:
             cut_steps += 1
             assert r.deadline_hit and r.status is not PlanStatus.SOLVED
             # nothing but the first run was solved: the plan is the warm start's
             assert r.start in ("warm", "rollout") or r.status.is_fallback
-            assert planner._schedule.pending == tuple(s[6:] for s in skipped if s[:6] == "start:")
+            # the starts that were not built stay pending from the earlier steps
+            kept = [p for p in pending if p not in cut] if "starts" in skipped else []
+            unbuilt_steps += "starts" in skipped
+            assert planner._schedule.pending == tuple(cut + kept)
         x = model.step(x, r.control, 0.1)
         people[:, :2] += 0.1 * people[:, 2:]
-    assert cut_steps > 0
+    assert cut_steps > 0 and unbuilt_steps > 0
+
+
+def test_starts_are_not_built_when_no_sqp_iteration_fits(monkeypatch):
+    """No time for one more iteration: the starts are not built, and the plans are unchanged.
+
+    No start could have run, so the plans equal those of a planner without the
+    multistart under the same budget, step by step.
+    """
+    from dataclasses import replace
+
+    import sqpnav.planner.planner as planner_module
+
+    N, M = 25, 10
+    built: list[int] = []
+    real = planner_module.alternative_starts
+
+    def counting(*args, **kwargs):
+        built.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner_module, "alternative_starts", counting)
+    cfg = PlannerConfig(time_budget_ms=1e-6, max_iterations=1, max_obstacles=M)
+    cut = Planner(cfg, clock=FakeClock(1e-3))
+    single = Planner(cfg.replace(sqp=replace(cfg.sqp, multistart=False)), clock=FakeClock(1e-3))
+    people = crossing_crowd(M, 0)
+    model, x = Unicycle(), np.zeros(3)
+    unbuilt = 0
+    for _ in range(20):
+        pred = _crowd(M, N, people)
+        r = cut.plan(x, (12.0, 0.0), pred)
+        ref = single.plan(x, (12.0, 0.0), pred)
+        np.testing.assert_array_equal(r.controls, ref.controls)
+        unbuilt += "starts" in r.extras.get("deadline_skipped", [])
+        x = model.step(x, r.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    assert unbuilt > 0  # the multistart was called for, and cut before building
+    assert built == []  # never built: no start could have run
 
 
 def test_start_schedule_orders_winner_then_pending_then_score():

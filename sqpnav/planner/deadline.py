@@ -116,7 +116,9 @@ class Deadline:
     hit : bool
         Whether some work was skipped because it did not fit (set by the checks).
     skipped : list of str
-        What was skipped, in order (``"sqp_iterations"``, ``"start:<name>"``).
+        What was skipped, in order (``"sqp_iterations"``, ``"start:<name>"``;
+        ``"starts"``: the alternative starts were not even built, no SQP
+        iteration being left to run them).
     """
 
     __slots__ = ("budget", "clock", "estimates", "hit", "realtime", "skipped", "start")

@@ -454,17 +454,25 @@ class Planner:
         multistart = needs_multistart(outcome, cfg)
         if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
             multistart = False
-        if multistart:
+        starts = "multistart" if multistart else None
+        if starts is None and at_rest and stalled(outcome, x0, g, cons.num_obstacles, cfg):
+            starts = "stalled"
+        # no time left for one more SQP iteration: none of the starts could run, so they
+        # are neither built nor ranked (that took 1.3 ms after the deadline at N = 25,
+        # M = 10), and the starts still pending from earlier steps stay pending
+        unbuilt = starts is not None and not deadline.fits(self._estimates.iteration)
+        if unbuilt:
+            deadline.skip("starts")
+        elif starts is not None:
             people = outcome.margins[:, : cons.num_obstacles]
-            alternatives += alternative_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
-        elif at_rest and stalled(outcome, x0, g, cons.num_obstacles, cfg):
-            people = outcome.margins[:, : cons.num_obstacles]
-            alternatives += stalled_starts(x0, g, u_prev, cons, people, self._limits, cfg.dt)
+            make = alternative_starts if starts == "multistart" else stalled_starts
+            alternatives += make(x0, g, u_prev, cons, people, self._limits, cfg.dt)
         # when they may not all fit, the most promising first (else the order is left as it
         # is: all of them run, and the best is kept whatever the order)
         every_run = len(alternatives) * cfg.max_iterations * self._estimates.iteration
-        if len(alternatives) > 1 and not deadline.fits(every_run):
-            alternatives = self._scheduled(alternatives, x0, cons, ref, g, u_prev)
+        if len(alternatives) > 1 and deadline.fits(self._estimates.iteration):
+            if not deadline.fits(every_run):
+                alternatives = self._scheduled(alternatives, x0, cons, ref, g, u_prev)
         skipped: list[str] = []
         for name, controls in alternatives:
             if skipped or not deadline.allows_iteration(f"start:{name}"):
@@ -479,6 +487,8 @@ class Planner:
             if better(cand, best, cfg.sqp.margin_tolerance):
                 best, best_start = cand, name
         self._backoff.record(multistart, best is not outcome, outcome, cfg.sqp)
+        if unbuilt:
+            skipped += [name for name in self._schedule.pending if name not in skipped]
         self._schedule.record(best_start, skipped)
         t_finish = deadline.now()
         timings["prediction"] = (t_pred - t_start) * 1e3

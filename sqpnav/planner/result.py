@@ -196,7 +196,8 @@ class PlanResult:
         within the bounds (see
         :meth:`~sqpnav.planner.limits.ControlLimits.reachable`);
         ``"deadline_skipped"``: what the time budget cut (``"sqp_iterations"``,
-        ``"start:<name>"``), present whenever it cut something.
+        ``"start:<name>"``, ``"starts"``: the alternative starts, not built for
+        lack of time), present whenever it cut something.
     time_used_ms : float
         Wall time of the plan on the planner's clock [ms] (``timings["total"]``).
     time_budget_ms : float or None
