@@ -14,13 +14,16 @@
   (Dijkstra on the 8-connected grid graph, then line-of-sight shortcuts);
   :class:`PathReference` — progress along it and a per-stage reference with a
   carrot for the local planner; :class:`RouteFollower` — both together, the
-  planner's per-stage reference each step, replanned when the robot is blocked.
+  planner's per-stage reference each step, replanned when the robot is blocked;
+  :class:`GiveWay` — waiting beside a narrow section of the route (a door) while
+  people come through it (:func:`narrow_sections`, :func:`free_widths`).
 
 See ``docs/maps.md``.
 """
 
 from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.follow import RouteFollower
+from sqpnav.maps.give_way import GiveWay, NarrowSection, free_widths, narrow_sections
 from sqpnav.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from sqpnav.maps.map_server import MAP_MODES, load_map_server, save_map_server
 from sqpnav.maps.route import NoRouteError, PathReference, plan_route, shortcut
@@ -31,13 +34,17 @@ __all__ = [
     "MAP_MODES",
     "OCCUPIED",
     "UNKNOWN",
+    "GiveWay",
+    "NarrowSection",
     "NoRouteError",
     "ObstacleCells",
     "OccupancyGrid",
     "PathReference",
     "RouteFollower",
     "SignedDistanceField",
+    "free_widths",
     "load_map_server",
+    "narrow_sections",
     "plan_route",
     "save_map_server",
     "shortcut",

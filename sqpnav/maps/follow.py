@@ -23,6 +23,11 @@ route takes another way; when there is none it replans on the unmodified map
 (a fresh route from where the robot now is), and so it does when the other
 way is more than ``max_detour`` longer than that fresh route. ``replans`` counts them,
 ``blocked_at`` holds the marked centres.
+
+**Giving way.** With a :class:`~sqpnav.maps.GiveWay` rule and the people passed to
+:meth:`RouteFollower.reference`, the reference holds at a waiting place beside a
+narrow section of the route (a door) while people come through it towards the
+robot (:mod:`sqpnav.maps.give_way`); the blocked watch is paused meanwhile.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from sqpnav._validation import as_array, nonnegative, positive
 from sqpnav.errors import InputError
+from sqpnav.maps.give_way import GiveWay
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.route import NoRouteError, PathReference, plan_route
 from sqpnav.maps.sdf import SignedDistanceField
@@ -94,6 +100,9 @@ class RouteFollower:
         that the planner's reference and terminal goal never pull it straight at
         the far side of a wall (a local minimum pressed against the wall when the
         route turns back behind it). ``None``: no such check.
+    give_way : GiveWay, optional
+        The rule for the route's narrow sections (wait beside a door while people
+        come through it); ``None`` (default): never wait.
 
     Attributes
     ----------
@@ -122,6 +131,7 @@ class RouteFollower:
         block_memory: float = 15.0,
         max_detour: float = 6.0,
         sight_clearance: float | None = None,
+        give_way: GiveWay | None = None,
     ) -> None:
         if isinstance(field, OccupancyGrid):
             field = SignedDistanceField.from_grid(field)
@@ -148,6 +158,9 @@ class RouteFollower:
         self.sight_clearance = (
             None if sight_clearance is None else nonnegative("sight_clearance", sight_clearance)
         )
+        if give_way is not None and not isinstance(give_way, GiveWay):
+            raise InputError(f"give_way must be a GiveWay or None, got {type(give_way).__name__}")
+        self.give_way = give_way
         # a robot that stopped closer than the clearance to a wall (yielding) still gets
         # a route: from its position to the nearest cell that keeps the clearance
         self._escape = self.clearance + self.field.resolution
@@ -163,6 +176,8 @@ class RouteFollower:
         self._marked: list[tuple[float, tuple[NDArray[np.float64], float]]] = []
         self._history: deque[tuple[float, float]] = deque()
         self._time = 0.0
+        if self.give_way is not None:
+            self.give_way.reset()
         self.path: PathReference | None = None
         if self._given is not None:
             self.path = PathReference(self._given)
@@ -175,12 +190,18 @@ class RouteFollower:
 
     # ------------------------------------------------------------------ per step
     def reference(
-        self, position: ArrayLike, dt: float
+        self,
+        position: ArrayLike,
+        dt: float,
+        people: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The per-stage reference (N, 2) [m] and the carrot (2,) [m] from ``position`` (2,).
 
         Call once per control step of ``dt`` [s]: the call advances the
         follower's clock, watches the progress and replans when blocked.
+        ``people``: their positions (M, 2) [m] and velocities (M, 2) [m/s]
+        (NaN rows: absent), for the give-way rule; while it holds, every stage
+        and the carrot are its waiting place.
 
         Raises
         ------
@@ -198,6 +219,12 @@ class RouteFollower:
         self._history.append((self._time, s))
         while self._history and self._history[0][0] < self._time - self.blocked_time - 1e-9:
             self._history.popleft()
+        if self.give_way is not None:
+            pos, vel = (None, None) if people is None else people
+            place = self.give_way.hold(self.path, self.field, p, s, step, pos, vel)
+            if place is not None:
+                self._history.clear()  # waiting on purpose is not being blocked
+                return np.repeat(place[None], self.horizon, axis=0), place.copy()
         if self._blocked(p):
             self._replan(p)
         ref, carrot = self.path.stage_reference(

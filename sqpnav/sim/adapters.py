@@ -462,6 +462,7 @@ def sqp_policy(
     motion_model: CrowdMotionModel | str | None = "default",
     robot_model: str = "crowdnav_unicycle",
     tentative_people: Any = True,
+    give_way: bool = True,
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -495,6 +496,11 @@ def sqp_policy(
     (``Planner.set_static_map``, the static-obstacle term) and, with a route,
     the per-stage reference along it at ``v_max`` with a 1 m carrot
     (:class:`~sqpnav.sim.routing.RouteReference`).
+
+    ``give_way``: at the route's narrow sections (doors) the reference waits
+    beside the door while people come through it
+    (:class:`~sqpnav.sim.routing.RouteReference` ``give_way``,
+    :class:`sqpnav.maps.GiveWay`); only with a route (the wall scenes).
 
     ``tentative_people``: with tracker sensing, the people the tracker has not
     confirmed yet constrain the first second of the plan
@@ -546,7 +552,7 @@ def sqp_policy(
             f"got {tentative_people!r}"
         )
     planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
-    route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0)
+    route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0, give_way=give_way)
     return PlannerPolicy(
         planner,
         name,

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav._validation import FloatArray, positive
-from sqpnav.maps import PathReference, RouteFollower
+from sqpnav.maps import GiveWay, PathReference, RouteFollower
 from sqpnav.sim.policy import Observation
 
 __all__ = ["RouteCarrot", "RouteReference"]
@@ -92,6 +92,10 @@ class RouteReference:
         Carrot distance beyond the last stage [m].
     clearance_margin : float
         A replanned route keeps the robot's radius plus this [m] from the walls.
+    give_way : bool
+        Wait beside the route's narrow sections (doors) while the observed people
+        come through them (:class:`sqpnav.maps.GiveWay` with the robot's radius,
+        the people's largest radius and ``speed``); ``False``: never wait.
     """
 
     def __init__(
@@ -101,12 +105,14 @@ class RouteReference:
         dt: float,
         lookahead: float = 1.0,
         clearance_margin: float = 0.1,
+        give_way: bool = False,
     ) -> None:
         self.speed = positive("speed", speed)
         self.horizon = int(horizon)
         self.dt = positive("dt", dt)
         self.lookahead = float(lookahead)
         self.clearance_margin = float(clearance_margin)
+        self.give_way = bool(give_way)
         self.follower: RouteFollower | None = None
         self._route: FloatArray | None = None
 
@@ -127,6 +133,15 @@ class RouteReference:
             return None, np.asarray(observation.goal, dtype=np.float64).copy()
         if self.follower is None or self._route is None or not np.array_equal(self._route, route):
             self._route = np.array(route, dtype=np.float64)
+            radii = np.asarray(observation.human_radii, dtype=np.float64)
+            radii = radii[np.isfinite(radii)]
+            rule = None
+            if self.give_way:
+                rule = GiveWay(
+                    robot_radius=observation.robot_radius,
+                    person_radius=float(radii.max()) if radii.size else 0.3,
+                    speed=self.speed,
+                )
             self.follower = RouteFollower(
                 wm.sdf,
                 observation.goal,
@@ -136,6 +151,8 @@ class RouteReference:
                 horizon=self.horizon,
                 lookahead=self.lookahead,
                 sight_clearance=observation.robot_radius,
+                give_way=rule,
             )
-        stages, carrot = self.follower.reference(observation.robot_state[:2], self.dt)
+        people = (observation.human_positions, observation.human_velocities)
+        stages, carrot = self.follower.reference(observation.robot_state[:2], self.dt, people)
         return np.asarray(stages), np.asarray(carrot)

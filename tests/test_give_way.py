@@ -1,0 +1,205 @@
+"""GiveWay: narrow sections of a route (shortest free chords) and waiting beside a door."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sqpnav.errors import ConfigError, InputError
+from sqpnav.maps import (
+    GiveWay,
+    OccupancyGrid,
+    PathReference,
+    RouteFollower,
+    SignedDistanceField,
+    free_widths,
+    narrow_sections,
+)
+
+RES = 0.05
+
+
+def _door_map(door: tuple[float, float], wall_tilt: float = 0.0) -> SignedDistanceField:
+    """A 0.2 m wall through the origin, tilted by ``wall_tilt`` [rad], with a door [lo, hi]."""
+    c, s = np.cos(wall_tilt), np.sin(wall_tilt)
+    rot = np.array([[c, -s], [s, c]])
+    polys = []
+    for a, b in ((-6.0, door[0]), (door[1], 6.0)):
+        rect = np.array([(a, -0.1), (b, -0.1), (b, 0.1), (a, 0.1)])
+        polys.append(rect @ rot.T)
+    grid = OccupancyGrid.from_polygons(polys, RES, (-6.0, -6.0, 6.0, 6.0))
+    return SignedDistanceField.from_grid(grid)
+
+
+def _corridor_map(width: float) -> SignedDistanceField:
+    """A corridor of ``width`` [m] along x (walls 0.2 m thick)."""
+    h = width / 2
+    polys = [
+        [(-6.0, h), (6.0, h), (6.0, h + 0.2), (-6.0, h + 0.2)],
+        [(-6.0, -h - 0.2), (6.0, -h - 0.2), (6.0, -h), (-6.0, -h)],
+    ]
+    return SignedDistanceField.from_grid(OccupancyGrid.from_polygons(polys, RES, (-6, -3, 6, 3)))
+
+
+@pytest.mark.parametrize("width", [1.0, 1.6, 2.4])
+def test_free_width_in_a_corridor_is_its_width(width):
+    field = _corridor_map(width)
+    path = PathReference(np.array([[-4.0, 0.3], [4.0, -0.2]]))  # slanted across the corridor
+    s, pts, chords, widths = free_widths(path, field, sample=0.25)
+    # exact shortest chord of a point between two parallel walls: the perpendicular one;
+    # marched in steps of the resolution and measured to the rasterized walls
+    assert np.all(np.abs(widths - width) <= 3 * RES)
+    np.testing.assert_allclose(np.abs(chords[:, 1]), 1.0, atol=0.05)  # across the corridor
+    assert s[0] == 0.0 and s[-1] == pytest.approx(path.length)
+    np.testing.assert_allclose(pts, path.point_at(s))
+
+
+@pytest.mark.parametrize("tilt", [0.0, 0.5])
+def test_a_door_crossed_at_a_slant_is_one_narrow_section_of_its_width(tilt):
+    field = _door_map((-0.6, 0.6), wall_tilt=tilt)
+    # a route crossing the door at 55 degrees to the wall's normal
+    through = np.array([np.cos(tilt + 1.0), np.sin(tilt + 1.0)])
+    path = PathReference(np.array([-3.0 * through, 3.0 * through]))
+    secs = narrow_sections(path, field, narrow_width=1.5)
+    assert len(secs) == 1
+    sec = secs[0]
+    assert sec.half_width == pytest.approx(0.6, abs=2 * RES)
+    assert np.linalg.norm(sec.centre) <= 0.15  # in the door
+    normal = np.array([-np.sin(tilt), np.cos(tilt)])  # the wall's normal, the route's way
+    assert sec.axis @ normal == pytest.approx(1.0, abs=0.03)
+    assert sec.start <= path.length / 2 <= sec.end + 0.1
+    # a wide corridor has none, and a threshold below the door's width finds none
+    assert narrow_sections(path, field, narrow_width=1.0) == []
+    wide = PathReference(np.array([[-4.0, 0.0], [4.0, 0.0]]))
+    assert narrow_sections(wide, _corridor_map(2.4), narrow_width=1.5) == []
+
+
+def _rule(**kw):
+    return GiveWay(robot_radius=0.3, person_radius=0.3, **kw)
+
+
+def _door_setup():
+    field = _door_map((-0.6, 0.6))
+    path = PathReference(np.array([[0.0, -3.0], [0.0, 3.0]]))
+    return field, path
+
+
+def test_waits_beside_the_door_while_a_person_comes_through_then_goes():
+    field, path = _door_setup()
+    rule = _rule()
+    robot = np.array([0.0, -1.5])
+    s = path.project(robot)
+    person = np.array([[0.0, 2.0]])
+    towards = np.array([[0.0, -1.0]])
+    place = rule.hold(path, field, robot, s, 0.25, person, towards)
+    assert place is not None
+    # out of the door's way: before the wall, to the side of the door's axis, clear of walls
+    assert place[1] < -0.1 - 0.5
+    assert abs(place[0]) >= 0.9 - 1e-9
+    assert float(field.values(place)) >= rule.wait_clearance
+    # the same place while the person walks through
+    for y in (1.0, 0.5, 0.0):
+        again = rule.hold(path, field, robot, s, 0.25, np.array([[0.0, y]]), towards)
+        assert again is not None
+        np.testing.assert_array_equal(again, place)
+    # once the person is out of the door and walking away from it: clear_steps, then go
+    gone = np.array([[0.0, -3.5]])
+    assert rule.hold(path, field, robot, s, 0.25, gone, towards) is not None
+    assert rule.hold(path, field, robot, s, 0.25, gone, towards) is None
+    assert rule.waits == 1
+
+
+def test_no_wait_for_people_walking_the_robots_way_far_away_or_absent():
+    field, path = _door_setup()
+    robot = np.array([0.0, -1.5])
+    s = path.project(robot)
+    cases = [
+        (np.array([[0.0, -0.8]]), np.array([[0.0, 1.0]])),  # ahead, walking through the robot's way
+        (np.array([[0.0, 5.0]]), np.array([[0.0, -0.3]])),  # coming, but far beyond the crossing
+        (np.array([[3.0, 1.0]]), np.array([[1.0, 0.0]])),  # walking along the wall, away
+        (np.array([[np.nan, np.nan]]), np.array([[np.nan, np.nan]])),  # absent
+        (np.zeros((0, 2)), np.zeros((0, 2))),
+    ]
+    for pos, vel in cases:
+        assert _rule().hold(path, field, robot, s, 0.25, pos, vel) is None, (pos, vel)
+    # the robot already in the door does not back out of it
+    inside = np.array([0.0, 0.0])
+    came = _rule().hold(
+        path,
+        field,
+        inside,
+        path.project(inside),
+        0.25,
+        np.array([[0.0, 1.5]]),
+        np.array([[0.0, -1.0]]),
+    )
+    assert came is None
+
+
+def test_a_person_who_stays_standing_in_the_far_mouth_is_waited_for_once():
+    field, path = _door_setup()
+    rule = _rule(standing_wait=1.5)
+    robot = np.array([0.0, -1.2])
+    s = path.project(robot)
+    standing = (np.array([[0.1, 0.6]]), np.zeros((1, 2)))
+    held = [rule.hold(path, field, robot, s, 0.25, *standing) is not None for _ in range(30)]
+    # waited for 1.5 s (6 steps after the first; the 2nd clear step goes), then never again
+    assert held[:7] == [True] * 7
+    assert not any(held[7:])
+    # someone else standing elsewhere in the mouth is waited for
+    other = (np.array([[-0.4, 0.7]]), np.zeros((1, 2)))
+    assert rule.hold(path, field, robot, s, 0.25, *other) is not None
+    # and a person walking towards the door from there is, as always
+    walking = (np.array([[0.1, 0.6]]), np.array([[0.0, -0.8]]))
+    assert _rule().hold(path, field, robot, s, 0.25, *walking) is not None
+
+
+def test_a_person_standing_in_the_far_mouth_is_waited_for_at_most_max_wait():
+    field, path = _door_setup()
+    rule = _rule(max_wait=2.0, commit_time=3.0, standing_wait=30.0)
+    robot = np.array([0.0, -1.2])
+    s = path.project(robot)
+    standing = (np.array([[0.1, 0.6]]), np.zeros((1, 2)))
+    held = [rule.hold(path, field, robot, s, 0.25, *standing) is not None for _ in range(30)]
+    # 2 s of waiting (8 steps and the first), then 3 s committed to going, then waiting again
+    first_go = held.index(False)
+    assert all(held[:first_go]) and first_go == 9
+    assert not any(held[first_go : first_go + 12])
+    assert held[first_go + 12]
+
+
+def test_follower_holds_every_stage_at_the_waiting_place_without_replanning():
+    field, _ = _door_setup()
+    follower = RouteFollower(
+        field,
+        (0.0, 3.0),
+        0.4,
+        route=np.array([[0.0, -3.0], [0.0, 3.0]]),
+        horizon=6,
+        blocked_time=1.0,
+        give_way=_rule(max_wait=30.0, standing_wait=30.0),
+    )
+    people = (np.array([[0.1, 0.6]]), np.zeros((1, 2)))  # standing in the far mouth
+    for _ in range(40):  # 10 s at rest: far beyond blocked_time
+        ref, carrot = follower.reference((0.0, -1.5), 0.25, people)
+    assert follower.replans == 0
+    waiting = follower.give_way.waiting
+    assert waiting is not None
+    np.testing.assert_array_equal(ref, np.repeat(waiting[None], 6, axis=0))
+    np.testing.assert_array_equal(carrot, waiting)
+    # without the people the route is followed again (clear_steps later)
+    for _ in range(2):
+        ref, carrot = follower.reference((0.0, -1.5), 0.25)
+    assert ref[-1][1] > ref[0][1] > -1.5
+    with pytest.raises(InputError, match="give_way"):
+        RouteFollower(field, (0.0, 3.0), 0.4, give_way="yes")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("robot_radius", 0.0), ("max_wait", -1.0), ("clear_steps", 0), ("narrow_width", -0.5)],
+)
+def test_bad_parameters_name_the_field(field, value):
+    kw = {"robot_radius": 0.3, field: value}
+    with pytest.raises((ConfigError, InputError), match=field):
+        GiveWay(**kw)
