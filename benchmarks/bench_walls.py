@@ -6,11 +6,14 @@ Scenarios: ``hallway``, ``doorway``, ``blind_corner``, ``office`` (docs/walls.md
 - ``sqp``: the SQP policy with the map (static-obstacle term) and the route reference;
 - ``sqp_comfort``: the same with the three comfort terms on (``COMFORT``: personal
   space, time to collision, spatiotemporal clearance);
+- ``sqp_no_give_way``: ``sqp`` without the route follower's give-way rule at doors
+  (``sqpnav.maps.GiveWay``; ``sqp_policy(give_way=False)``);
 - ``deterministic``: the SQP with δ → 0.5 (the static term too);
 - ``sampling``: the sampling MPC baseline with the map as a cost, on a carrot of the route;
 - ``orca``: CrowdNav's ORCA robot with the walls as ORCA obstacles, on a carrot of the route;
 - ``straight``: straight at the goal (a lower bound).
 
+``--offset 5000`` runs development episodes 5000.. instead of the benchmark's 0...
 The rows are saved to ``--json`` after every chunk; a rerun with the same file skips the
 episodes already there (so a long sweep survives an interruption). ``--markdown`` writes
 the summary table (``sqpnav.cli.sim.markdown_table``).
@@ -46,6 +49,7 @@ COMFORT: dict[str, Any] = {
 ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp": ("sqp", {}),
     "sqp_comfort": ("sqp", COMFORT),
+    "sqp_no_give_way": ("sqp", {"give_way": False}),
     "deterministic": ("deterministic", {}),
     "sampling": ("sampling", {}),
     "orca": ("orca", {}),
@@ -78,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the arms on the wall scenarios and print / write the tables."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--episodes", type=int, default=300)
+    p.add_argument("--offset", type=int, default=0, help="first episode index (development: 5000)")
     p.add_argument("--arms", default=",".join(ARMS))
     p.add_argument("--scene", default=",".join(SCENES))
     p.add_argument("--workers", type=int, default=1)
@@ -100,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     for arm in arms:
         planner, opts = ARMS[arm]
         for sc in scenarios:
-            tasks = make_tasks([sc], [planner], args.episodes, 0, None, {planner: opts})
+            tasks = make_tasks([sc], [planner], args.episodes, args.offset, None, {planner: opts})
             todo = [t for t in tasks if (arm, sc.name, t.index) not in done]
             if not todo:
                 continue
