@@ -4,8 +4,11 @@ Runs ``--steps`` closed-loop steps of the ``sqpnav bench plan`` crowd (N = 25,
 M = 10 crossing people, PIQP, goal 7 m ahead, no time budget) and measures with
 ``time.thread_time`` both ``Planner.plan`` and the backend's ``solve`` (value
 update + solve) of every step, so that time spent waiting for a core counts in
-neither. Prints the medians: plan CPU, solver CPU, their ratio, their
-difference, and the plan's p95 / median::
+neither; and PIQP's own calls (``SparseSolver.update`` and ``solve``: the
+compiled solver alone, without the session's Python: its checks of the QP and
+the conversion of the result). Prints the medians: plan CPU, solver CPU, their
+ratio, their difference, PIQP's own CPU and the plan's ratio to it, and the
+plan's p95 / median::
 
     python benchmarks/bench_overhead_cpu.py --steps 200
     python benchmarks/bench_overhead_cpu.py --steps 150 --map   # with the static map
@@ -19,11 +22,38 @@ import argparse
 import time
 
 import numpy as np
+import piqp
 
+import sqpnav.solvers.piqp_ as piqp_session
 from sqpnav.bench import plan as bench
 from sqpnav.config import PlannerConfig
 from sqpnav.models import Unicycle
 from sqpnav.planner import Planner
+
+
+class _TimedPiqp(piqp.SparseSolver):  # type: ignore[misc]
+    """PIQP's solver with the CPU time of its ``update`` and ``solve`` calls summed."""
+
+    spent = 0.0
+
+    def update(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        c0 = time.thread_time()
+        out = super().update(*args, **kwargs)
+        _TimedPiqp.spent += time.thread_time() - c0
+        return out
+
+    def solve(self):  # type: ignore[no-untyped-def]
+        c0 = time.thread_time()
+        out = super().solve()
+        _TimedPiqp.spent += time.thread_time() - c0
+        return out
+
+
+class _TimedModule:
+    """``piqp`` as the session sees it, with the timed solver class."""
+
+    def __getattr__(self, name: str) -> object:
+        return _TimedPiqp if name == "SparseSolver" else getattr(piqp, name)
 
 
 def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
@@ -31,6 +61,7 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     cfg = PlannerConfig().replace(
         horizon=25, dt=0.1, max_iterations=iterations, max_obstacles=10, time_budget_ms=None
     )
+    piqp_session.piqp = _TimedModule()  # type: ignore[assignment]
     planner = Planner(cfg, static_map=bench.bench_map() if static_map else None)
     solve = planner.backend.solve
     spent: list[float] = []
@@ -44,22 +75,27 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     planner.backend.solve = timed  # type: ignore[method-assign]
     people = bench.crossing_crowd(10, seed=0)
     x, model = np.zeros(3), Unicycle()
-    plan_ms, solver_ms = [], []
+    plan_ms, solver_ms, qp_ms = [], [], []
     for _ in range(steps):
         pred = bench._prediction(people, 25)
         spent.clear()
+        _TimedPiqp.spent = 0.0
         c0 = time.thread_time()
         res = planner.plan(x, (7.0, 0.0), pred)
         plan_ms.append((time.thread_time() - c0) * 1e3)
         solver_ms.append(sum(spent) * 1e3)
+        qp_ms.append(_TimedPiqp.spent * 1e3)
         x = model.step(x, res.control, 0.1)
         people[:, :2] += 0.1 * people[:, 2:]
-    p, s = np.array(plan_ms), np.array(solver_ms)
+    piqp_session.piqp = piqp
+    p, s, q = np.array(plan_ms), np.array(solver_ms), np.array(qp_ms)
     return {
         "plan_cpu_ms": float(np.median(p)),
         "solver_cpu_ms": float(np.median(s)),
         "ratio": float(np.median(p / np.maximum(s, 1e-9))),
         "overhead_ms": float(np.median(p - s)),
+        "piqp_cpu_ms": float(np.median(q)),
+        "ratio_to_piqp": float(np.median(p / np.maximum(q, 1e-9))),
         "p95_over_median": float(np.percentile(p, 95) / np.median(p)),
     }
 

@@ -29,6 +29,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sqpnav.compiled_merit import fused_merit
 from sqpnav.config import CostWeights, SQPSettings
 from sqpnav.models.base import DynamicsModel
 from sqpnav.qp.builder import QPBuilder, StepData
@@ -46,6 +47,7 @@ __all__ = [
     "merit",
     "nonlinear_margins",
     "plan_cost",
+    "reference_merit",
     "run_sqp",
 ]
 
@@ -174,18 +176,48 @@ def merit(
     dt: float,
     weights: CostWeights,
     objective: Objective | None = None,
+    *,
+    heading: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Merit ``φ``, cost ``J``, margins (..., N, m), states (..., N+1, nx) of controls (..., N, 2).
 
     ``objective`` (default: the terms of ``weights``) gives the terms summed:
     ``φ = J + Σ penalty(margins)``; the margins are every constraint term's,
-    side by side (the chance constraints' ``(…, N, M)`` first).
+    side by side (the chance constraints' ``(…, N, M)`` first). ``heading`` [rad]
+    is the heading term's target when the caller has it already (else
+    :func:`heading_reference` of ``x0``, ``goal`` and ``reference``).
+
+    With the default terms and :class:`~sqpnav.models.Unicycle` the numbers come
+    from one compiled pass (:mod:`sqpnav.compiled_merit`, when numba is installed),
+    equal to this numpy evaluation up to rounding.
     """
-    states = model.rollout(x0, controls, dt)
     h = model.heading_index
     obj = default_objective(weights, h) if objective is None else objective
-    th_ref = heading_reference(x0, goal, h, reference)
-    ctx = TermContext(x0, reference, goal, previous_control, th_ref, cons)
+    th_ref = heading_reference(x0, goal, h, reference) if heading is None else heading
+    fused = fused_merit(obj, model)
+    if fused is not None and type(cons) is ConstraintData:
+        return fused(x0, controls, cons, reference, goal, previous_control, dt, th_ref)
+    return reference_merit(
+        x0, controls, cons, reference, goal, previous_control, model, dt, obj, th_ref
+    )
+
+
+def reference_merit(
+    x0: np.ndarray,
+    controls: np.ndarray,
+    cons: ConstraintData,
+    reference: np.ndarray,
+    goal: np.ndarray,
+    previous_control: np.ndarray,
+    model: DynamicsModel,
+    dt: float,
+    objective: Objective,
+    heading: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`merit` in numpy, term by term (the reference of the compiled kernel)."""
+    states = model.rollout(x0, controls, dt)
+    obj = objective
+    ctx = TermContext(x0, reference, goal, previous_control, heading, cons)
     phi, J, marg = obj.evaluate(states, controls, ctx)
     return phi, J, marg, states
 
@@ -283,7 +315,7 @@ def run_sqp(
         if not use_ls:
             U = U_qp
             phi_arr, J_arr, margins, X = merit(
-                x0, U, cons, reference, goal, previous_control, model, dt, w, obj
+                x0, U, cons, reference, goal, previous_control, model, dt, w, obj, heading=th_ref
             )
             phi, J = float(phi_arr), float(J_arr)
             t_ls += time.perf_counter() - t3
@@ -299,11 +331,21 @@ def run_sqp(
         U1 = U + alphas[0] * dU
         if phi_known:
             phi1, J1, m1, X1 = merit(
-                x0, U1, cons, reference, goal, previous_control, model, dt, w, obj
+                x0, U1, cons, reference, goal, previous_control, model, dt, w, obj, heading=th_ref
             )
         else:  # φ(U) and φ(U1) in one batch
             phi01, J01, m01, X01 = merit(
-                x0, np.stack([U, U1]), cons, reference, goal, previous_control, model, dt, w, obj
+                x0,
+                np.stack([U, U1]),
+                cons,
+                reference,
+                goal,
+                previous_control,
+                model,
+                dt,
+                w,
+                obj,
+                heading=th_ref,
             )
             phi, J, margins, X = float(phi01[0]), float(J01[0]), m01[0], X01[0]
             phi1, J1, m1, X1 = phi01[1], J01[1], m01[1], X01[1]
@@ -317,7 +359,7 @@ def run_sqp(
             rest = alphas[1:]
             cand = U[None] + rest[:, None, None] * dU[None]
             phic, Jc, mc, Xc = merit(
-                x0, cand, cons, reference, goal, previous_control, model, dt, w, obj
+                x0, cand, cons, reference, goal, previous_control, model, dt, w, obj, heading=th_ref
             )
             ok = phic <= phi - decrease * rest
             if np.any(ok):
@@ -337,7 +379,7 @@ def run_sqp(
             break
     if margins is None:  # no QP step was taken without line search
         phi_arr, J_arr, margins, X = merit(
-            x0, U, cons, reference, goal, previous_control, model, dt, w, obj
+            x0, U, cons, reference, goal, previous_control, model, dt, w, obj, heading=th_ref
         )
         phi, J = float(phi_arr), float(J_arr)
     return SQPOutcome(

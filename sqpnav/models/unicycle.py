@@ -9,7 +9,9 @@ import math
 
 import numpy as np
 
+from sqpnav import kernels
 from sqpnav._validation import FloatArray
+from sqpnav.kernels.unicycle import rollout_into
 from sqpnav.models._velocity import VelocityUnicycle
 
 __all__ = ["Unicycle", "wrap_angle"]
@@ -58,8 +60,18 @@ class Unicycle(VelocityUnicycle):
         """
         x0 = np.asarray(x0, dtype=np.float64)
         u = np.asarray(controls, dtype=np.float64)
-        lead = np.broadcast_shapes(x0.shape[:-1], u.shape[:-2])
         n = u.shape[-2]
+        if kernels.ENABLED and x0.shape == (3,) and u.shape[-1] == 2:  # the same, compiled
+            lead = u.shape[:-2]
+            states = np.empty((*lead, n + 1, 3))
+            rollout_into(
+                x0,
+                np.ascontiguousarray(u.reshape(-1, n, 2)),
+                float(dt),
+                states.reshape(-1, n + 1, 3),
+            )
+            return states
+        lead = np.broadcast_shapes(x0.shape[:-1], u.shape[:-2])
         out = np.empty((*lead, n + 1, 3))
         out[..., 0, :] = x0
         out[..., 1:, 2] = x0[..., 2, None] + dt * u[..., 1].cumsum(axis=-1)

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
+from sqpnav.kernels.warmup import warm_up
 from sqpnav.maps.cells import ObstacleCells
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.sdf import SignedDistanceField
@@ -199,6 +200,7 @@ class Planner:
         self._schedule = StartSchedule()
         self._estimates = WorkEstimates()
         self._ensure_capacity(cfg.max_obstacles or 0)
+        warm_up()  # the compiled kernels, before any plan's deadline (sqpnav.kernels)
         self.reset()
 
     # ------------------------------------------------------------------ state

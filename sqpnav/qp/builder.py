@@ -15,8 +15,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
+from sqpnav import kernels
 from sqpnav.config import CostWeights
+from sqpnav.kernels.scatter import scatter
+from sqpnav.kernels.unicycle import dynamics_values
 from sqpnav.models.base import DynamicsModel, ModelLimits
+from sqpnav.models.unicycle import Unicycle
 from sqpnav.qp.layout import QPLayout
 from sqpnav.qp.pattern import SparsePattern
 from sqpnav.qp.problem import QuadraticProgram
@@ -30,6 +34,10 @@ from sqpnav.terms import (
 )
 
 __all__ = ["QPBuilder", "StepData", "model_terms"]
+
+#: the patterns :func:`~sqpnav.kernels.unicycle.dynamics_values` writes
+_UNICYCLE_A = ((0, 0), (1, 1), (2, 2), (0, 2), (1, 2))
+_UNICYCLE_B = ((0, 0), (1, 0), (2, 1))
 
 
 def model_terms(model: DynamicsModel, limits: ModelLimits | None, dt: float) -> tuple[Term, ...]:
@@ -240,6 +248,12 @@ class QPBuilder:
         self._a_data[pos[: self._n_id]] = 1.0
         self._a_pos = pos[self._n_id : self._n_id + self._n_a]  # −A_k entries, k = 1..N−1
         self._b_pos = pos[self._n_id + self._n_a :]  # −B_k entries, k = 0..N−1
+        # the unicycle's rows from one compiled pass (its a/b patterns are the kernel's)
+        self._unicycle_rows = (
+            type(model) is Unicycle
+            and model.a_pattern() == _UNICYCLE_A
+            and model.b_pattern() == _UNICYCLE_B
+        )
 
     def __setstate__(self, state: dict) -> None:
         """Unpickling and :func:`copy.deepcopy` keep the shared ``P`` and bounds read-only.
@@ -278,13 +292,28 @@ class QPBuilder:
         """
         L = self.layout
         xb, ub_, x0 = data.nominal_states, data.nominal_controls, data.x0
-        A, B = self.model.jacobians(xb[:-1], ub_, self.dt)  # (N, nx, nx), (N, nx, nu)
-        f = self.model.step(xb[:-1], ub_, self.dt)  # (N, nx)
-        c = f - np.einsum("kab,kb->ka", A, xb[:-1]) - np.einsum("kab,kb->ka", B, ub_)
-        c[0] += A[0] @ x0
         a_data = self._a_data.copy()
-        a_data[self._a_pos] = -A[1:, self._a_pat[:, 0], self._a_pat[:, 1]].ravel()
-        a_data[self._b_pos] = -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel()
+        if self._unicycle_rows and kernels.ENABLED:  # the same values, compiled
+            c = np.empty((L.horizon, 3))
+            a0 = np.zeros((3, 3))
+            dynamics_values(
+                np.ascontiguousarray(xb, dtype=np.float64),
+                np.ascontiguousarray(ub_, dtype=np.float64),
+                float(self.dt),
+                a0,
+                a_data,
+                self._a_pos,
+                self._b_pos,
+                c,
+            )
+            c[0] += a0 @ x0
+        else:
+            A, B = self.model.jacobians(xb[:-1], ub_, self.dt)  # (N, nx, nx), (N, nx, nu)
+            f = self.model.step(xb[:-1], ub_, self.dt)  # (N, nx)
+            c = f - np.einsum("kab,kb->ka", A, xb[:-1]) - np.einsum("kab,kb->ka", B, ub_)
+            c[0] += A[0] @ x0
+            a_data[self._a_pos] = -A[1:, self._a_pat[:, 0], self._a_pat[:, 1]].ravel()
+            a_data[self._b_pos] = -B[:, self._b_pat[:, 0], self._b_pat[:, 1]].ravel()
         A_mat = self.A_pattern.with_data(a_data)
 
         c_vals = self._c_values.copy()
@@ -292,7 +321,12 @@ class QPBuilder:
         upper = self._upper.copy()
         for term, slots, seg in self._row_terms:
             term.write_rows(L, slots, data, c_vals[seg], lower[slots.rows], upper[slots.rows])
-        C_mat = self.C_pattern.csc(c_vals)
+        if kernels.ENABLED:
+            c_data = np.empty(self.C_pattern.nnz)
+            scatter(c_vals, self.C_pattern.position, c_data)
+            C_mat = self.C_pattern.with_data(c_data)
+        else:
+            C_mat = self.C_pattern.csc(c_vals)
 
         q = np.zeros(L.n_variables)
         constant = 0.0

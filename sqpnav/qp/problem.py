@@ -10,7 +10,9 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
+from sqpnav import kernels
 from sqpnav.errors import InputError
+from sqpnav.kernels.checks import all_finite, sides_ok
 from sqpnav.qp.layout import QPLayout
 
 __all__ = ["QuadraticProgram", "read_only", "writeable"]
@@ -83,7 +85,14 @@ class QuadraticProgram:
         non-negative diagonal (a necessary condition for convexity). Called on
         construction and by every backend before a solve (values written into
         the arrays in place are checked again; O(nnz), a few µs at N = 25).
+
+        A QP of :meth:`assembled` whose shared ``P`` and bounds passed once has its
+        values checked by the compiled tests of :mod:`sqpnav.kernels.checks` (its
+        types and shapes hold by construction); when one fails, the checks below
+        run and name the bad entry.
         """
+        if self.__dict__.get("_assembled") and kernels.ENABLED and self._assembled_values_ok():
+            return
         for name in ("P", "A", "C", *_VECTORS):
             value = getattr(self, name)
             check = _csc if name in ("P", "A", "C") else _float_vector
@@ -139,6 +148,27 @@ class QuadraticProgram:
             _remember(v)
         _check_P(self.P)
 
+    def _assembled_values_ok(self) -> bool:
+        """The value checks of :meth:`validate` for a QP of :meth:`assembled`, compiled."""
+        f8 = np.float64
+        A, C = self.A, self.C
+        return bool(
+            A.data.dtype == f8
+            and C.data.dtype == f8
+            and self.q.dtype == f8
+            and self.b.dtype == f8
+            and self.c_lower.dtype == f8
+            and self.c_upper.dtype == f8
+            and _known(self.P)
+            and _known(self.lb)
+            and _known(self.ub)
+            and all_finite(A.data)
+            and all_finite(C.data)
+            and all_finite(self.q)
+            and all_finite(self.b)
+            and sides_ok(self.c_lower, self.c_upper)
+        )
+
     @classmethod
     def assembled(cls, **fields: Any) -> QuadraticProgram:
         """A QP from fields that are float64 CSC matrices and vectors of consistent shapes.
@@ -155,6 +185,7 @@ class QuadraticProgram:
         for name in _FIELDS:
             set_(qp, name, fields.pop(name))
         set_(qp, "constant", float(fields.pop("constant", 0.0)))
+        qp.__dict__["_assembled"] = True  # (not a field: replace() gives a checked QP)
         if fields:
             raise TypeError(f"unexpected QuadraticProgram fields {sorted(fields)}")
         return qp

@@ -21,17 +21,16 @@ from scipy.special import ndtri
 
 from sqpnav._validation import FloatArray, as_array, check_psd_2x2, radii_array
 from sqpnav.errors import ConfigError, InputError
+from sqpnav.kernels.chance import DEGENERATE_DISTANCE
 
 __all__ = [
+    "DEGENERATE_DISTANCE",
     "Halfspaces",
     "linearize_chance_constraints",
     "stage_directions",
     "stage_halfspaces",
     "z_value",
 ]
-
-#: below this nominal distance [m] the direction p̄ − μ is treated as undefined
-DEGENERATE_DISTANCE = 1e-6
 
 
 def z_value(delta: ArrayLike) -> FloatArray:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sqpnav import kernels
+from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
 from sqpnav.risk.chance import stage_directions, stage_halfspaces
 
 __all__ = ["ConstraintData", "nonlinear_margins"]
@@ -67,6 +69,20 @@ class ConstraintData:
         stage-major arrays.
         """
         mu, cov = self.stage_major()
+        if kernels.ENABLED:  # the same numbers, compiled (sqpnav.kernels.chance)
+            n, m = mu.shape[:2]
+            normals, offsets = np.empty((n, m, 2)), np.empty((n, m))
+            halfspaces_into(
+                np.ascontiguousarray(positions, dtype=np.float64),
+                mu,
+                *cov,
+                np.asarray(self.safety_radii, dtype=np.float64),
+                np.ascontiguousarray(self.z, dtype=np.float64),
+                np.asarray(x0_pos, dtype=np.float64),
+                normals,
+                offsets,
+            )
+            return normals, offsets
         hs = stage_halfspaces(positions, mu, cov, self.safety_radii, self.z, x0_pos)
         return hs.normals, hs.offsets
 
@@ -86,6 +102,18 @@ class ConstraintData:
         the obstacle's rows are inactive at every feasible point and its
         nonlinear margins are ≥ 0: dropping it changes no QP solution.
         """
+        if kernels.ENABLED:  # the same test, compiled (sqpnav.kernels.chance)
+            out = np.empty(self.num_obstacles, dtype=np.bool_)
+            unreachable_into(
+                np.ascontiguousarray(self.means, dtype=np.float64),
+                np.ascontiguousarray(self.covariances, dtype=np.float64),
+                np.asarray(self.safety_radii, dtype=np.float64),
+                np.ascontiguousarray(self.z, dtype=np.float64),
+                np.asarray(x0_pos, dtype=np.float64),
+                np.asarray(reach, dtype=np.float64),
+                out,
+            )
+            return out
         d0 = np.linalg.norm(self.means - x0_pos, axis=-1)  # (M, N)
         a, b, c = (
             self.covariances[..., 0, 0],
@@ -114,5 +142,17 @@ def nonlinear_margins(
     if M == 0:
         return np.zeros((*lead, n, 0))
     mu, cov = cons.stage_major()  # (N, M, 2), three (N, M)
+    if kernels.ENABLED:  # the same margins, compiled (sqpnav.kernels.chance)
+        out = np.empty((*lead, n, M))
+        margins_into(
+            np.asarray(positions, dtype=np.float64).reshape(-1, n, 2),
+            mu,
+            *cov,
+            np.asarray(cons.safety_radii, dtype=np.float64),
+            np.ascontiguousarray(cons.z, dtype=np.float64),
+            np.asarray(x0_pos, dtype=np.float64),
+            out.reshape(-1, n, M),
+        )
+        return out
     _, _, spread, proj, _ = stage_directions(positions, mu, cov, x0_pos)
     return np.asarray(proj - cons.safety_radii - cons.z * spread)

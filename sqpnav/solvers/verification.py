@@ -41,6 +41,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sqpnav import kernels
+from sqpnav.kernels.checks import all_finite, objective_finite, worst_violation
+
 if TYPE_CHECKING:
     from sqpnav.qp.problem import QuadraticProgram
 
@@ -209,6 +212,8 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
         return f"a solution of dtype {z.dtype}, expected float64"
     if z.shape != (qp.n,):
         return f"a solution of shape {z.shape}, expected ({qp.n},)"
+    if kernels.ENABLED:  # the same tests, compiled
+        return _check_compiled(qp, z, tolerance)
     if not np.isfinite(z).all():
         return "a non-finite solution"
     with np.errstate(all="ignore"):
@@ -225,4 +230,24 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
         obj = qp.objective(z)
     if not math.isfinite(obj):
         return f"a non-finite objective ({obj})"
+    return ""
+
+
+def _check_compiled(qp: QuadraticProgram, z: np.ndarray, tolerance: float) -> str:
+    """:func:`check_solution` after its type tests, with :mod:`sqpnav.kernels.checks`."""
+    if not all_finite(z):
+        return "a non-finite solution"
+    A, C, P = qp.A, qp.C, qp.P
+    worst = worst_violation(
+        A.data, A.indices, A.indptr, qp.b, C.data, C.indices, C.indptr,
+        qp.c_lower, qp.c_upper, qp.lb, qp.ub, z,
+    )  # fmt: skip
+    if not worst <= tolerance:  # some group may fail: test each against its scale
+        for name, (r, scale) in group_residuals(qp, z).items():
+            if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
+                return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
+    if not objective_finite(P.data, P.indices, P.indptr, qp.q, z):
+        obj = qp.objective(z)
+        if not math.isfinite(obj):
+            return f"a non-finite objective ({obj})"
     return ""

@@ -1,0 +1,154 @@
+"""Which objectives and models get the compiled merit function (:mod:`sqpnav.kernels.merit`).
+
+:func:`~sqpnav.sqp.merit` rolls the controls out, sums the terms' costs and adds the
+constraints' penalty on their exact margins: some forty numpy calls per evaluation.
+:class:`FusedMerit` hands the same computation to the compiled
+:func:`~sqpnav.kernels.merit.merit_into` when the objective is exactly the default
+terms (:func:`~sqpnav.terms.default_terms`: tracking, terminal, effort, rate, heading,
+the people's chance constraint, the rate limit) and the model exactly
+:class:`~sqpnav.models.Unicycle`; any other term, model or obstacle source takes the
+numpy path (:func:`fused_merit` returns ``None``). ``tests/test_kernels.py`` holds it to
+the numpy reference (:func:`~sqpnav.sqp.reference_merit`).
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any
+
+import numpy as np
+
+from sqpnav import kernels
+from sqpnav.kernels.merit import merit_into
+from sqpnav.models.base import DynamicsModel
+from sqpnav.models.unicycle import Unicycle
+from sqpnav.risk.constraints import ConstraintData
+from sqpnav.terms import (
+    ControlEffort,
+    ControlRate,
+    GaussianChanceConstraint,
+    HeadingTracking,
+    Objective,
+    RateLimit,
+    ReferenceTracking,
+    TerminalCost,
+)
+
+__all__ = ["FusedMerit", "fused_merit"]
+
+#: the default objective's term types, in the order of :func:`~sqpnav.terms.default_terms`
+_DEFAULT = (
+    ReferenceTracking,
+    TerminalCost,
+    ControlEffort,
+    ControlRate,
+    HeadingTracking,
+    GaussianChanceConstraint,
+)
+
+
+class FusedMerit:
+    """:func:`~sqpnav.sqp.merit` of the default terms and the unicycle, compiled.
+
+    Parameters
+    ----------
+    terms : tuple of Term
+        The objective's terms, in the order of :data:`_DEFAULT` (their weights are
+        read at every call, so a term changed in place is followed).
+    """
+
+    def __init__(self, terms: tuple[Any, ...]) -> None:
+        self.tracking, self.terminal, self.effort, self.rate, self.heading, self.chance = terms
+
+    def __call__(
+        self,
+        x0: np.ndarray,
+        controls: np.ndarray,
+        cons: ConstraintData,
+        reference: np.ndarray,
+        goal: np.ndarray,
+        previous_control: np.ndarray,
+        dt: float,
+        heading_reference: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Merit (...,), cost (...,), margins (..., N, M) [m], states (..., N+1, 3).
+
+        ``controls`` (..., N, 2) [m/s, rad/s]; the rest as :func:`~sqpnav.sqp.merit`,
+        ``heading_reference`` [rad] the heading term's target.
+        """
+        U = np.asarray(controls, dtype=np.float64)
+        lead = U.shape[:-2]
+        N = U.shape[-2]
+        U3 = np.ascontiguousarray(U.reshape(-1, N, 2))
+        B = U3.shape[0]
+        mu, (ca, cb, cc) = cons.stage_major()
+        M = mu.shape[1]
+        chance = self.chance
+        stage_w = chance.stage_weights(N)
+        phi = np.empty(B)
+        J = np.empty(B)
+        margins = np.empty((B, N, M))
+        states = np.empty((B, N + 1, 3))
+        merit_into(
+            np.asarray(x0, dtype=np.float64),
+            U3,
+            float(dt),
+            np.asarray(reference, dtype=np.float64),
+            np.asarray(goal, dtype=np.float64),
+            np.asarray(previous_control, dtype=np.float64),
+            float(heading_reference),
+            self.tracking.weight,
+            self.terminal.weight,
+            self.effort.weights,
+            self.rate.weights,
+            self.heading.weight,
+            mu,
+            ca,
+            cb,
+            cc,
+            np.asarray(cons.safety_radii, dtype=np.float64),
+            np.asarray(cons.z, dtype=np.float64),
+            chance.slack_linear,
+            chance.slack_quadratic,
+            stage_w,
+            phi,
+            J,
+            margins,
+            states,
+        )
+        return (
+            phi.reshape(lead),
+            J.reshape(lead),
+            margins.reshape(*lead, N, M),
+            states.reshape(*lead, N + 1, 3),
+        )
+
+
+_FUSED: weakref.WeakKeyDictionary[Objective, FusedMerit | None] = weakref.WeakKeyDictionary()
+
+
+def fused_merit(objective: Objective, model: DynamicsModel) -> FusedMerit | None:
+    """The compiled merit of ``objective`` with ``model``, or ``None`` (use numpy).
+
+    Not ``None`` only when the kernels are enabled (:data:`sqpnav.kernels.ENABLED`),
+    ``model`` is exactly a :class:`~sqpnav.models.Unicycle` and ``objective`` is
+    the default terms (a :class:`~sqpnav.terms.RateLimit` among them has no cost
+    and no margin). Cached per objective.
+    """
+    if not kernels.ENABLED or type(model) is not Unicycle:
+        return None
+    try:
+        return _FUSED[objective]
+    except KeyError:
+        pass
+    terms: tuple[Any, ...] = tuple(t for t in objective.terms if type(t) is not RateLimit)
+    ok = (
+        len(terms) == len(_DEFAULT)
+        and all(type(t) is k for t, k in zip(terms, _DEFAULT, strict=True))
+        and terms[4].index == 2
+        and terms[2].weights.shape == (2,)
+        and terms[3].weights.shape == (2,)
+    )
+    out = FusedMerit(terms) if ok else None
+    _FUSED[objective] = out
+    return out

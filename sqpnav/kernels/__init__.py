@@ -1,0 +1,51 @@
+"""Compiled kernels of the planner's hot path (optional: numba, the ``fast`` extra).
+
+Each kernel computes exactly what a numpy function of the library computes (the
+reference, which stays the path without numba and is what the tests compare
+against: ``tests/test_kernels.py``), fused into one pass without temporaries:
+
+- :mod:`sqpnav.kernels.merit`: the SQP merit function of the default terms with
+  :class:`~sqpnav.models.Unicycle` — rollout, costs, chance margins and
+  penalty (:func:`~sqpnav.sqp.merit`).
+
+Without numba, or with the environment variable ``SQPNAV_KERNELS=0`` (read at
+import), :data:`ENABLED` is ``False`` and every caller takes the numpy path.
+The kernels are compiled on first use (``cache=True``: once per machine, then
+loaded from numba's cache); the planner triggers that at construction
+(:func:`warm_up`), so no plan's deadline pays for a compilation.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["ENABLED", "jit"]
+
+
+def _numba_jit() -> Callable[..., Any] | None:
+    if os.environ.get("SQPNAV_KERNELS", "1").strip() in ("0", "false", "no", "off"):
+        return None
+    try:
+        import numba
+    except ImportError:  # the pure-numpy path
+        return None
+    return numba.njit
+
+
+_NJIT = _numba_jit()
+
+#: whether the compiled kernels are used (numba importable and not disabled)
+ENABLED: bool = _NJIT is not None
+
+
+def jit(func: Callable[..., Any]) -> Callable[..., Any]:
+    """``numba.njit(cache=True, nogil=True)`` of ``func``; ``func`` itself without numba.
+
+    The plain-Python function is what runs (slowly) when numba is missing; the
+    callers only use the kernels when :data:`ENABLED`.
+    """
+    if _NJIT is None:
+        return func
+    return _NJIT(cache=True, nogil=True)(func)

@@ -1,0 +1,54 @@
+"""Compile (or load from numba's cache) every kernel before the first plan needs it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sqpnav import kernels
+from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
+from sqpnav.kernels.checks import all_finite, objective_finite, sides_ok, worst_violation
+from sqpnav.kernels.merit import merit_into
+from sqpnav.kernels.scatter import scatter
+from sqpnav.kernels.unicycle import dynamics_values, rollout_into
+
+__all__ = ["warm_up"]
+
+_done = False
+
+
+def warm_up() -> None:
+    """Run every kernel once on a tiny problem (once per process; nothing without numba).
+
+    :class:`~sqpnav.planner.Planner` calls this on construction, so that the
+    compilation (seconds, once per machine with numba's cache) or the loading
+    of the compiled code (milliseconds) never falls into a plan's deadline.
+    """
+    global _done
+    if _done or not kernels.ENABLED:
+        return
+    f8, i4, i8 = np.float64, np.int32, np.int64
+    x0 = np.zeros(3)
+    U = np.zeros((1, 2, 2))
+    states = np.empty((1, 3, 3))
+    rollout_into(x0, U, 0.1, states)
+    dynamics_values(states[0], U[0], 0.1, np.zeros((3, 3)), np.zeros(20), np.arange(5, dtype=i8),
+                    np.arange(5, 11, dtype=i8), np.empty((2, 3)))  # fmt: skip
+    mu, cov = np.ones((2, 1, 2)), np.ones((2, 1))
+    radii, z, p0 = np.ones(1), np.ones((2, 1)), np.zeros(2)
+    halfspaces_into(states[0, 1:, :2], mu, cov, cov, cov, radii, z, p0, np.empty((2, 1, 2)),
+                    np.empty((2, 1)))  # fmt: skip
+    margins_into(states[:, 1:, :2], mu, cov, cov, cov, radii, z, p0, np.empty((1, 2, 1)))
+    unreachable_into(np.ones((1, 2, 2)), np.ones((1, 2, 2, 2)), radii, z, p0, np.ones(2),
+                     np.empty(1, dtype=np.bool_))  # fmt: skip
+    w2 = np.ones(2)
+    merit_into(x0, U, 0.1, np.zeros((2, 2)), p0, p0, 0.0, 1.0, 1.0, w2, w2, 1.0, mu, cov, cov,
+                  cov, radii, z, 1.0, 1.0, np.ones(2), np.empty(1), np.empty(1),
+                  np.empty((1, 2, 1)), states)  # fmt: skip
+    v = np.zeros(3, dtype=f8)
+    scatter(v, np.arange(3, dtype=i8), np.empty(3))
+    all_finite(v)
+    sides_ok(v, v)
+    data, indices, indptr = np.ones(3), np.arange(3, dtype=i4), np.arange(4, dtype=i4)
+    worst_violation(data, indices, indptr, v, data, indices, indptr, v, v, v, v, v)
+    objective_finite(data, indices, indptr, v, v)
+    _done = True

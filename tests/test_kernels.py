@@ -1,0 +1,232 @@
+"""The compiled kernels (sqpnav.kernels) equal the numpy reference they replace.
+
+Each test computes the same quantity twice, with ``sqpnav.kernels.ENABLED`` on
+and off (the numpy path is the reference, and the only path without numba):
+the rollout, the half-spaces, the exact margins and the reachability test
+bit for bit; the merit function (whose sums run in another order) to 1e-12
+relative; the QPs of the builder bit for bit; the checks of every QP and
+solution with the same verdicts; and closed loops of the planner with the same
+plans up to the solver's tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sqpnav import GaussianPrediction, Planner, PlannerConfig, kernels
+from sqpnav.compiled_merit import fused_merit
+from sqpnav.config import ComfortSettings, CostWeights
+from sqpnav.errors import InputError
+from sqpnav.models import Holonomic, Unicycle
+from sqpnav.planner.obstacles import RiskTable, select_obstacles
+from sqpnav.planner.request import validate_request
+from sqpnav.qp.builder import StepData
+from sqpnav.risk.constraints import nonlinear_margins
+from sqpnav.solvers.verification import check_solution
+from sqpnav.sqp import heading_reference, merit, reference_merit
+
+pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="numba is not installed")
+
+N = 12
+
+
+@pytest.fixture
+def numpy_path():
+    """A context switch: ``with numpy_path():`` runs its body on the numpy reference."""
+
+    class _Switch:
+        def __enter__(self) -> None:
+            kernels.ENABLED = False
+
+        def __exit__(self, *exc: object) -> None:
+            kernels.ENABLED = True
+
+    yield _Switch
+    kernels.ENABLED = True
+
+
+def _problem(seed: int, M: int = 5, discount: float = 1.0):
+    """A planner, state, constrained obstacles of a seeded crowd, a nominal and its states."""
+    rng = np.random.default_rng(seed)
+    people = np.column_stack(
+        [
+            rng.uniform(0.5, 3.0, M),
+            rng.uniform(-1.5, 1.5, M),
+            rng.normal(0, 0.3, M),
+            rng.uniform(-0.8, 0.8, M),
+        ]
+    )
+    cov = []
+    for _ in range(M):  # correlated, rotated ellipses
+        a = rng.normal(size=(4, 4)) * 0.1
+        cov.append(a @ a.T + 0.01 * np.eye(4))
+    pred = GaussianPrediction.constant_velocity(
+        people, cov, rng.uniform(0.2, 0.4, M), N, 0.1, q_pos=0.05, q_vel=0.2
+    )
+    cfg = PlannerConfig(
+        horizon=N,
+        max_obstacles=M,
+        time_budget_ms=None,
+        weights=CostWeights(slack_discount=discount),
+    )
+    planner = Planner(cfg)
+    x0 = np.array([0.0, 0.1, rng.uniform(-0.5, 0.5)])
+    req = validate_request(
+        cfg, np.zeros(2), x0, [4.0, 0.5], pred, None, None, None, None, planner.model
+    )
+    cons = select_obstacles(req, cfg, RiskTable(cfg)).constrained
+    U = np.column_stack([rng.uniform(-0.2, 1.0, N), rng.uniform(-0.8, 0.8, N)])
+    return planner, x0, cons, U
+
+
+def test_rollout_is_bit_identical(numpy_path):
+    model = Unicycle()
+    rng = np.random.default_rng(1)
+    x0 = np.array([0.3, -0.2, 2.9])
+    for shape in ((N, 2), (4, N, 2), (2, 3, N, 2)):
+        U = rng.normal(size=shape)
+        fast = model.rollout(x0, U, 0.1)
+        with numpy_path():
+            ref = model.rollout(x0, U, 0.1)
+        assert fast.shape == ref.shape
+        np.testing.assert_array_equal(fast, ref)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_halfspaces_margins_and_reach_are_bit_identical(seed, numpy_path):
+    planner, x0, cons, U = _problem(seed)
+    X = planner.model.rollout(x0, U, 0.1)
+    pos = X[1:, :2].copy()
+    pos[3] = cons.means[0, 3]  # on a mean: the direction rule toward x0
+    pos[5] = cons.means[1, 5] + 1e-8
+    batch = np.stack([pos, pos[::-1].copy(), pos + 0.3])
+    reach = 0.5 * 0.1 * np.arange(1, N + 1)
+    fast = (*cons.halfspaces(pos, x0[:2]), nonlinear_margins(batch, cons, x0[:2]))
+    fast_far = cons.unreachable(x0[:2], reach)
+    # the fallback point on a mean too: n = (1, 0)
+    on_mean = nonlinear_margins(pos, cons, cons.means[0, 3])
+    with numpy_path():
+        ref = (*cons.halfspaces(pos, x0[:2]), nonlinear_margins(batch, cons, x0[:2]))
+        ref_far = cons.unreachable(x0[:2], reach)
+        ref_on_mean = nonlinear_margins(pos, cons, cons.means[0, 3])
+    for a, b in zip(fast, ref, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(fast_far, ref_far)
+    np.testing.assert_array_equal(on_mean, ref_on_mean)
+    # far obstacles exist in some draws: a test of both outcomes over the seeds
+    assert fast_far.dtype == np.bool_
+
+
+@pytest.mark.parametrize(("seed", "discount"), [(0, 1.0), (1, 1.0), (2, 0.8), (3, 0.5)])
+def test_merit_equals_the_term_by_term_reference(seed, discount):
+    planner, x0, cons, U = _problem(seed, discount=discount)
+    cfg, obj = planner.config, planner._builder.objective
+    assert fused_merit(obj, planner.model) is not None
+    goal, ref, up = np.array([4.0, 0.5]), np.tile([4.0, 0.5], (N, 1)), np.array([0.3, -0.1])
+    batch = np.stack([U, 0.5 * U, -U, U + 0.2])
+    th = heading_reference(x0, goal, 2, ref)
+    for controls in (U, batch):
+        fast = merit(x0, controls, cons, ref, goal, up, planner.model, cfg.dt, cfg.weights, obj)
+        slow = reference_merit(x0, controls, cons, ref, goal, up, planner.model, cfg.dt, obj, th)
+        for a, b in zip(fast, slow, strict=True):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    # some of these plans violate a chance constraint: the penalty is exercised
+    assert (
+        merit(x0, batch, cons, ref, goal, up, planner.model, cfg.dt, cfg.weights, obj)[2] < 0
+    ).any()
+
+
+def test_merit_kernel_only_for_the_default_terms_and_the_unicycle():
+    planner, _, _, _ = _problem(0)
+    obj = planner._builder.objective
+    assert fused_merit(obj, Holonomic()) is None
+    extra = Planner(planner.config.replace(comfort=ComfortSettings(personal_space=1.0)))
+    assert extra._builder is not None
+    assert fused_merit(extra._builder.objective, extra.model) is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_builder_qps_are_bit_identical(seed, numpy_path):
+    planner, x0, cons, U = _problem(seed)
+    builder = planner._builder
+    X = planner.model.rollout(x0, U, 0.1)
+    normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
+    data = StepData(x0, X, U, normals, offsets, np.tile([4.0, 0.5], (N, 1)), np.array([4.0, 0.5]),
+                    np.array([0.2, 0.1]), 0.4, cons)  # fmt: skip
+    fast = builder.build(data)
+    with numpy_path():
+        ref = builder.build(data)
+    for name in ("P", "A", "C"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        np.testing.assert_array_equal(a.data, b.data)
+        np.testing.assert_array_equal(a.indices, b.indices)
+        np.testing.assert_array_equal(a.indptr, b.indptr)
+    for name in ("q", "b", "c_lower", "c_upper", "lb", "ub"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name))
+    assert fast.constant == ref.constant
+
+
+def test_checks_of_qp_and_solution_give_the_same_verdicts(numpy_path):
+    planner, x0, cons, U = _problem(0)
+    builder = planner._builder
+    X = planner.model.rollout(x0, U, 0.1)
+    normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
+    data = StepData(x0, X, U, normals, offsets, np.tile([4.0, 0.5], (N, 1)), np.array([4.0, 0.5]),
+                    np.array([0.2, 0.1]), 0.4, cons)  # fmt: skip
+    qp = builder.build(data)
+    qp.validate()  # the shared P and bounds pass once (full checks), then the compiled ones
+    qp.validate()
+    res = planner.backend.solve(qp)
+    assert res.z is not None
+    z = res.z
+    rng = np.random.default_rng(0)
+    cases = [
+        z,
+        z + 1e-9,
+        z + rng.normal(size=z.size) * 1e-2,
+        np.where(np.arange(z.size) == 3, np.nan, z),
+    ]
+    for tol in (1e-4, 1e-8):
+        fast = [check_solution(qp, c, tol) for c in cases]
+        with numpy_path():
+            slow = [check_solution(qp, c, tol) for c in cases]
+        assert fast == slow
+    assert fast[0] == "" and fast[3] == "a non-finite solution"
+    assert fast[2] != ""
+    # a non-finite value written into an assembled QP is still stopped, with its name
+    qp.q[5] = np.inf
+    with pytest.raises(InputError, match=r"q\[5\]"):
+        qp.validate()
+    qp.q[5] = 0.0
+    qp.c_lower[2] = np.nan
+    with pytest.raises(InputError, match=r"c_lower\[2\]"):
+        qp.validate()
+
+
+@pytest.mark.parametrize("solver", ["piqp", "clarabel"])
+def test_closed_loop_plans_equal_the_numpy_path(solver, numpy_path):
+    """20 steps among crossing people, RTI and SQP: the same plans up to the solver's tolerance."""
+    from sqpnav.bench import plan as bench
+
+    for iterations in (1, 5):
+        runs = []
+        for on in (True, False):
+            kernels.ENABLED = on
+            cfg = PlannerConfig(horizon=15, max_obstacles=6, max_iterations=iterations,
+                                time_budget_ms=None, solver=solver)  # fmt: skip
+            planner = Planner(cfg)
+            people = bench.crossing_crowd(6, seed=3)
+            x, model, controls = np.zeros(3), Unicycle(), []
+            for _ in range(20):
+                res = planner.plan(x, (5.0, 0.0), bench._prediction(people, 15))
+                controls.append((res.controls, res.status))
+                x = model.step(x, res.control, 0.1)
+                people[:, :2] += 0.1 * people[:, 2:]
+            runs.append(controls)
+        kernels.ENABLED = True
+        for (ca, sa), (cb, sb) in zip(*runs, strict=True):
+            assert sa == sb
+            np.testing.assert_allclose(ca, cb, atol=1e-6)
