@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sqpnav import kernels
+from sqpnav.kernels import plain
 from sqpnav.kernels.merit import merit_into
 from sqpnav.models.base import DynamicsModel
 from sqpnav.models.unicycle import Unicycle
@@ -79,7 +80,7 @@ class FusedMerit:
         U = np.asarray(controls, dtype=np.float64)
         lead = U.shape[:-2]
         N = U.shape[-2]
-        U3 = np.ascontiguousarray(U.reshape(-1, N, 2))
+        U3 = plain(U.reshape(-1, N, 2))
         B = U3.shape[0]
         mu, (ca, cb, cc) = cons.stage_major()
         M = mu.shape[1]
@@ -90,27 +91,27 @@ class FusedMerit:
         margins = np.empty((B, N, M))
         states = np.empty((B, N + 1, 3))
         merit_into(
-            np.asarray(x0, dtype=np.float64),
+            plain(x0),
             U3,
             float(dt),
-            np.asarray(reference, dtype=np.float64),
-            np.asarray(goal, dtype=np.float64),
-            np.asarray(previous_control, dtype=np.float64),
+            plain(reference),
+            plain(goal),
+            plain(previous_control),
             float(heading_reference),
-            self.tracking.weight,
-            self.terminal.weight,
-            self.effort.weights,
-            self.rate.weights,
-            self.heading.weight,
-            mu,
-            ca,
-            cb,
-            cc,
-            np.asarray(cons.safety_radii, dtype=np.float64),
-            np.asarray(cons.z, dtype=np.float64),
-            chance.slack_linear,
-            chance.slack_quadratic,
-            stage_w,
+            float(self.tracking.weight),
+            float(self.terminal.weight),
+            plain(self.effort.weights),
+            plain(self.rate.weights),
+            float(self.heading.weight),
+            plain(mu),
+            plain(ca),
+            plain(cb),
+            plain(cc),
+            plain(cons.safety_radii),
+            plain(cons.z),
+            float(chance.slack_linear),
+            float(chance.slack_quadratic),
+            plain(stage_w),
             phi,
             J,
             margins,

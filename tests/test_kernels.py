@@ -230,3 +230,34 @@ def test_closed_loop_plans_equal_the_numpy_path(solver, numpy_path):
         for (ca, sa), (cb, sb) in zip(*runs, strict=True):
             assert sa == sb
             np.testing.assert_allclose(ca, cb, atol=1e-6)
+
+
+def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
+    """Plans with PIQP and Clarabel, RTI and SQP, with pruned obstacles: no second compilation.
+
+    numba compiles one version per argument type (layout and read-only flag included);
+    one compiled in the middle of a plan costs milliseconds, past any deadline.
+    """
+    from sqpnav.bench import plan as bench
+    from sqpnav.kernels import chance, checks, merit, scatter, unicycle
+
+    for solver, iterations in (("piqp", 1), ("clarabel", 5)):
+        cfg = PlannerConfig(horizon=15, max_obstacles=6, max_iterations=iterations,
+                            time_budget_ms=None, solver=solver)  # fmt: skip
+        planner = Planner(cfg)
+        people = bench.crossing_crowd(6, seed=1)
+        x, model = np.zeros(3), Unicycle()
+        for _ in range(15):
+            res = planner.plan(x, (5.0, 0.0), bench._prediction(people, 15))
+            x = model.step(x, res.control, 0.1)
+            people[:, :2] += 0.1 * people[:, 2:]
+    compiled = {
+        f"{m.__name__}.{name}": len(f.signatures)
+        for m in (chance, checks, merit, scatter, unicycle)
+        for name, f in vars(m).items()
+        if hasattr(f, "signatures")
+        and not name.startswith("_")
+        and f.py_func.__module__ == m.__name__
+    }
+    assert len(compiled) == 11
+    assert all(n == 1 for n in compiled.values()), compiled

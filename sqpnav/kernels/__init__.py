@@ -12,7 +12,11 @@ Without numba, or with the environment variable ``SQPNAV_KERNELS=0`` (read at
 import), :data:`ENABLED` is ``False`` and every caller takes the numpy path.
 The kernels are compiled on first use (``cache=True``: once per machine, then
 loaded from numba's cache); the planner triggers that at construction
-(:func:`warm_up`), so no plan's deadline pays for a compilation.
+(:func:`~sqpnav.kernels.warmup.warm_up`), so no plan's deadline pays for a
+compilation. numba compiles one version per argument type, and an array's type
+includes its memory layout and whether it is read-only: every caller hands the
+kernels :func:`plain` arrays (writeable, C-contiguous), so each kernel has the one
+version the warm-up compiled and none is compiled in the middle of a plan.
 """
 
 from __future__ import annotations
@@ -21,7 +25,10 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["ENABLED", "jit"]
+import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
+
+__all__ = ["ENABLED", "jit", "plain"]
 
 
 def _numba_jit() -> Callable[..., Any] | None:
@@ -49,3 +56,19 @@ def jit(func: Callable[..., Any]) -> Callable[..., Any]:
     if _NJIT is None:
         return func
     return _NJIT(cache=True, nogil=True)(func)
+
+
+def plain(value: ArrayLike, dtype: DTypeLike = np.float64) -> np.ndarray:
+    """``value`` as a writeable C-contiguous array of ``dtype`` (itself when it is one).
+
+    A read-only array, a strided view or another dtype is copied: the kernels are
+    compiled for this one array type (see the module docstring).
+    """
+    if (
+        isinstance(value, np.ndarray)
+        and value.dtype == dtype
+        and value.flags.c_contiguous
+        and value.flags.writeable
+    ):
+        return value
+    return np.array(value, dtype=dtype, order="C")

@@ -19,6 +19,10 @@ _done = False
 def warm_up() -> None:
     """Run every kernel once on a tiny problem (once per process; nothing without numba).
 
+    With the argument types of the callers (:func:`~sqpnav.kernels.plain` arrays:
+    float64 values, int64 positions, int32 sparse indices), so that these are the
+    kernels' only compiled versions.
+
     :class:`~sqpnav.planner.Planner` calls this on construction, so that the
     compilation (seconds, once per machine with numba's cache) or the loading
     of the compiled code (milliseconds) never falls into a plan's deadline.
@@ -31,13 +35,15 @@ def warm_up() -> None:
     U = np.zeros((1, 2, 2))
     states = np.empty((1, 3, 3))
     rollout_into(x0, U, 0.1, states)
-    dynamics_values(states[0], U[0], 0.1, np.zeros((3, 3)), np.zeros(20), np.arange(5, dtype=i8),
-                    np.arange(5, 11, dtype=i8), np.empty((2, 3)))  # fmt: skip
+    a_pos, b_pos = np.arange(5, dtype=i8), np.arange(5, 11, dtype=i8)
+    dynamics_values(np.zeros((3, 3)), np.zeros((2, 2)), 0.1, np.zeros((3, 3)), np.zeros(20), a_pos,
+                    b_pos, np.empty((2, 3)))  # fmt: skip
     mu, cov = np.ones((2, 1, 2)), np.ones((2, 1))
     radii, z, p0 = np.ones(1), np.ones((2, 1)), np.zeros(2)
-    halfspaces_into(states[0, 1:, :2], mu, cov, cov, cov, radii, z, p0, np.empty((2, 1, 2)),
+    pos = np.zeros((2, 2))
+    halfspaces_into(pos, mu, cov, cov, cov, radii, z, p0, np.empty((2, 1, 2)),
                     np.empty((2, 1)))  # fmt: skip
-    margins_into(states[:, 1:, :2], mu, cov, cov, cov, radii, z, p0, np.empty((1, 2, 1)))
+    margins_into(np.zeros((1, 2, 2)), mu, cov, cov, cov, radii, z, p0, np.empty((1, 2, 1)))
     unreachable_into(np.ones((1, 2, 2)), np.ones((1, 2, 2, 2)), radii, z, p0, np.ones(2),
                      np.empty(1, dtype=np.bool_))  # fmt: skip
     w2 = np.ones(2)

@@ -11,6 +11,7 @@ import numpy as np
 
 from sqpnav import kernels
 from sqpnav._validation import FloatArray
+from sqpnav.kernels import plain
 from sqpnav.kernels.unicycle import rollout_into
 from sqpnav.models._velocity import VelocityUnicycle
 
@@ -65,8 +66,8 @@ class Unicycle(VelocityUnicycle):
             lead = u.shape[:-2]
             states = np.empty((*lead, n + 1, 3))
             rollout_into(
-                x0,
-                np.ascontiguousarray(u.reshape(-1, n, 2)),
+                plain(x0),
+                plain(u.reshape(-1, n, 2)),
                 float(dt),
                 states.reshape(-1, n + 1, 3),
             )

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 
 from sqpnav import kernels
 from sqpnav.config import CostWeights
+from sqpnav.kernels import plain
 from sqpnav.kernels.scatter import scatter
 from sqpnav.kernels.unicycle import dynamics_values
 from sqpnav.models.base import DynamicsModel, ModelLimits
@@ -248,6 +249,9 @@ class QPBuilder:
         self._a_data[pos[: self._n_id]] = 1.0
         self._a_pos = pos[self._n_id : self._n_id + self._n_a]  # −A_k entries, k = 1..N−1
         self._b_pos = pos[self._n_id + self._n_a :]  # −B_k entries, k = 0..N−1
+        # the kernels' index arrays: int64, C-contiguous, writeable (sqpnav.kernels.plain)
+        self._a_pos, self._b_pos = plain(self._a_pos, np.int64), plain(self._b_pos, np.int64)
+        self._c_position = plain(self.C_pattern.position, np.int64)
         # the unicycle's rows from one compiled pass (its a/b patterns are the kernel's)
         self._unicycle_rows = (
             type(model) is Unicycle
@@ -297,8 +301,8 @@ class QPBuilder:
             c = np.empty((L.horizon, 3))
             a0 = np.zeros((3, 3))
             dynamics_values(
-                np.ascontiguousarray(xb, dtype=np.float64),
-                np.ascontiguousarray(ub_, dtype=np.float64),
+                plain(xb),
+                plain(ub_),
                 float(self.dt),
                 a0,
                 a_data,
@@ -323,7 +327,7 @@ class QPBuilder:
             term.write_rows(L, slots, data, c_vals[seg], lower[slots.rows], upper[slots.rows])
         if kernels.ENABLED:
             c_data = np.empty(self.C_pattern.nnz)
-            scatter(c_vals, self.C_pattern.position, c_data)
+            scatter(c_vals, self._c_position, c_data)
             C_mat = self.C_pattern.with_data(c_data)
         else:
             C_mat = self.C_pattern.csc(c_vals)

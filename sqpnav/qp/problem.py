@@ -12,6 +12,7 @@ import scipy.sparse as sp
 
 from sqpnav import kernels
 from sqpnav.errors import InputError
+from sqpnav.kernels import plain
 from sqpnav.kernels.checks import all_finite, sides_ok
 from sqpnav.qp.layout import QPLayout
 
@@ -162,11 +163,11 @@ class QuadraticProgram:
             and _known(self.P)
             and _known(self.lb)
             and _known(self.ub)
-            and all_finite(A.data)
-            and all_finite(C.data)
-            and all_finite(self.q)
-            and all_finite(self.b)
-            and sides_ok(self.c_lower, self.c_upper)
+            and all_finite(plain(A.data))
+            and all_finite(plain(C.data))
+            and all_finite(plain(self.q))
+            and all_finite(plain(self.b))
+            and sides_ok(plain(self.c_lower), plain(self.c_upper))
         )
 
     @classmethod

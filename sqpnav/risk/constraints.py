@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sqpnav import kernels
+from sqpnav.kernels import plain
 from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
 from sqpnav.risk.chance import stage_directions, stage_halfspaces
 
@@ -73,12 +74,12 @@ class ConstraintData:
             n, m = mu.shape[:2]
             normals, offsets = np.empty((n, m, 2)), np.empty((n, m))
             halfspaces_into(
-                np.ascontiguousarray(positions, dtype=np.float64),
-                mu,
-                *cov,
-                np.asarray(self.safety_radii, dtype=np.float64),
-                np.ascontiguousarray(self.z, dtype=np.float64),
-                np.asarray(x0_pos, dtype=np.float64),
+                plain(positions),
+                plain(mu),
+                *(plain(c) for c in cov),
+                plain(self.safety_radii),
+                plain(self.z),
+                plain(x0_pos),
                 normals,
                 offsets,
             )
@@ -105,12 +106,12 @@ class ConstraintData:
         if kernels.ENABLED:  # the same test, compiled (sqpnav.kernels.chance)
             out = np.empty(self.num_obstacles, dtype=np.bool_)
             unreachable_into(
-                np.ascontiguousarray(self.means, dtype=np.float64),
-                np.ascontiguousarray(self.covariances, dtype=np.float64),
-                np.asarray(self.safety_radii, dtype=np.float64),
-                np.ascontiguousarray(self.z, dtype=np.float64),
-                np.asarray(x0_pos, dtype=np.float64),
-                np.asarray(reach, dtype=np.float64),
+                plain(self.means),
+                plain(self.covariances),
+                plain(self.safety_radii),
+                plain(self.z),
+                plain(x0_pos),
+                plain(reach),
                 out,
             )
             return out
@@ -145,12 +146,12 @@ def nonlinear_margins(
     if kernels.ENABLED:  # the same margins, compiled (sqpnav.kernels.chance)
         out = np.empty((*lead, n, M))
         margins_into(
-            np.asarray(positions, dtype=np.float64).reshape(-1, n, 2),
-            mu,
-            *cov,
-            np.asarray(cons.safety_radii, dtype=np.float64),
-            np.ascontiguousarray(cons.z, dtype=np.float64),
-            np.asarray(x0_pos, dtype=np.float64),
+            plain(np.reshape(positions, (-1, n, 2))),
+            plain(mu),
+            *(plain(c) for c in cov),
+            plain(cons.safety_radii),
+            plain(cons.z),
+            plain(x0_pos),
             out.reshape(-1, n, M),
         )
         return out

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sqpnav import kernels
+from sqpnav.kernels import plain
 from sqpnav.kernels.checks import all_finite, objective_finite, worst_violation
 
 if TYPE_CHECKING:
@@ -235,18 +236,22 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
 
 def _check_compiled(qp: QuadraticProgram, z: np.ndarray, tolerance: float) -> str:
     """:func:`check_solution` after its type tests, with :mod:`sqpnav.kernels.checks`."""
+    z = plain(z)
     if not all_finite(z):
         return "a non-finite solution"
     A, C, P = qp.A, qp.C, qp.P
+    i4 = np.int32
     worst = worst_violation(
-        A.data, A.indices, A.indptr, qp.b, C.data, C.indices, C.indptr,
-        qp.c_lower, qp.c_upper, qp.lb, qp.ub, z,
+        plain(A.data), plain(A.indices, i4), plain(A.indptr, i4), plain(qp.b),
+        plain(C.data), plain(C.indices, i4), plain(C.indptr, i4),
+        plain(qp.c_lower), plain(qp.c_upper), plain(qp.lb), plain(qp.ub), z,
     )  # fmt: skip
     if not worst <= tolerance:  # some group may fail: test each against its scale
         for name, (r, scale) in group_residuals(qp, z).items():
             if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
                 return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
-    if not objective_finite(P.data, P.indices, P.indptr, qp.q, z):
+    p_args = (plain(P.data), plain(P.indices, i4), plain(P.indptr, i4))
+    if not objective_finite(*p_args, plain(qp.q), z):
         obj = qp.objective(z)
         if not math.isfinite(obj):
             return f"a non-finite objective ({obj})"
