@@ -15,7 +15,7 @@ import pytest
 from sqpnav import Planner, PlannerConfig, SQPSettings
 from sqpnav.models import make_model
 from sqpnav.planner.limits import ControlLimits
-from sqpnav.planner.multistart import stalled
+from sqpnav.planner.multistart import stalled, waits_at_rest
 from sqpnav.planner.starts import pass_points, stalled_starts
 from sqpnav.prediction import GaussianPrediction
 from sqpnav.sqp import ConstraintData
@@ -140,3 +140,31 @@ def test_stalled_needs_a_plan_at_rest_that_meets_its_constraints_far_from_the_go
     assert not stalled(_Run(ok), x0, far, 1, config(False))
     no_multistart = PlannerConfig(horizon=N, dt=DT, sqp=SQPSettings(multistart=False))
     assert not stalled(_Run(ok), x0, far, 1, no_multistart)
+
+
+class _Plan:
+    """The part of an SQP run that :func:`waits_at_rest` reads."""
+
+    def __init__(self, controls):
+        self.controls = np.asarray(controls, dtype=float)
+
+
+@pytest.mark.parametrize("model", ["unicycle", "crowdnav_unicycle"])
+def test_waits_at_rest_is_a_robot_at_rest_told_to_wait_this_step(model):
+    m = make_model(model)
+    later = [[0.05, 0.3], [0.6, 0.0], [1.0, 0.0]]  # waits now, drives later
+    assert waits_at_rest(_Plan(later), np.array([0.0, 0.0]), 0.1, m)
+    assert waits_at_rest(_Plan(later), np.array([0.09, 1.0]), 0.1, m)
+    # a robot under way, or a plan that drives now, is not waiting at rest
+    assert not waits_at_rest(_Plan(later), np.array([0.2, 0.0]), 0.1, m)
+    assert not waits_at_rest(_Plan([[0.2, 0.0], [1.0, 0.0]]), np.array([0.0, 0.0]), 0.1, m)
+
+
+def test_waits_at_rest_reads_speeds_by_model():
+    # holonomic controls are a velocity: its norm is the speed
+    hol = make_model("holonomic")
+    assert waits_at_rest(_Plan([[0.05, 0.05], [1.0, 0.0]]), np.array([0.0, 0.05]), 0.1, hol)
+    assert not waits_at_rest(_Plan([[0.0, 0.5], [1.0, 0.0]]), np.array([0.0, 0.0]), 0.1, hol)
+    # velocity-state models: a control is an acceleration, never read as a speed
+    acc = make_model("unicycle_accel")
+    assert not waits_at_rest(_Plan([[0.0, 0.0], [1.0, 0.0]]), np.array([0.0, 0.0]), 0.1, acc)

@@ -24,6 +24,7 @@ __all__ = [
     "rest_or_failed",
     "rollout_is_better",
     "stalled",
+    "waits_at_rest",
     "worst_margin",
 ]
 
@@ -131,6 +132,35 @@ def rest_or_failed(
     )
     at_rest = float(speeds.max(initial=0.0)) < restart_speed
     return at_rest or not outcome.qp_ok
+
+
+def waits_at_rest(
+    outcome: SQPOutcome,
+    previous_control: np.ndarray,
+    restart_speed: float,
+    model: DynamicsModel | None = None,
+) -> bool:
+    """Whether a robot at rest is told to stay at rest for this step, with motion planned later.
+
+    ``previous_control`` (nu,) is ``u_{−1}``; yes when its speed and the plan's first
+    speed are both below ``restart_speed`` [m/s] (``|v|`` of the velocity unicycles,
+    ``‖u‖`` without a heading; never for a model with velocity states, whose control
+    is not its speed). A plan that moves later but not now is re-planned the same way
+    every step from a warm start (the shifted plan again waits one step), and at
+    ``v = 0`` turning has no first-order effect on the next position: such a run is as
+    stalled as a plan at rest throughout.
+    """
+    if model is not None and model.integrators:
+        return False
+    holonomic = model is not None and model.heading_index is None
+    u = np.asarray(outcome.controls, dtype=np.float64)
+    if not len(u):
+        return False
+    if holonomic:
+        now, first = float(np.hypot(*previous_control[:2])), float(np.hypot(*u[0, :2]))
+    else:
+        now, first = abs(float(previous_control[0])), abs(float(u[0, 0]))
+    return now < restart_speed and first < restart_speed
 
 
 def stalled(

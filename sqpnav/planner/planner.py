@@ -60,6 +60,7 @@ from sqpnav.planner.multistart import (
     rest_or_failed,
     rollout_is_better,
     stalled,
+    waits_at_rest,
 )
 from sqpnav.planner.no_safe_plan import least_risk_plan
 from sqpnav.planner.obstacles import RiskTable, select_obstacles
@@ -437,7 +438,13 @@ class Planner:
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
         alternatives: list[Start] = []
-        at_rest = start[0] == "warm" and rest_or_failed(outcome, cfg.sqp.restart_speed, self.model)
+        at_rest = start[0] == "warm" and (
+            rest_or_failed(outcome, cfg.sqp.restart_speed, self.model)
+            or (
+                waits_at_rest(outcome, u_prev, cfg.sqp.restart_speed, self.model)
+                and not arriving(x0, g, cfg)
+            )
+        )
         if at_rest:
             rollout = reference_rollout(x0, ref, g, u_prev, self._limits, N, cfg.dt)
             phi_rs, _, _, states_r = merit(

@@ -33,6 +33,7 @@ from sqpnav.sim.policy import (
     UnicycleCommand,
 )
 from sqpnav.sim.routing import RouteCarrot, RouteReference
+from sqpnav.sim.standing import StandingDetour
 from sqpnav.sim.tentative import TentativePeople, append_obstacles
 
 __all__ = [
@@ -93,6 +94,10 @@ class PlannerPolicy:
         Obstacles for the people the tracker has not confirmed yet (e.g.
         :class:`sqpnav.sim.tentative.TentativePeople`), appended to the
         prediction; ``None``: the prediction alone.
+    detour : StandingDetour, optional
+        Without a route in the observation, plan with its reference and carrot
+        round the people standing in the way when it has one
+        (:class:`~sqpnav.sim.standing.StandingDetour`); ``None``: to the goal.
 
     Notes
     -----
@@ -121,9 +126,11 @@ class PlannerPolicy:
         route_lookahead: float | None = None,
         route_reference: RouteReference | None = None,
         tentative: Predictor | None = None,
+        detour: StandingDetour | None = None,
     ) -> None:
         self.planner = planner
         self.tentative = tentative
+        self.detour = detour
         self.name = name
         self.horizon = int(horizon)
         self.dt = float(dt)
@@ -141,7 +148,8 @@ class PlannerPolicy:
     def reset(self) -> None:
         """Reset the planner's warm start, a stateful predictor and the route for a new episode."""
         self._velocity = np.zeros(2)
-        for part in (self.planner, self.predictor, self.carrot, self.route_reference):
+        parts = (self.planner, self.predictor, self.carrot, self.route_reference, self.detour)
+        for part in parts:
             reset = getattr(part, "reset", None)
             if callable(reset):
                 reset()
@@ -178,7 +186,13 @@ class PlannerPolicy:
             res = self.planner.plan(state, goal, pred, reference=ref)
         else:
             goal = observation.goal if self.carrot is None else self.carrot.goal(observation)
-            res = self.planner.plan(state, goal, pred)
+            ref = None
+            if self.detour is not None and observation.route is None:
+                ref, goal = self.detour.reference(observation)
+            if ref is None:
+                res = self.planner.plan(state, goal, pred)
+            else:
+                res = self.planner.plan(state, goal, pred, reference=ref)
         status = getattr(res, "status", None)
         status_value = None if status is None else str(getattr(status, "value", status))
         u = np.asarray(res.control, dtype=np.float64).reshape(2)
@@ -463,6 +477,7 @@ def sqp_policy(
     robot_model: str = "crowdnav_unicycle",
     tentative_people: Any = True,
     give_way: bool = True,
+    standing_detour: Any = True,
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -501,6 +516,11 @@ def sqp_policy(
     beside the door while people come through it
     (:class:`~sqpnav.sim.routing.RouteReference` ``give_way``,
     :class:`sqpnav.maps.GiveWay`); only with a route (the wall scenes).
+    ``standing_detour``: without a map route, the planner tracks a route round
+    the people who stand still between the robot and its goal
+    (:class:`sqpnav.sim.standing.StandingDetour`); ``True`` (default): one at
+    ``v_max`` over the planner's horizon, a ``StandingDetour``: that one,
+    ``False`` or ``None``: straight to the goal.
 
     ``tentative_people``: with tracker sensing, the people the tracker has not
     confirmed yet constrain the first second of the plan
@@ -551,6 +571,18 @@ def sqp_policy(
             "tentative_people must be True, False, None or a TentativePeople, "
             f"got {tentative_people!r}"
         )
+    detour: StandingDetour | None
+    if standing_detour is True:
+        detour = StandingDetour(v_max, cfg.horizon, cfg.dt)
+    elif standing_detour is False or standing_detour is None:
+        detour = None
+    elif isinstance(standing_detour, StandingDetour):
+        detour = standing_detour
+    else:
+        raise ConfigError(
+            "standing_detour must be True, False, None or a StandingDetour, "
+            f"got {standing_detour!r}"
+        )
     planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
     route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0, give_way=give_way)
     return PlannerPolicy(
@@ -561,6 +593,7 @@ def sqp_policy(
         predictor,
         route_reference=route,
         tentative=tentative,
+        detour=detour,
     )
 
 

@@ -1,0 +1,174 @@
+"""A route round the people who stand still: a static blockage is a map, not a risk.
+
+In a dense crowd people stop and stand (CrowdNav's humans stand at their goals; in the
+recordings groups stand and talk). The chance constraints keep the robot clear of a
+standing person, but the planner's cost pulls it straight at its goal: when the straight
+line runs through a group of standing people, the plan that meets every constraint and
+costs least is to wait beside them — for ever, since they do not move. A navigation
+stack's global planner would see them as obstacles in its costmap and route round them.
+
+:class:`StandingDetour` does that for a policy without a map route: each step, the
+people whose speed is below ``standing_speed`` are static discs; when the segment from
+the robot to its goal comes closer to one of them than ``robot_radius + radius +
+margin``, the shortest route round them (:func:`sqpnav.maps.plan_route` on a signed
+distance field of the discs) gives the planner a per-stage reference along the route at
+the reference speed and a carrot beyond the last stage as its goal. With the straight
+line clear (or no route: the goal itself inside a group) the planner gets the goal as
+before. Moving people stay with the chance constraints alone: their prediction, not the
+route, keeps the robot out of their way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sqpnav._validation import FloatArray, nonnegative, positive, positive_int
+from sqpnav.maps import NoRouteError, PathReference, SignedDistanceField, plan_route
+from sqpnav.sim.policy import Observation
+
+__all__ = ["StandingDetour", "blocking_people", "disc_field"]
+
+
+def disc_field(
+    centres: FloatArray, radii: FloatArray, lower: FloatArray, upper: FloatArray, resolution: float
+) -> SignedDistanceField:
+    """Signed distance field [m] of discs over the box ``[lower, upper]`` (2,) [m].
+
+    Parameters
+    ----------
+    centres : ndarray, shape (K, 2)
+        Disc centres [m], K ≥ 1.
+    radii : ndarray, shape (K,)
+        Disc radii [m].
+    lower, upper : ndarray, shape (2,)
+        Corners of the box [m] the field covers (cell centres inside it).
+    resolution : float
+        Cell side [m].
+
+    Returns
+    -------
+    SignedDistanceField
+        Exact at the cell centres: ``min_j ‖x − c_j‖ − r_j`` (negative inside a disc).
+    """
+    res = positive("resolution", resolution)
+    size = np.maximum(np.ceil((np.asarray(upper) - np.asarray(lower)) / res).astype(int), 1)
+    xs = lower[0] + (np.arange(size[0]) + 0.5) * res
+    ys = lower[1] + (np.arange(size[1]) + 0.5) * res
+    gx, gy = np.meshgrid(xs, ys)  # rows along y, as the field's row 0 at the bottom
+    d = np.hypot(gx[..., None] - centres[:, 0], gy[..., None] - centres[:, 1]) - radii
+    vals = np.asarray(d.min(axis=-1), dtype=np.float64)
+    vals.setflags(write=False)
+    origin = np.array([lower[0], lower[1], 0.0])
+    origin.setflags(write=False)
+    return SignedDistanceField(values_grid=vals, resolution=res, origin=origin)
+
+
+def blocking_people(
+    start: FloatArray, goal: FloatArray, centres: FloatArray, clearance: FloatArray
+) -> np.ndarray:
+    """Which discs (K,) bool come closer than ``clearance`` (K,) [m] to the segment start→goal.
+
+    ``start``, ``goal`` (2,) [m]; ``centres`` (K, 2) [m]. Point-to-segment distance.
+    """
+    seg = goal - start
+    length2 = float(seg @ seg)
+    rel = centres - start
+    t = np.clip(rel @ seg / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(centres))
+    closest = start + t[:, None] * seg
+    return np.asarray(np.hypot(*(centres - closest).T) < clearance)
+
+
+class StandingDetour:
+    """Reference and goal round the people standing between the robot and its goal.
+
+    Parameters
+    ----------
+    speed : float
+        Reference speed along the route [m/s] (> 0): stage ``k = 1..N`` lies at arc
+        length ``k·speed·dt``.
+    horizon : int
+        Stages ``N`` (≥ 1).
+    dt : float
+        Stage length [s] (> 0).
+    standing_speed : float
+        People slower than this [m/s] are static (≥ 0).
+    margin : float
+        Clearance [m] beyond the robot's and the person's radius that the route
+        keeps and that the straight line must keep to count as clear (≥ 0).
+    lookahead : float
+        Carrot distance beyond the last stage [m] (≥ 0).
+    resolution : float
+        Grid cell [m] of the route's distance field (> 0).
+    padding : float
+        The grid covers the robot, the goal and the standing people plus this [m] (> 0).
+
+    Attributes
+    ----------
+    route : ndarray, shape (K, 2), or None
+        The last route [m] (``None`` when the last step needed none).
+    """
+
+    def __init__(
+        self,
+        speed: float,
+        horizon: int,
+        dt: float,
+        standing_speed: float = 0.1,
+        margin: float = 0.25,
+        lookahead: float = 1.0,
+        resolution: float = 0.1,
+        padding: float = 1.5,
+    ) -> None:
+        self.speed = positive("speed", speed)
+        self.horizon = positive_int("horizon", horizon)
+        self.dt = positive("dt", dt)
+        self.standing_speed = nonnegative("standing_speed", standing_speed)
+        self.margin = nonnegative("margin", margin)
+        self.lookahead = nonnegative("lookahead", lookahead)
+        self.resolution = positive("resolution", resolution)
+        self.padding = positive("padding", padding)
+        self.route: FloatArray | None = None
+
+    def reset(self) -> None:
+        """Forget the last route (a new episode)."""
+        self.route = None
+
+    def reference(self, observation: Observation) -> tuple[FloatArray | None, FloatArray]:
+        """``(reference (N, 2) [m] or None, goal (2,) [m])`` for this step.
+
+        ``None`` and the observation's goal when nobody standing is in the way (or
+        no route round them reaches the goal); else the stages along the route and
+        the carrot beyond them (the goal itself once the carrot reaches it).
+        """
+        goal = np.asarray(observation.goal, dtype=np.float64)[:2].copy()
+        self.route = None
+        pos = np.asarray(observation.human_positions, dtype=np.float64).reshape(-1, 2)
+        vel = np.asarray(observation.human_velocities, dtype=np.float64).reshape(-1, 2)
+        radii = np.asarray(observation.human_radii, dtype=np.float64).reshape(-1)
+        if not len(pos):
+            return None, goal
+        standing = np.hypot(*vel.T) < self.standing_speed
+        if not standing.any():
+            return None, goal
+        centres, r = pos[standing], radii[standing]
+        robot = np.asarray(observation.robot_state, dtype=np.float64)[:2]
+        clearance = observation.robot_radius + self.margin
+        if not blocking_people(robot, goal, centres, r + clearance).any():
+            return None, goal
+        points = np.vstack([robot, goal, centres])
+        lower = points.min(axis=0) - self.padding
+        upper = points.max(axis=0) + self.padding
+        field = disc_field(centres, r, lower, upper, self.resolution)
+        try:
+            route = plan_route(field, robot, goal, clearance, start_escape=1.0)
+        except NoRouteError:
+            return None, goal
+        self.route = route
+        path = PathReference(route) if len(route) >= 2 else None
+        if path is None:
+            return None, goal
+        s = np.arange(1, self.horizon + 1) * self.speed * self.dt
+        stages = path.point_at(s)
+        end = float(s[-1]) + self.lookahead
+        carrot = goal if end >= path.length else path.point_at(end)
+        return np.asarray(stages), np.asarray(carrot, dtype=np.float64)
