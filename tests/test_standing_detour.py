@@ -76,7 +76,7 @@ def test_blocking_people_is_the_point_to_segment_distance():
 
 
 def test_nobody_standing_in_the_way_leaves_the_goal():
-    det = StandingDetour(1.0, N, DT)
+    det = StandingDetour(1.0, N, DT, standing_time=0.0)
     goal = np.array([0.3, 2.5])
     walking = np.tile([1.0, 0.0], (len(ROW), 1))  # the same row, walking at 1 m/s
     for obs in (
@@ -90,7 +90,7 @@ def test_nobody_standing_in_the_way_leaves_the_goal():
 
 
 def test_goal_inside_a_standing_group_leaves_the_goal():
-    det = StandingDetour(1.0, N, DT)
+    det = StandingDetour(1.0, N, DT, standing_time=0.0)
     ref, g = det.reference(observation([0.3, -2.5, 0.0], [0.0, 0.1], ROW))
     assert ref is None
     np.testing.assert_array_equal(g, [0.0, 0.1])
@@ -98,7 +98,7 @@ def test_goal_inside_a_standing_group_leaves_the_goal():
 
 @pytest.mark.parametrize("robot_x", [0.3, -0.9])
 def test_the_route_goes_round_the_row_keeping_the_clearance(robot_x):
-    det = StandingDetour(1.0, N, DT, margin=0.25, resolution=0.1)
+    det = StandingDetour(1.0, N, DT, standing_time=0.0, margin=0.25, resolution=0.1)
     robot, goal = np.array([robot_x, -2.5, np.pi / 2]), np.array([robot_x, 2.5])
     ref, carrot = det.reference(observation(robot, goal, ROW))
     assert ref is not None and det.route is not None
@@ -114,6 +114,26 @@ def test_the_route_goes_round_the_row_keeping_the_clearance(robot_x):
     # the reference: stage k at arc length k·speed·dt along the route, the carrot beyond
     np.testing.assert_allclose(ref, path.point_at(np.arange(1, N + 1) * 1.0 * DT), atol=1e-12)
     np.testing.assert_allclose(carrot, path.point_at(N * DT + 1.0), atol=1e-12)
+
+
+def test_people_count_as_standing_after_standing_time_at_rest():
+    det = StandingDetour(1.0, N, DT, standing_time=1.0)
+    robot, goal = [0.3, -2.5, np.pi / 2], [0.3, 2.5]
+    walking = np.tile([0.0, 0.5], (len(ROW), 1))
+    # at rest from step 0 (an episode's start, a new track): not yet standing
+    for k in range(4):
+        assert det.reference(observation(robot, goal, ROW, step=k))[0] is None
+    assert det.reference(observation(robot, goal, ROW, step=4))[0] is not None  # 1 s at rest
+    # a person who walks again starts over; the others keep their time
+    vel = np.zeros_like(ROW)
+    vel[3] = [0.0, 0.5]
+    det.reference(observation(robot, goal, ROW, vel, step=5))
+    assert not det.standing(observation(robot, goal, ROW, step=6))[3]
+    assert det.standing(observation(robot, goal, ROW, step=7))[[0, 1, 2, 4, 5, 6]].all()
+    assert det.standing(observation(robot, goal, ROW, step=10))[3]
+    det.reset()
+    assert not det.standing(observation(robot, goal, ROW, walking, step=11)).any()
+    assert not det.standing(observation(robot, goal, ROW, step=12)).any()
 
 
 def test_bad_settings_name_the_field():

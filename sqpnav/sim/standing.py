@@ -8,7 +8,8 @@ costs least is to wait beside them — for ever, since they do not move. A navig
 stack's global planner would see them as obstacles in its costmap and route round them.
 
 :class:`StandingDetour` does that for a policy without a map route: each step, the
-people whose speed is below ``standing_speed`` are static discs; when the segment from
+people whose speed has been below ``standing_speed`` for ``standing_time`` are static
+discs; when the segment from
 the robot to its goal comes closer to one of them than ``robot_radius + radius +
 margin``, the shortest route round them (:func:`sqpnav.maps.plan_route` on a signed
 distance field of the discs) gives the planner a per-stage reference along the route at
@@ -91,7 +92,11 @@ class StandingDetour:
     dt : float
         Stage length [s] (> 0).
     standing_speed : float
-        People slower than this [m/s] are static (≥ 0).
+        People slower than this [m/s] ... (≥ 0)
+    standing_time : float
+        ... for at least this long [s] (≥ 0) are static: a person who has just
+        stopped, or whose track has just started at rest (every person at the start
+        of an episode, a new track's zero velocity), is not yet.
     margin : float
         Clearance [m] beyond the robot's and the person's radius that the route
         keeps and that the straight line must keep to count as clear (≥ 0).
@@ -114,6 +119,7 @@ class StandingDetour:
         horizon: int,
         dt: float,
         standing_speed: float = 0.1,
+        standing_time: float = 1.0,
         margin: float = 0.25,
         lookahead: float = 1.0,
         resolution: float = 0.1,
@@ -123,15 +129,37 @@ class StandingDetour:
         self.horizon = positive_int("horizon", horizon)
         self.dt = positive("dt", dt)
         self.standing_speed = nonnegative("standing_speed", standing_speed)
+        self.standing_time = nonnegative("standing_time", standing_time)
         self.margin = nonnegative("margin", margin)
         self.lookahead = nonnegative("lookahead", lookahead)
         self.resolution = positive("resolution", resolution)
         self.padding = positive("padding", padding)
         self.route: FloatArray | None = None
+        self._slow_since: dict[int, float] = {}  # person id -> time [s] since it is slow
 
     def reset(self) -> None:
-        """Forget the last route (a new episode)."""
+        """Forget the last route and who has been standing (a new episode)."""
         self.route = None
+        self._slow_since = {}
+
+    def standing(self, observation: Observation) -> np.ndarray:
+        """Which sensed people (M,) bool have been slow for ``standing_time`` [s] or longer.
+
+        Slow: slower than ``standing_speed`` [m/s].
+
+        People are told apart by ``Observation.human_ids`` (by their index without
+        ids); call once per step, in order (it keeps when each one became slow).
+        """
+        vel = np.asarray(observation.human_velocities, dtype=np.float64).reshape(-1, 2)
+        ids = observation.human_ids
+        keys = np.arange(len(vel)) if ids is None else np.asarray(ids).reshape(-1)
+        now = float(observation.time)
+        slow = np.hypot(*vel.T) < self.standing_speed
+        key_list = [int(k) for k in keys]
+        since = {k: self._slow_since.get(k, now) for k, s in zip(key_list, slow, strict=True) if s}
+        self._slow_since = since
+        held = np.array([now - since.get(k, now) for k in key_list], dtype=np.float64)
+        return np.asarray(slow & (held >= self.standing_time))
 
     def reference(self, observation: Observation) -> tuple[FloatArray | None, FloatArray]:
         """``(reference (N, 2) [m] or None, goal (2,) [m])`` for this step.
@@ -143,12 +171,9 @@ class StandingDetour:
         goal = np.asarray(observation.goal, dtype=np.float64)[:2].copy()
         self.route = None
         pos = np.asarray(observation.human_positions, dtype=np.float64).reshape(-1, 2)
-        vel = np.asarray(observation.human_velocities, dtype=np.float64).reshape(-1, 2)
         radii = np.asarray(observation.human_radii, dtype=np.float64).reshape(-1)
-        if not len(pos):
-            return None, goal
-        standing = np.hypot(*vel.T) < self.standing_speed
-        if not standing.any():
+        standing = self.standing(observation)
+        if not len(pos) or not standing.any():
             return None, goal
         centres, r = pos[standing], radii[standing]
         robot = np.asarray(observation.robot_state, dtype=np.float64)[:2]
