@@ -518,9 +518,10 @@ def sqp_policy(
     :class:`sqpnav.maps.GiveWay`); only with a route (the wall scenes).
     ``standing_detour``: without a map route, the planner tracks a route round
     the people who stand still between the robot and its goal
-    (:class:`sqpnav.sim.standing.StandingDetour`); ``True`` (default): one at
-    ``v_max`` over the planner's horizon, a ``StandingDetour``: that one,
-    ``False`` or ``None``: straight to the goal.
+    (:class:`sqpnav.sim.standing.StandingDetour`: slower than 0.1 m/s for 1 s;
+    ``docs/crowd_benchmark.md``, session 8); ``True`` (default): one at ``v_max``
+    over the planner's horizon, a ``StandingDetour``: that one, ``False`` or
+    ``None``: straight to the goal.
 
     ``tentative_people``: with tracker sensing, the people the tracker has not
     confirmed yet constrain the first second of the plan

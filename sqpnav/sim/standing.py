@@ -120,7 +120,7 @@ class StandingDetour:
         dt: float,
         standing_speed: float = 0.1,
         standing_time: float = 1.0,
-        margin: float = 0.25,
+        margin: float = 0.15,
         lookahead: float = 1.0,
         resolution: float = 0.1,
         padding: float = 1.5,
