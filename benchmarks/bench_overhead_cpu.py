@@ -7,8 +7,10 @@ update + solve) of every step, so that time spent waiting for a core counts in
 neither; and PIQP's own calls (``SparseSolver.update`` and ``solve``: the
 compiled solver alone, without the session's Python: its checks of the QP and
 the conversion of the result). Prints the medians: plan CPU, solver CPU, their
-ratio, their difference, PIQP's own CPU and the plan's ratio to it, and the
-plan's p95 / median::
+ratio, their difference, PIQP's own CPU and the plan's ratio to it, the
+plan's p95 / median, and the ratios and difference over the steps before the
+robot reached its goal (``travel_*``: the rest are plans at rest on the goal,
+whose QPs are easier)::
 
     python benchmarks/bench_overhead_cpu.py --steps 200
     python benchmarks/bench_overhead_cpu.py --steps 150 --map   # with the static map
@@ -76,7 +78,8 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     people = bench.crossing_crowd(10, seed=0)
     x, model = np.zeros(3), Unicycle()
     plan_ms, solver_ms, qp_ms = [], [], []
-    for _ in range(steps):
+    arrival = steps
+    for k in range(steps):
         pred = bench._prediction(people, 25)
         spent.clear()
         _TimedPiqp.spent = 0.0
@@ -86,9 +89,12 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
         solver_ms.append(sum(spent) * 1e3)
         qp_ms.append(_TimedPiqp.spent * 1e3)
         x = model.step(x, res.control, 0.1)
+        if arrival == steps and np.hypot(x[0] - 7.0, x[1]) <= cfg.robot_radius:
+            arrival = k + 1
         people[:, :2] += 0.1 * people[:, 2:]
     piqp_session.piqp = piqp
     p, s, q = np.array(plan_ms), np.array(solver_ms), np.array(qp_ms)
+    t = slice(0, arrival)  # the steps before the robot reached its goal
     return {
         "plan_cpu_ms": float(np.median(p)),
         "solver_cpu_ms": float(np.median(s)),
@@ -97,6 +103,10 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
         "piqp_cpu_ms": float(np.median(q)),
         "ratio_to_piqp": float(np.median(p / np.maximum(q, 1e-9))),
         "p95_over_median": float(np.percentile(p, 95) / np.median(p)),
+        "travel_steps": float(arrival),
+        "travel_ratio": float(np.median(p[t] / np.maximum(s[t], 1e-9))),
+        "travel_ratio_to_piqp": float(np.median(p[t] / np.maximum(q[t], 1e-9))),
+        "travel_overhead_ms": float(np.median(p[t] - s[t])),
     }
 
 

@@ -10,6 +10,7 @@ rate rows, then the ``extra_rows`` of additional terms.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -57,63 +58,63 @@ class QPLayout:
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
 
-    @property
+    @cached_property
     def n_states(self) -> int:
         """Number of state variables ``nx·N``."""
         return self.nx * self.horizon
 
-    @property
+    @cached_property
     def n_controls(self) -> int:
         """Number of control variables ``nu·N``."""
         return self.nu * self.horizon
 
-    @property
+    @cached_property
     def n_slacks(self) -> int:
         """Number of slack variables ``N·capacity``."""
         return self.horizon * self.capacity
 
-    @property
+    @cached_property
     def n_variables(self) -> int:
         """Total number of QP variables."""
         return self.n_states + self.n_controls + self.n_slacks + self.extra_variables
 
-    @property
+    @cached_property
     def n_eq(self) -> int:
         """Number of equality (dynamics) rows."""
         return self.nx * self.horizon
 
-    @property
+    @cached_property
     def n_chance(self) -> int:
         """Number of chance-constraint rows ``N·capacity``."""
         return self.horizon * self.capacity
 
-    @property
+    @cached_property
     def n_rate(self) -> int:
         """Number of control-rate rows."""
         return self.nu * self.horizon if self.rate_rows else 0
 
-    @property
+    @cached_property
     def n_ineq(self) -> int:
         """Number of general inequality rows (chance + rate + extra)."""
         return self.n_chance + self.n_rate + self.extra_rows
 
-    @property
+    @cached_property
     def state_slice(self) -> slice:
         """Slice of ``x_1..x_N`` in ``z``."""
         return slice(0, self.n_states)
 
-    @property
+    @cached_property
     def control_slice(self) -> slice:
         """Slice of ``u_0..u_{N−1}`` in ``z``."""
         return slice(self.n_states, self.n_states + self.n_controls)
 
-    @property
+    @cached_property
     def slack_slice(self) -> slice:
         """Slice of ``σ`` in ``z``."""
         start = self.n_states + self.n_controls
         return slice(start, start + self.n_slacks)
 
-    @property
+    @cached_property
     def extra_slice(self) -> slice:
         """Slice of the additional terms' variables in ``z``."""
         return slice(self.n_variables - self.extra_variables, self.n_variables)

@@ -27,6 +27,7 @@ from sqpnav.solvers.base import CopyableSession, WarmStart, check_qp
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.structure import QPStructure
 from sqpnav.solvers.tolerances import solver_options
+from sqpnav.solvers.verification import finite_vector
 
 __all__ = ["PiqpSession", "piqp_status"]
 
@@ -164,15 +165,16 @@ class PiqpSession(CopyableSession):
         except Exception as exc:  # a solver crash is a status, not an exception
             self.reset()
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
-        raw = str(status_raw).split(".")[-1]
+        raw = _status_name(status_raw)
         status = piqp_status(raw)
         res = self._solver.result
         z = np.array(res.x, dtype=np.float64)
-        if not np.all(np.isfinite(z)):
+        finite = finite_vector(z, z.size)
+        if not finite:
             status = SolveStatus.NUMERICAL_ERROR if status.ok else status
         usable = status.ok
         return QPResult(
-            z=z if np.all(np.isfinite(z)) else None,
+            z=z if finite else None,
             status=status,
             solver=self.name,
             iterations=int(res.info.iter),
@@ -188,6 +190,22 @@ class PiqpSession(CopyableSession):
             else None,
             raw_status=raw,
         )
+
+
+_NAMES: dict[Any, str] = {}
+
+
+def _status_name(status: Any) -> str:
+    """PIQP's status name without its enum prefix (``"PIQP_SOLVED"``), cached per status."""
+    try:
+        return _NAMES[status]
+    except (KeyError, TypeError):
+        name = str(status).split(".")[-1]
+    try:
+        _NAMES[status] = name
+    except TypeError:  # an unhashable status: not cached
+        pass
+    return name
 
 
 def _data(qp: QuadraticProgram) -> tuple[Any, ...]:

@@ -125,7 +125,12 @@ def _is_vector(v: object, n: int) -> bool:
 
 def finite_vector(v: object, n: int) -> bool:
     """Whether ``v`` is a finite float64 ``numpy`` vector of shape ``(n,)``."""
-    return _is_vector(v, n) and bool(np.isfinite(v).all())  # type: ignore[call-overload]
+    if not _is_vector(v, n):
+        return False
+    assert isinstance(v, np.ndarray)
+    if kernels.ENABLED:  # the same test, compiled
+        return bool(all_finite(plain(v)))
+    return bool(np.isfinite(v).all())
 
 
 def solution_residuals(
