@@ -148,14 +148,20 @@ def test_merit_kernel_only_for_the_default_terms_and_the_unicycle():
     assert fused_merit(extra._builder.objective, extra.model) is None
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_builder_qps_are_bit_identical(seed, numpy_path):
+def _step_data(seed: int) -> tuple[Planner, StepData]:
+    """The planner of :func:`_problem` and the data of one QP linearized at its nominal."""
     planner, x0, cons, U = _problem(seed)
-    builder = planner._builder
     X = planner.model.rollout(x0, U, 0.1)
     normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
-    data = StepData(x0, X, U, normals, offsets, np.tile([4.0, 0.5], (N, 1)), np.array([4.0, 0.5]),
-                    np.array([0.2, 0.1]), 0.4, cons)  # fmt: skip
+    goal = np.array([4.0, 0.5])
+    ref = np.tile(goal, (N, 1))
+    return planner, StepData(x0, X, U, normals, offsets, ref, goal, np.array([0.2, 0.1]), 0.4, cons)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_builder_qps_are_bit_identical(seed, numpy_path):
+    planner, data = _step_data(seed)
+    builder = planner._builder
     fast = builder.build(data)
     with numpy_path():
         ref = builder.build(data)
@@ -170,13 +176,8 @@ def test_builder_qps_are_bit_identical(seed, numpy_path):
 
 
 def test_checks_of_qp_and_solution_give_the_same_verdicts(numpy_path):
-    planner, x0, cons, U = _problem(0)
-    builder = planner._builder
-    X = planner.model.rollout(x0, U, 0.1)
-    normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
-    data = StepData(x0, X, U, normals, offsets, np.tile([4.0, 0.5], (N, 1)), np.array([4.0, 0.5]),
-                    np.array([0.2, 0.1]), 0.4, cons)  # fmt: skip
-    qp = builder.build(data)
+    planner, data = _step_data(0)
+    qp = planner._builder.build(data)
     qp.validate()  # the shared P and bounds pass once (full checks), then the compiled ones
     qp.validate()
     res = planner.backend.solve(qp)
