@@ -262,3 +262,41 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     }
     assert len(compiled) == 11
     assert all(n == 1 for n in compiled.values()), compiled
+
+
+def test_a_failed_compilation_leaves_the_numpy_path(monkeypatch):
+    """warm_up disables the kernels with a warning; the planner then plans with numpy."""
+    from sqpnav.kernels import warmup
+
+    def broken(*args: object) -> None:
+        raise RuntimeError("no LLVM today")
+
+    monkeypatch.setattr(warmup, "_done", False)
+    monkeypatch.setattr(warmup, "rollout_into", broken)
+    with pytest.warns(RuntimeWarning, match="no LLVM today"):
+        warmup.warm_up()
+    try:
+        assert not kernels.ENABLED
+        planner, x0, _, _ = _problem(0)
+        res = planner.plan(x0, [4.0, 0.5])
+        assert np.all(np.isfinite(res.controls))
+    finally:
+        kernels.ENABLED = True
+
+
+def test_jit_without_a_cache_directory_compiles_uncached(monkeypatch):
+    calls = []
+
+    def njit(**options: object):
+        calls.append(options["cache"])
+        if options["cache"]:
+            raise RuntimeError("cannot cache function: no locator available")
+        return lambda f: f
+
+    monkeypatch.setattr(kernels, "_NJIT", njit)
+
+    def f(x: float) -> float:
+        return 2 * x
+
+    assert kernels.jit(f)(2.0) == 4.0
+    assert calls == [True, False]

@@ -51,11 +51,17 @@ def jit(func: Callable[..., Any]) -> Callable[..., Any]:
     """``numba.njit(cache=True, nogil=True)`` of ``func``; ``func`` itself without numba.
 
     The plain-Python function is what runs (slowly) when numba is missing; the
-    callers only use the kernels when :data:`ENABLED`.
+    callers only use the kernels when :data:`ENABLED`. Where numba finds no
+    writeable cache directory (a read-only installation without a home
+    directory) it refuses ``cache=True``: the kernel is then compiled in every
+    process instead.
     """
     if _NJIT is None:
         return func
-    return _NJIT(cache=True, nogil=True)(func)
+    try:
+        return _NJIT(cache=True, nogil=True)(func)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return _NJIT(cache=False, nogil=True)(func)
 
 
 def plain(value: ArrayLike, dtype: DTypeLike = np.float64) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from sqpnav import kernels
@@ -30,6 +32,20 @@ def warm_up() -> None:
     global _done
     if _done or not kernels.ENABLED:
         return
+    try:
+        _run_each()
+    except Exception as exc:  # a broken numba must not break the planner: numpy it is
+        kernels.ENABLED = False
+        warnings.warn(
+            f"sqpnav.kernels disabled, the numpy path is used: {type(exc).__name__}: {exc}",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    _done = True
+
+
+def _run_each() -> None:
+    """Every kernel once, with the callers' argument types."""
     f8, i4, i8 = np.float64, np.int32, np.int64
     x0 = np.zeros(3)
     U = np.zeros((1, 2, 2))
@@ -57,4 +73,3 @@ def warm_up() -> None:
     data, indices, indptr = np.ones(3), np.arange(3, dtype=i4), np.arange(4, dtype=i4)
     worst_violation(data, indices, indptr, v, data, indices, indptr, v, v, v, v, v)
     objective_finite(data, indices, indptr, v, v)
-    _done = True
