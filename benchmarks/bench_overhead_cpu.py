@@ -14,6 +14,10 @@ whose QPs are easier)::
 
     python benchmarks/bench_overhead_cpu.py --steps 200
     python benchmarks/bench_overhead_cpu.py --steps 150 --map   # with the static map
+    python benchmarks/bench_overhead_cpu.py --steps 200 --ab 3  # numpy path vs kernels
+
+``--ab R`` runs R rounds of the numpy path (``sqpnav.kernels.ENABLED`` off) and the
+compiled kernels (on), alternating in one process, one line per run.
 
 For an A/B of two trees, run it with ``PYTHONPATH=<tree>`` for each, alternating.
 """
@@ -27,6 +31,7 @@ import numpy as np
 import piqp
 
 import sqpnav.solvers.piqp_ as piqp_session
+from sqpnav import kernels
 from sqpnav.bench import plan as bench
 from sqpnav.config import PlannerConfig
 from sqpnav.models import Unicycle
@@ -116,12 +121,27 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=200, help="closed-loop steps, 1..100000")
     ap.add_argument("--iterations", type=int, default=1, help="max SQP iterations, 1..100 (1: RTI)")
     ap.add_argument("--map", action="store_true", help="plan with bench_map() (static term)")
+    ap.add_argument(
+        "--ab", type=int, default=0, help="rounds of numpy path vs kernels, alternating, 0..20"
+    )
     a = ap.parse_args(argv)
-    if not 1 <= a.steps <= 100_000 or not 1 <= a.iterations <= 100:
-        ap.error("--steps must be in 1..100000 and --iterations in 1..100")
+    if not 1 <= a.steps <= 100_000 or not 1 <= a.iterations <= 100 or not 0 <= a.ab <= 20:
+        ap.error("--steps must be in 1..100000, --iterations in 1..100 and --ab in 0..20")
     run(10, a.iterations, a.map)  # warm-up: imports, first setups
-    out = run(a.steps, a.iterations, a.map)
-    print(" ".join(f"{k} {v:.3f}" for k, v in out.items()))
+    if not a.ab:
+        out = run(a.steps, a.iterations, a.map)
+        print(" ".join(f"{k} {v:.3f}" for k, v in out.items()))
+        return
+    enabled = kernels.ENABLED
+    try:
+        for _ in range(a.ab):
+            for on in (False, enabled):
+                kernels.ENABLED = on
+                out = run(a.steps, a.iterations, a.map)
+                name = "kernels" if on else "numpy"
+                print(name, " ".join(f"{k} {v:.3f}" for k, v in out.items()))
+    finally:
+        kernels.ENABLED = enabled
 
 
 if __name__ == "__main__":
