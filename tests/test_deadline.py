@@ -96,6 +96,29 @@ def test_work_estimates_are_a_decaying_maximum():
     assert est.iteration == est.finish == 0.0
 
 
+def test_the_work_after_a_solve_is_measured_and_held_back_from_the_solver_limit():
+    clock = FakeClock(0.001)
+    est = WorkEstimates(decay=0.5)
+    d = Deadline(0.050, clock, est)
+    t_it = d.now()
+    d.solve_returned()  # one reading: the solve returned at t = 3 ms
+    clock.t += 0.004  # 4 ms of verification and line search
+    d.record_iteration(d.now() - t_it)  # the iteration ends at 8 ms (2 → 8 ms)
+    assert est.iteration == pytest.approx(0.006)
+    assert est.after_solve == pytest.approx(0.006)  # 3 ms → its own reading at 9 ms
+    d.record_iteration(0.001)  # no solve in this one: after_solve unchanged
+    assert est.after_solve == pytest.approx(0.006)
+    assert est.state() == (est.iteration, est.finish, est.after_solve)
+    est.reset()
+    assert est.state() == (0.0, 0.0, 0.0)
+    # on a real clock the solver gets what remains less the finish and the after-solve work
+    est.load((0.002, 0.003, 0.004))
+    real = Deadline(0.050, time.perf_counter, est)
+    limit = real.solver_limit()
+    assert limit is not None and limit <= 0.050 - 0.003 - 0.004
+    assert limit > 0.050 - 0.003 - 0.004 - 0.005  # (less than 5 ms elapsed)
+
+
 def test_only_real_clocks_set_solver_time_limits():
     assert is_wall_clock(time.perf_counter) and is_wall_clock(time.monotonic)
     assert not is_wall_clock(FakeClock(1.0))
@@ -324,7 +347,7 @@ def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
     which start won, and the measured durations that decide what still fits."""
     N, M = 25, 10
     people = crossing_crowd(M, 0)
-    cfg = PlannerConfig(time_budget_ms=4.0, max_iterations=3, max_obstacles=M)
+    cfg = PlannerConfig(time_budget_ms=8.0, max_iterations=3, max_obstacles=M)
     planner = Planner(cfg, clock=FakeClock(5e-4))
     x = np.zeros(3)
     for _ in range(3):
@@ -334,7 +357,7 @@ def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
     mem = planner.memory()
     before = (planner._schedule.winner, planner._schedule.pending)
     assert mem.start_schedule == before and before[1]  # the deadline cut some starts
-    assert mem.work_estimates == (planner._estimates.iteration, planner._estimates.finish)
+    assert mem.work_estimates == planner._estimates.state()
     assert mem.work_estimates[0] > 0
     for _ in range(3):  # move on: the schedule and the estimates change
         r = planner.plan(x, (12.0, 0.0), _crowd(M, N, people))
@@ -344,7 +367,7 @@ def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
     planner._estimates.record_iteration(1.0)
     planner.restore(mem)
     assert (planner._schedule.winner, planner._schedule.pending) == before
-    assert (planner._estimates.iteration, planner._estimates.finish) == mem.work_estimates
+    assert planner._estimates.state() == mem.work_estimates
 
 
 @pytest.mark.parametrize(
@@ -352,9 +375,11 @@ def test_memory_and_restore_carry_the_start_schedule_and_the_work_estimates():
     [
         ("start_schedule", ("left", ["stop"]), "start_schedule"),
         ("start_schedule", (3, ()), "start_schedule"),
-        ("work_estimates", (float("nan"), 0.0), "work_estimates"),
-        ("work_estimates", (-1.0, 0.0), "work_estimates"),
-        ("work_estimates", (1j, 0.0), "work_estimates"),
+        ("work_estimates", (float("nan"), 0.0, 0.0), "work_estimates"),
+        ("work_estimates", (-1.0, 0.0, 0.0), "work_estimates"),
+        ("work_estimates", (1j, 0.0, 0.0), "work_estimates"),
+        ("work_estimates", (0.0, 0.0), "work_estimates"),
+        ("work_estimates", (True, 0.0, 0.0), "work_estimates"),
         ("multistart_backoff", (1, -1), "multistart_backoff"),
         ("multistart_backoff", (True, 0), "multistart_backoff"),
     ],

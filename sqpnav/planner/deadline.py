@@ -73,18 +73,30 @@ class WorkEstimates:
         One SQP iteration (linearization, assembly, QP solve, line search) [s].
     finish : float
         Result assembly, limits and the no-safe-plan rule after the last solve [s].
+    after_solve : float
+        The rest of an SQP iteration once its QP solve returned (verification of
+        the solution, line search) [s]: held back from a solver's time limit.
     """
 
-    __slots__ = ("decay", "finish", "iteration")
+    __slots__ = ("after_solve", "decay", "finish", "iteration")
 
     def __init__(self, decay: float = 0.9) -> None:
         self.decay = float(decay)
         self.iteration = 0.0
         self.finish = 0.0
+        self.after_solve = 0.0
 
     def reset(self) -> None:
         """Forget every measurement (a new planner's estimates)."""
-        self.iteration = self.finish = 0.0
+        self.iteration = self.finish = self.after_solve = 0.0
+
+    def state(self) -> tuple[float, float, float]:
+        """``(iteration, finish, after_solve)`` [s] (for a planner's memory)."""
+        return (self.iteration, self.finish, self.after_solve)
+
+    def load(self, state: tuple[float, float, float]) -> None:
+        """Set the three estimates [s] from :meth:`state`."""
+        self.iteration, self.finish, self.after_solve = (float(v) for v in state)
 
     def record_iteration(self, seconds: float) -> None:
         """Update :attr:`iteration` with a measured duration [s]."""
@@ -93,6 +105,10 @@ class WorkEstimates:
     def record_finish(self, seconds: float) -> None:
         """Update :attr:`finish` with a measured duration [s]."""
         self.finish = max(float(seconds), self.decay * self.finish)
+
+    def record_after_solve(self, seconds: float) -> None:
+        """Update :attr:`after_solve` with a measured duration [s]."""
+        self.after_solve = max(float(seconds), self.decay * self.after_solve)
 
 
 class Deadline:
@@ -121,7 +137,7 @@ class Deadline:
         iteration being left to run them).
     """
 
-    __slots__ = ("budget", "clock", "estimates", "hit", "realtime", "skipped", "start")
+    __slots__ = ("budget", "clock", "estimates", "hit", "realtime", "skipped", "solved_at", "start")
 
     def __init__(
         self, budget: float | None, clock: Clock, estimates: WorkEstimates | None = None
@@ -133,14 +149,27 @@ class Deadline:
         self.realtime = is_wall_clock(clock)
         self.hit = False
         self.skipped: list[str] = []
+        self.solved_at: float | None = None
 
     def now(self) -> float:
         """Clock reading [s]."""
         return float(self.clock())
 
     def record_iteration(self, seconds: float) -> None:
-        """One SQP iteration took ``seconds`` [s] (:meth:`WorkEstimates.record_iteration`)."""
+        """One SQP iteration took ``seconds`` [s] (:meth:`WorkEstimates.record_iteration`).
+
+        When a QP solve returned during it (:meth:`solve_returned`), the time
+        from then to now is the iteration's work after its solve
+        (:meth:`WorkEstimates.record_after_solve`).
+        """
         self.estimates.record_iteration(seconds)
+        if self.solved_at is not None:
+            self.estimates.record_after_solve(self.now() - self.solved_at)
+            self.solved_at = None
+
+    def solve_returned(self) -> None:
+        """A QP solve has just returned (the start of the iteration's work after it)."""
+        self.solved_at = self.now()
 
     def elapsed(self) -> float:
         """Time since the start [s]."""
@@ -177,7 +206,11 @@ class Deadline:
         return self.allows(self.estimates.iteration, what)
 
     def solver_limit(self, floor: float = 1e-3) -> float | None:
-        """Time limit [s] for the next QP solve: what remains, finish held back, ≥ ``floor``.
+        """Time limit [s] for the next QP solve: what remains, less the work after it, ≥ ``floor``.
+
+        The work after it: the rest of its SQP iteration
+        (:attr:`WorkEstimates.after_solve`) and the result assembly
+        (:attr:`WorkEstimates.finish`).
 
         ``None`` without a deadline, and when the clock is not real time
         (:func:`is_wall_clock`: a fake or simulated clock's seconds mean nothing
@@ -186,4 +219,5 @@ class Deadline:
         """
         if self.budget is None or not self.realtime:
             return None
-        return max(self.remaining() - self.estimates.finish, floor)
+        held_back = self.estimates.finish + self.estimates.after_solve
+        return max(self.remaining() - held_back, floor)

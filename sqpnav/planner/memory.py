@@ -44,10 +44,11 @@ class PlannerMemory:
         (:class:`~sqpnav.planner.multistart.StartSchedule`): the alternative
         start that gave the last plan (``None``: the warm start) and the starts
         the deadline cut in the last step; ``(None, ())``: no history.
-    work_estimates : (float, float)
+    work_estimates : (float, float, float)
         The measured durations the deadline uses to decide what still fits
-        (:class:`~sqpnav.planner.deadline.WorkEstimates`): one SQP iteration
-        and the result assembly [s]; ``(0.0, 0.0)``: none measured yet.
+        (:class:`~sqpnav.planner.deadline.WorkEstimates`): one SQP iteration,
+        the result assembly and an iteration's work after its QP solve [s];
+        ``(0.0, 0.0, 0.0)``: none measured yet.
 
     The arrays of a snapshot taken by :meth:`~sqpnav.planner.Planner.memory`
     are read-only copies, so that a snapshot cannot change after it is taken.
@@ -58,7 +59,7 @@ class PlannerMemory:
     warm_start: WarmStart | None
     multistart_backoff: tuple[int, int] = (0, 0)
     start_schedule: tuple[str | None, tuple[str, ...]] = (None, ())
-    work_estimates: tuple[float, float] = (0.0, 0.0)
+    work_estimates: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @overload
@@ -101,7 +102,7 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         arrays 1-D, finite and within ±:data:`~sqpnav.solvers.base.MAX_WARM_MAGNITUDE`
         (copied: a NaN or 1e300 guess made a ProxQP plan run for 90 s);
         ``multistart_backoff`` two integers ≥ 0; ``start_schedule`` a start
-        name or ``None`` and a tuple of start names; ``work_estimates`` two
+        name or ``None`` and a tuple of start names; ``work_estimates`` three
         finite durations ≥ 0 [s].
     horizon : int
         ``N``.
@@ -136,8 +137,8 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
             f"got {schedule!r}"
         )
     est = memory.work_estimates
-    if not _is_pair_of(est, _is_duration):
-        raise InputError(f"memory.work_estimates must be two finite durations >= 0, got {est!r}")
+    if not _is_tuple_of(est, _is_duration, 3):
+        raise InputError(f"memory.work_estimates must be three finite durations >= 0, got {est!r}")
     warm = _checked_warm_start(memory.warm_start)
     return PlannerMemory(
         controls,
@@ -145,15 +146,20 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         warm,
         (int(backoff[0]), int(backoff[1])),
         (schedule[0], schedule[1]),
-        (float(est[0]), float(est[1])),
+        (float(est[0]), float(est[1]), float(est[2])),
     )
 
 
 def _is_pair_of(value: object, element_ok: Callable[[Any], bool]) -> bool:
     """Whether ``value`` is a tuple of two elements, neither a bool, that pass ``element_ok``."""
+    return _is_tuple_of(value, element_ok, 2)
+
+
+def _is_tuple_of(value: object, element_ok: Callable[[Any], bool], size: int) -> bool:
+    """Whether ``value`` is a tuple of ``size`` elements, none a bool, that pass ``element_ok``."""
     return (
         isinstance(value, tuple)
-        and len(value) == 2
+        and len(value) == size
         and all(not isinstance(v, bool) and element_ok(v) for v in value)
     )
 

@@ -236,7 +236,7 @@ class Planner:
             frozen_warm_start(self._warm),
             self._backoff.state(),
             (self._schedule.winner, self._schedule.pending),
-            (self._estimates.iteration, self._estimates.finish),
+            self._estimates.state(),
         )
 
     def restore(self, memory: PlannerMemory) -> None:
@@ -252,7 +252,7 @@ class Planner:
         self._warm = mem.warm_start
         self._backoff = MultistartBackoff(*mem.multistart_backoff)
         self._schedule.winner, self._schedule.pending = mem.start_schedule
-        self._estimates.iteration, self._estimates.finish = mem.work_estimates
+        self._estimates.load(mem.work_estimates)
 
     @property
     def static_map(self) -> ObstacleCells | None:
@@ -445,7 +445,12 @@ class Planner:
                 and not arriving(x0, g, cfg)
             )
         )
-        if at_rest:
+        # no time left for one more SQP iteration: none of the alternative starts could
+        # run, so they are neither built nor ranked (the starts, their rollouts and merits
+        # took 1.3 ms, the rollout of a plan at rest 0.4 ms, after the deadline at N = 25,
+        # M = 10), and the starts still pending from earlier steps stay pending
+        room = deadline.fits(self._estimates.iteration)
+        if at_rest and room:
             rollout = reference_rollout(x0, ref, g, u_prev, self._limits, N, cfg.dt)
             phi_rs, _, _, states_r = merit(
                 x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights,
@@ -466,10 +471,7 @@ class Planner:
         starts = "multistart" if multistart else None
         if starts is None and at_rest and stalled(outcome, x0, g, cons.num_obstacles, cfg):
             starts = "stalled"
-        # no time left for one more SQP iteration: none of the starts could run, so they
-        # are neither built nor ranked (that took 1.3 ms after the deadline at N = 25,
-        # M = 10), and the starts still pending from earlier steps stay pending
-        unbuilt = starts is not None and not deadline.fits(self._estimates.iteration)
+        unbuilt = (at_rest or starts is not None) and not room
         if unbuilt:
             deadline.skip("starts")
         elif starts is not None:

@@ -94,6 +94,8 @@ class GuardedBackend:
                 if limit is not None:
                     self.set_time_limit(limit)
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
+            if self.deadline is not None:
+                self.deadline.solve_returned()
         except Exception as exc:  # a solver failure is a status, never a crash
             self.reset()
             out = QPResult.crashed(self.name, exc)
