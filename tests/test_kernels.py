@@ -237,31 +237,40 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     """Plans with PIQP and Clarabel, RTI and SQP, with pruned obstacles: no second compilation.
 
     numba compiles one version per argument type (layout and read-only flag included);
-    one compiled in the middle of a plan costs milliseconds, past any deadline.
+    one compiled in the middle of a plan costs milliseconds, past any deadline. The
+    versions are counted after the planners' construction (which warms the kernels up)
+    and again after the plans: none may be added. (A kernel may hold more than one
+    version from the warm-up itself: a kernel called from another compiled kernel with a
+    strided slice gets that version when the caller is compiled, which a warm numba cache
+    skips, so the count after the warm-up depends on the cache.)
     """
     from sqpnav.bench import plan as bench
     from sqpnav.kernels import chance, checks, merit, scatter, unicycle
 
-    for solver, iterations in (("piqp", 1), ("clarabel", 5)):
-        cfg = PlannerConfig(horizon=15, max_obstacles=6, max_iterations=iterations,
-                            time_budget_ms=None, solver=solver)  # fmt: skip
-        planner = Planner(cfg)
+    def versions() -> dict[str, int]:
+        return {
+            f"{m.__name__}.{name}": len(f.signatures)
+            for m in (chance, checks, merit, scatter, unicycle)
+            for name, f in vars(m).items()
+            if hasattr(f, "signatures")
+            and not name.startswith("_")
+            and f.py_func.__module__ == m.__name__
+        }
+
+    cases = [("piqp", 1), ("clarabel", 5)]
+    base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
+    planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
+    after_warm_up = versions()
+    assert len(after_warm_up) == 11
+    assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
+    for planner in planners:
         people = bench.crossing_crowd(6, seed=1)
         x, model = np.zeros(3), Unicycle()
         for _ in range(15):
             res = planner.plan(x, (5.0, 0.0), bench._prediction(people, 15))
             x = model.step(x, res.control, 0.1)
             people[:, :2] += 0.1 * people[:, 2:]
-    compiled = {
-        f"{m.__name__}.{name}": len(f.signatures)
-        for m in (chance, checks, merit, scatter, unicycle)
-        for name, f in vars(m).items()
-        if hasattr(f, "signatures")
-        and not name.startswith("_")
-        and f.py_func.__module__ == m.__name__
-    }
-    assert len(compiled) == 11
-    assert all(n == 1 for n in compiled.values()), compiled
+    assert versions() == after_warm_up
 
 
 def test_a_failed_compilation_leaves_the_numpy_path(monkeypatch):
