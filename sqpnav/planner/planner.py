@@ -480,10 +480,14 @@ class Planner:
             alternatives += make(x0, g, u_prev, cons, people, self._limits, cfg.dt)
         # when they may not all fit, the most promising first (else the order is left as it
         # is: all of them run, and the best is kept whatever the order)
+        # (and not at all when none of them fits any more: the order would not matter)
         every_run = len(alternatives) * cfg.max_iterations * self._estimates.iteration
-        if len(alternatives) > 1 and deadline.fits(self._estimates.iteration):
-            if not deadline.fits(every_run):
-                alternatives = self._scheduled(alternatives, x0, cons, ref, g, u_prev)
+        if (
+            len(alternatives) > 1
+            and deadline.fits(self._estimates.iteration)
+            and not deadline.fits(every_run)
+        ):
+            alternatives = self._scheduled(alternatives, x0, cons, ref, g, u_prev)
         skipped: list[str] = []
         for name, controls in alternatives:
             if skipped or not deadline.allows_iteration(f"start:{name}"):
