@@ -76,3 +76,21 @@ def test_closed_loop_with_a_noisy_measured_speed_never_brakes_for_infeasibility(
         assert not res.status.is_fallback, (measured, res.status, res.qp_status)
         u = res.control
         x = p.model.rollout(x, u[None], CFG.dt)[1]
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize(("v_max", "a_max"), [(1.2, 1.3), (1.3, 1.3), (0.7, 3.3), (2.9, 0.7)])
+def test_the_first_control_is_the_bound_itself_not_one_ulp_inside(solver, v_max, a_max):
+    # The QP's window around the clipped u_{−1} is [v_max + r − r, v_max + 3r]
+    # ∩ box, whose lower end can round one ulp below v_max (1.2 + 0.13 − 0.13 =
+    # 1.1999999999999997): the returned command must still be v_max exactly.
+    cfg = PlannerConfig(
+        horizon=6, solver=solver, v_bounds=(0.0, v_max), w_bounds=(-1.0, 1.0), a_max=a_max
+    )
+    rate = a_max * cfg.dt
+    planner = Planner(cfg)
+    for extra in (0.05, 0.3):
+        res = planner.plan([0, 0, 0], [5, 1], previous_control=[v_max + rate + extra, 0.0])
+        assert res.control[0] == v_max, (res.control[0], res.status)
+        res = planner.plan([0, 0, 0], [5, 1], previous_control=[-rate - extra, 0.0])
+        assert res.control[0] == 0.0, (res.control[0], res.status)

@@ -95,7 +95,9 @@ class ControlLimits:
         Within the box, the polygon rows and each ``u_k`` within ``[u_{k−1} − rate,
         u_{k−1} + rate]`` evaluated in float64 exactly as the projection clips;
         where ``u_{−1}``'s window misses the box (a measured control outside it),
-        ``u_0`` is checked against the box only. For a model with velocity
+        ``u_0`` must be the bound nearest to ``u_{−1}``, exactly, as the projection
+        makes it (the QP's window around the clipped ``u_{−1}`` can end one ulp
+        inside the box). For a model with velocity
         states and a given ``x0``, the rolled-out states must meet their
         (relaxed) bounds too.
         """
@@ -110,7 +112,9 @@ class ControlLimits:
         ok = (controls >= prev - lim.rate) & (controls <= prev + lim.rate)
         if not ok.all():
             low, high = previous_control - lim.rate, previous_control + lim.rate
-            ok[0] |= (low > lim.u_upper) | (high < lim.u_lower)
+            above, below = low > lim.u_upper, high < lim.u_lower
+            u0 = controls[0]
+            ok[0] |= (above & (u0 == lim.u_upper)) | (below & (u0 == lim.u_lower))
             if not ok.all():
                 return False
         if x0 is not None and self.model.integrators:
