@@ -6,9 +6,14 @@ constraints' penalty on their exact margins: some forty numpy calls per evaluati
 :func:`~sqpnav.kernels.merit.merit_into` when the objective is exactly the default
 terms (:func:`~sqpnav.terms.default_terms`: tracking, terminal, effort, rate, heading,
 the people's chance constraint, the rate limit) and the model exactly
-:class:`~sqpnav.models.Unicycle`; any other term, model or obstacle source takes the
-numpy path (:func:`fused_merit` returns ``None``). ``tests/test_kernels.py`` holds it to
-the numpy reference (:func:`~sqpnav.sqp.reference_merit`).
+:class:`~sqpnav.models.Unicycle`, possibly followed by terms that are constraints
+without a cost (the static obstacles of a map,
+:class:`~sqpnav.terms.StaticObstacles`): their margins and penalties are added in
+numpy on the kernel's states, in term order, as
+:meth:`Objective.evaluate <sqpnav.terms.Objective.evaluate>` sums them. Any other
+term, model or obstacle source takes the numpy path (:func:`fused_merit` returns
+``None``). ``tests/test_kernels.py`` holds it to the numpy reference
+(:func:`~sqpnav.sqp.reference_merit`).
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from sqpnav.terms import (
     Objective,
     RateLimit,
     ReferenceTracking,
+    Term,
+    TermContext,
     TerminalCost,
 )
 
@@ -56,10 +63,14 @@ class FusedMerit:
     terms : tuple of Term
         The objective's terms, in the order of :data:`_DEFAULT` (their weights are
         read at every call, so a term changed in place is followed).
+    extra : tuple of Term
+        Constraint terms without a cost that follow them (margins and penalty in
+        numpy).
     """
 
-    def __init__(self, terms: tuple[Any, ...]) -> None:
+    def __init__(self, terms: tuple[Any, ...], extra: tuple[Any, ...] = ()) -> None:
         self.tracking, self.terminal, self.effort, self.rate, self.heading, self.chance = terms
+        self.extra = extra
 
     def __call__(
         self,
@@ -117,12 +128,18 @@ class FusedMerit:
             margins,
             states,
         )
-        return (
-            phi.reshape(lead),
-            J.reshape(lead),
-            margins.reshape(*lead, N, M),
-            states.reshape(*lead, N + 1, 3),
-        )
+        X = states.reshape(*lead, N + 1, 3)
+        phi_out = phi.reshape(lead)
+        marg = margins.reshape(*lead, N, M)
+        if self.extra:
+            ctx = TermContext(x0, reference, goal, previous_control, heading_reference, cons)
+            parts = [marg]
+            for term in self.extra:
+                m = term.margins(X, ctx)
+                phi_out = phi_out + term.penalty(m)
+                parts.append(m)
+            marg = np.concatenate(parts, axis=-1)
+        return np.asarray(phi_out), J.reshape(lead), marg, X
 
 
 _FUSED: weakref.WeakKeyDictionary[Objective, FusedMerit | None] = weakref.WeakKeyDictionary()
@@ -142,14 +159,22 @@ def fused_merit(objective: Objective, model: DynamicsModel) -> FusedMerit | None
         return _FUSED[objective]
     except KeyError:
         pass
-    terms: tuple[Any, ...] = tuple(t for t in objective.terms if type(t) is not RateLimit)
+    every: tuple[Any, ...] = tuple(t for t in objective.terms if type(t) is not RateLimit)
+    terms, extra = every[: len(_DEFAULT)], every[len(_DEFAULT) :]
     ok = (
         len(terms) == len(_DEFAULT)
         and all(type(t) is k for t, k in zip(terms, _DEFAULT, strict=True))
+        and all(_constraint_only(t) for t in extra)
         and terms[4].index == 2
         and terms[2].weights.shape == (2,)
         and terms[3].weights.shape == (2,)
     )
-    out = FusedMerit(terms) if ok else None
+    out = FusedMerit(terms, extra) if ok else None
     _FUSED[objective] = out
     return out
+
+
+def _constraint_only(term: Any) -> bool:
+    """Whether ``term`` is a constraint with the base class's (empty) cost."""
+    kind = type(term)
+    return bool(term.constrains) and kind.cost is Term.cost and kind.cost_parts is Term.cost_parts

@@ -16,8 +16,9 @@ import pytest
 
 from sqpnav import GaussianPrediction, Planner, PlannerConfig, kernels
 from sqpnav.compiled_merit import fused_merit
-from sqpnav.config import ComfortSettings, CostWeights
+from sqpnav.config import ComfortSettings, CostWeights, StaticObstacleSettings
 from sqpnav.errors import InputError
+from sqpnav.maps import ObstacleCells, OccupancyGrid
 from sqpnav.models import Holonomic, Unicycle
 from sqpnav.planner.obstacles import RiskTable, select_obstacles
 from sqpnav.planner.request import validate_request
@@ -25,6 +26,7 @@ from sqpnav.qp.builder import StepData
 from sqpnav.risk.constraints import nonlinear_margins
 from sqpnav.solvers.verification import check_solution
 from sqpnav.sqp import heading_reference, merit, reference_merit
+from sqpnav.terms import StaticObstacles
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="numba is not installed")
 
@@ -309,3 +311,135 @@ def test_jit_without_a_cache_directory_compiles_uncached(monkeypatch):
 
     assert kernels.jit(f)(2.0) == 4.0
     assert calls == [True, False]
+
+
+def _room(seed: int, yaw: bool) -> OccupancyGrid:
+    """A 6 m room at 0.05 m with random boxes, at a random origin (and yaw)."""
+    rng = np.random.default_rng(seed)
+    occ = np.zeros((120, 120), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    for _ in range(int(rng.integers(3, 8))):
+        i, j = rng.integers(5, 105, 2)
+        a, b = rng.integers(2, 25, 2)
+        occ[i : i + a, j : j + b] = True
+    ang = float(rng.uniform(-np.pi, np.pi)) if yaw else 0.0
+    return OccupancyGrid.from_mask(occ, 0.05, (*rng.uniform(-3, 3, 2), ang))
+
+
+@pytest.mark.parametrize("yaw", [False, True], ids=["aligned", "rotated"])
+@pytest.mark.parametrize("seed", range(3))
+def test_clearance_kernel_equals_the_tree(seed, yaw, numpy_path):
+    """Every point, in free space, in boxes and off the map: the tree's numbers."""
+    grid = _room(seed, yaw)
+    cells = ObstacleCells(grid)
+    rng = np.random.default_rng(seed)
+    pts = grid.grid_to_world(rng.uniform(-0.5, 6.5, (600, 2)))
+    fast = cells.clearance(pts.reshape(20, 30, 2))
+    with numpy_path():
+        ref = cells.clearance(pts).reshape(20, 30)
+    assert (ref < 0).sum() > 10 and (ref > 0.5).sum() > 100  # inside, off the map and far
+    if yaw:
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12)
+    else:
+        np.testing.assert_array_equal(fast, ref)
+    empty = ObstacleCells(OccupancyGrid.from_mask(np.zeros((4, 4), dtype=bool), 0.5, (0, 0, 0)))
+    with numpy_path():
+        far = empty.clearance(pts[:3])
+    np.testing.assert_array_equal(empty.clearance(pts[:3]), far)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 4, 8])
+@pytest.mark.parametrize("yaw", [False, True], ids=["aligned", "rotated"])
+def test_static_rows_kernel_equals_numpy(rows, yaw, numpy_path):
+    grid = _room(10 + rows, yaw)
+    term = StaticObstacles(ObstacleCells(grid), 0.25, StaticObstacleSettings(rows_per_stage=rows))
+    rng = np.random.default_rng(rows)
+    for _ in range(5):  # nominals in free space, near walls, in boxes
+        nominal = grid.grid_to_world(rng.uniform(0.1, 5.9, (25, 2)))
+        normals, rhs = term.halfspaces(nominal)
+        with numpy_path():
+            n_ref, r_ref = term.halfspaces(nominal)
+        np.testing.assert_allclose(normals, n_ref, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(rhs, r_ref, rtol=0, atol=1e-12)
+        assert (np.abs(normals).sum(axis=-1) > 0).sum() > 10  # active rows were compared
+
+
+def test_merit_with_a_static_map_is_compiled_and_equals_numpy(numpy_path):
+    """The default terms and the static term: the kernel's merit plus the map's penalty."""
+    planner, x0, cons, U = _problem(0)
+    mapped = Planner(planner.config, static_map=_room(3, False))
+    assert mapped._builder is not None
+    obj = mapped._builder.objective
+    assert fused_merit(obj, mapped.model) is not None
+    rng = np.random.default_rng(0)
+    batch = U + rng.normal(0, 0.3, (4, *U.shape))  # some plans run into the boxes
+    goal, ref, u_prev = np.array([4.0, 0.5]), np.tile([4.0, 0.5], (N, 1)), np.array([0.2, 0.1])
+    x0 = np.array([*mapped.static_map.field.origin[:2] + 0.4, np.pi])  # facing a wall
+    x0[1] += 2.6
+    args = (x0, batch, cons, ref, goal, u_prev, mapped.model, 0.1, planner.config.weights, obj)
+    fast = merit(*args)
+    mapped._static._last = None
+    with numpy_path():
+        slow = merit(*args)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    assert fast[2].shape[-1] == cons.num_obstacles + 1  # the static column after the people's
+    assert np.any(fast[2][..., -1] < 0)  # a violated static margin was penalized
+
+
+@pytest.mark.parametrize("solver", ["piqp", "clarabel"])
+def test_closed_loop_with_a_map_equals_the_numpy_path(solver, numpy_path):
+    """20 RTI steps in the benchmark's corridor among crossing people: the same plans."""
+    from sqpnav.bench import plan as bench
+
+    runs = []
+    for on in (True, False):
+        kernels.ENABLED = on
+        cfg = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None, solver=solver)
+        planner = Planner(cfg, static_map=bench.bench_map())
+        people = bench.crossing_crowd(6, seed=3)
+        x, model, controls = np.zeros(3), Unicycle(), []
+        for _ in range(20):
+            res = planner.plan(x, (5.0, 0.0), bench._prediction(people, 15))
+            controls.append((res.controls, res.status, res.margins["static"]))
+            x = model.step(x, res.control, 0.1)
+            people[:, :2] += 0.1 * people[:, 2:]
+        runs.append(controls)
+    kernels.ENABLED = True
+    for (ca, sa, ma), (cb, sb, mb) in zip(*runs, strict=True):
+        assert sa == sb
+        np.testing.assert_allclose(ca, cb, atol=1e-6)
+        np.testing.assert_allclose(ma, mb, atol=1e-6)
+    from sqpnav.kernels import cells as compiled_cells
+
+    for name in ("clearance_into", "nearest_into", "occupied_into", "sector_rows_into"):
+        # the warm-up's version only: no compilation inside the plans
+        assert len(getattr(compiled_cells, name).signatures) == 1, name
+
+
+@pytest.mark.parametrize("yaw", [False, True], ids=["aligned", "rotated"])
+def test_nearest_cells_and_occupancy_kernels_equal_the_tree(yaw, numpy_path):
+    """The ``k`` nearest within a radius, ties by index, and which points are in a cell."""
+    grid = _room(20, yaw)
+    cells = ObstacleCells(grid)
+    rng = np.random.default_rng(5)
+    pts = grid.grid_to_world(rng.uniform(-0.5, 6.5, (500, 2)))
+    for k, radius in ((1, 3.0), (4, 0.5), (32, 1.5), (64, 1.0)):
+        d, i = cells.nearest(pts, k, radius)
+        with numpy_path():
+            d_ref, i_ref = cells.nearest(pts, k, radius)
+        np.testing.assert_array_equal(i, i_ref)
+        np.testing.assert_array_equal(d, d_ref)
+        assert np.all(np.diff(np.minimum(d, 1e9), axis=1) >= 0)  # increasing, inf last
+        assert np.isfinite(d).any() and (radius > 0.5 or np.isinf(d).any())
+    occ = cells.occupied(pts)
+    with numpy_path():
+        occ_ref = cells.occupied(pts)
+    np.testing.assert_array_equal(occ, occ_ref)
+    assert 10 < occ.sum() < 490
+    # exact ties: a point midway between two cell centres gets the lower index first
+    a, b = cells.points[0], cells.points[1]
+    mid = 0.5 * (a + b)
+    d, i = cells.nearest(mid[None], 2, 1.0)
+    if d[0, 0] == d[0, 1]:
+        assert i[0, 0] < i[0, 1]

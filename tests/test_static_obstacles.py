@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import SOLVERS
 
-from sqpnav import Planner, PlannerConfig
+from sqpnav import Planner, PlannerConfig, kernels
 from sqpnav.config import CostWeights, StaticObstacleSettings
 from sqpnav.config_files import config_from_dict, config_to_dict
 from sqpnav.errors import ConfigError, InputError
@@ -67,16 +67,22 @@ def _free_point(grid: OccupancyGrid, rng: np.random.Generator, clearance: float)
             return p
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
 @pytest.mark.parametrize("seed", range(4))
-def test_clearance_is_the_exact_distance_to_the_cells(seed):
+def test_clearance_is_the_exact_distance_to_the_cells(seed, compiled, monkeypatch):
+    if compiled and not kernels.ENABLED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(kernels, "ENABLED", compiled)
     grid = _random_map(seed, yaw=seed % 2 == 1)
     cells = ObstacleCells(grid)
     rng = np.random.default_rng(100 + seed)
-    pts = grid.grid_to_world(rng.uniform(0.05, 7.95, (400, 2)))
+    # 3000 points: with 400 a search among the four nearest centres only (5.6 mm off
+    # where a box's corner is nearer than the wall cells whose centres are nearer) passed
+    pts = grid.grid_to_world(rng.uniform(0.05, 7.95, (3000, 2)))
     exact = _square_distance(grid, pts)
     got = cells.clearance(pts)
     outside = exact > 0
-    assert outside.sum() > 100 and (~outside).sum() > 5
+    assert outside.sum() > 1000 and (~outside).sum() > 30
     np.testing.assert_allclose(got[outside], exact[outside], atol=1e-9)
     assert np.all(got[~outside] <= 0.0)
 

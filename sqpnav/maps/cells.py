@@ -24,17 +24,27 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from sqpnav import kernels
+from sqpnav.kernels.cells import (
+    bucket_cells,
+    clearance_into,
+    nearest_into,
+    occupied_into,
+    sector_rows_into,
+    warm_up_cells,
+)
 from sqpnav.maps.grid import OccupancyGrid
 from sqpnav.maps.sdf import SignedDistanceField
 
 __all__ = ["ObstacleCells"]
 
-#: nearest cell centres examined per point by :meth:`ObstacleCells.clearance`; the nearest
-#: square's centre lies within ``‖p − c_1‖ + (√2 − 1)·res/2`` of the point (c_1 the nearest
-#: centre), a shell that holds at most a few cell centres
+#: nearest cell centres examined first per point by the tree's :meth:`ObstacleCells.clearance`
+#: (more where the nearest square's centre may lie beyond them)
 _CLEARANCE_CANDIDATES = 4
 #: clearance reported where there is no obstacle cell at all [m]
 FAR = 1e6
+#: side [m] of the buckets of the compiled clearance (:mod:`sqpnav.kernels.cells`), at least a cell
+_BUCKET_SIZE = 0.25
 
 
 class ObstacleCells:
@@ -89,6 +99,14 @@ class ObstacleCells:
         self.half_size = 0.5 * res
         self._aligned = bool(field.origin[2] == 0.0)
         self._tree = cKDTree(pts) if pts.shape[0] else None
+        side = max(1, round(_BUCKET_SIZE / res))
+        order, starts, BH, BW = bucket_cells(ii, jj, occ.shape, side)
+        self._buckets = (kernels.plain(pts), order, starts, BH, BW, side * res)
+        self._origin = kernels.plain(field.origin)
+        self._axes = kernels.plain(self.axes)
+        self._occupied_plain = np.ascontiguousarray(occ)
+        self.padded_points_plain = kernels.plain(self.padded_points)
+        warm_up_cells()  # compiled now, not in the first plan
 
     @property
     def count(self) -> int:
@@ -108,19 +126,33 @@ class ObstacleCells:
     ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """The ``k`` nearest boundary cells within ``radius`` [m] of each point (..., 2).
 
-        Returns distances (..., k) [m] to the cell centres (``inf`` where fewer
-        cells are that near) and indices (..., k) into :attr:`points` (``count``
-        where absent).
+        Returns distances (..., k) [m] to the cell centres, in increasing order
+        (``inf`` where fewer cells are that near), and indices (..., k) into
+        :attr:`points` (``count`` where absent). Cells at equal distances come in
+        increasing index order (the tree's own order among them is arbitrary).
         """
         p = np.asarray(points, dtype=np.float64)
         lead = p.shape[:-1]
         if self._tree is None:
             return np.full((*lead, k), np.inf), np.full((*lead, k), 0, dtype=np.int64)
-        d, i = self._tree.query(p.reshape(-1, 2), k=k, distance_upper_bound=radius)
-        return (
-            np.asarray(d, dtype=np.float64).reshape(*lead, k),
-            np.asarray(i, dtype=np.int64).reshape(*lead, k),
-        )
+        flat = p.reshape(-1, 2)
+        if kernels.ENABLED:
+            centres, order, starts, BH, BW, size = self._buckets
+            d = np.empty((flat.shape[0], k))
+            i = np.empty((flat.shape[0], k), dtype=np.int64)
+            nearest_into(kernels.plain(flat), centres, order, starts, BH, BW, size,
+                         self._origin, self._axes, self._aligned, float(radius), d,
+                         i)  # fmt: skip
+            return d.reshape(*lead, k), i.reshape(*lead, k)
+        dq, iq = self._tree.query(flat, k=k, distance_upper_bound=radius)
+        d = np.asarray(dq, dtype=np.float64).reshape(-1, k)
+        i = np.asarray(iq, dtype=np.int64).reshape(-1, k)
+        i[~(d < radius)] = self.count  # the tree keeps d == radius; absent as `count`
+        d[~(d < radius)] = np.inf
+        rank = np.lexsort((i, d), axis=-1)  # ties by index
+        d = np.take_along_axis(d, rank, axis=-1)
+        i = np.take_along_axis(i, rank, axis=-1)
+        return d.reshape(*lead, k), i.reshape(*lead, k)
 
     def clearance(self, points: ArrayLike) -> NDArray[np.float64]:
         """Distance (...,) [m] from points (..., 2) to the nearest occupied cell square.
@@ -134,23 +166,91 @@ class ObstacleCells:
         if self._tree is None:
             return np.full(lead, FAR)
         flat = p.reshape(-1, 2)
-        k = min(_CLEARANCE_CANDIDATES, self.count)
-        _, idx = self._tree.query(flat, k=k)
-        rel = flat[:, None, :] - self.points[np.reshape(idx, (-1, k))]  # (n, k, 2)
-        if not self._aligned:
-            rel = rel @ self.axes.T  # grid-frame offsets
-        gap = np.abs(rel)
-        gap -= self.half_size
-        np.maximum(gap, 0.0, out=gap)
-        dist = np.sqrt(np.einsum("nkd,nkd->nk", gap, gap).min(axis=1))
+        if kernels.ENABLED:
+            return self._compiled_clearance(flat).reshape(lead)
+        dist = self._tree_clearance(flat)
         inside = self.occupied(flat)
         if np.any(inside):
             dist = np.where(inside, np.minimum(self.field.values(flat), 0.0), dist)
         return np.asarray(dist.reshape(lead))
 
+    def _tree_clearance(self, flat: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Distance (n,) [m] from points (n, 2) to the nearest boundary cell square, by the tree.
+
+        The nearest square's centre lies within ``best + h·√2`` of the point
+        (``best`` the distance to the nearest square among the candidates, ``h``
+        half a cell), so the nearest :data:`_CLEARANCE_CANDIDATES` centres are asked
+        for first, and four times as many again for the points whose farthest
+        candidate is still that near.
+        """
+        tree = self._tree
+        assert tree is not None  # the callers return FAR for a map without cells
+        reach = self.half_size * np.sqrt(2.0)
+        n = flat.shape[0]
+        best = np.empty(n)
+        todo = np.arange(n)
+        k = min(_CLEARANCE_CANDIDATES, self.count)
+        while todo.size:
+            pts = flat[todo]
+            d, idx = tree.query(pts, k=k)
+            d, idx = np.reshape(d, (-1, k)), np.reshape(idx, (-1, k))
+            rel = pts[:, None, :] - self.points[idx]  # (n, k, 2)
+            if not self._aligned:
+                rel = rel @ self.axes.T  # grid-frame offsets
+            gap = np.abs(rel)
+            gap -= self.half_size
+            np.maximum(gap, 0.0, out=gap)
+            sq = np.sqrt(np.einsum("nkd,nkd->nk", gap, gap).min(axis=1))
+            best[todo] = sq
+            if k >= self.count:
+                break
+            more = d[:, -1] <= sq + reach + 1e-12
+            todo = todo[more]
+            k = min(4 * k, self.count)
+        return best
+
+    def sector_rows(
+        self, positions: NDArray[np.float64], dist: NDArray[np.float64],
+        idx: NDArray[np.int64], K: int, clearance: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
+        """The static term's rows (N, K, 2), (N, K) from :meth:`nearest`'s cells (compiled).
+
+        :func:`sqpnav.kernels.cells.sector_rows_into`: per stage and direction
+        sector the first (nearest) candidate, its half-space ``nᵀp ≥ nᵀo +
+        support + clearance``; zeros where a sector has none. Only with
+        :data:`sqpnav.kernels.ENABLED` (:class:`~sqpnav.terms.StaticObstacles`
+        computes the same with numpy otherwise).
+        """
+        N = positions.shape[0]
+        normals = np.empty((N, K, 2))
+        rhs = np.empty((N, K))
+        sector_rows_into(kernels.plain(positions), kernels.plain(dist),
+                         kernels.plain(idx, np.int64), self.padded_points_plain, self.count, K,
+                         self._axes, self._aligned, self.half_size, clearance, normals,
+                         rhs)  # fmt: skip
+        return normals, rhs
+
+    def _compiled_clearance(self, flat: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`clearance` of points (n, 2) by :func:`sqpnav.kernels.cells.clearance_into`."""
+        centres, order, starts, BH, BW, size = self._buckets
+        n = flat.shape[0]
+        dist = np.empty(n)
+        inside = np.empty(n, dtype=np.bool_)
+        clearance_into(kernels.plain(flat), centres, order, starts, BH, BW, size, self._origin,
+                       self._axes, self._aligned, self.field.resolution, self.half_size,
+                       self._occupied_plain, FAR, dist, inside)  # fmt: skip
+        if inside.any():
+            dist = np.where(inside, np.minimum(self.field.values(flat), 0.0), dist)
+        return dist
+
     def occupied(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether points (..., 2) lie in an obstacle cell (off the lattice counts as one)."""
         p = np.asarray(points, dtype=np.float64)
+        if kernels.ENABLED and p.ndim == 2:
+            out = np.empty(p.shape[0], dtype=np.bool_)
+            occupied_into(kernels.plain(p), self._origin, self._axes, self._aligned,
+                          self.field.resolution, self._occupied_plain, out)  # fmt: skip
+            return out
         uv = p - self.field.origin[:2]
         if not self._aligned:
             uv = uv @ self.axes.T

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sqpnav import kernels
 from sqpnav.config import StaticObstacleSettings
 from sqpnav.maps.cells import ObstacleCells
 from sqpnav.terms.base import Entries, RowBlock, Slots, TermContext
@@ -161,6 +162,9 @@ class StaticObstacles(SlackedHalfSpaces):
         kk = min(cfg.neighbours, cells.count)
         # the candidates come sorted by distance: a sector's nearest cell is its first one
         dist, idx = cells.nearest(positions, kk, cfg.search_radius)  # (N, kk)
+        if kernels.ENABLED:
+            normals, rhs = cells.sector_rows(positions, dist, idx, K, self.clearance)
+            return self._inside_rows(positions, normals, rhs)
         valid = idx < cells.count
         if K == 1:
             first = np.argmax(valid, axis=1)[:, None]  # (N, 1)
@@ -183,6 +187,13 @@ class StaticObstacles(SlackedHalfSpaces):
         rhs = (n * o).sum(axis=-1) + cells.support(n) + self.clearance
         normals = np.where(active[..., None], n, 0.0)
         rhs = np.where(active, rhs, 0.0)
+        return self._inside_rows(positions, normals, rhs)
+
+    def _inside_rows(
+        self, positions: np.ndarray, normals: np.ndarray, rhs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``normals``, ``rhs`` with one gradient row for each nominal inside an obstacle."""
+        cells = self.cells
         inside = cells.occupied(positions)
         if np.any(inside):  # a nominal in an obstacle: one row along the field's gradient
             val, grad = cells.field.evaluate(positions[inside])
