@@ -61,10 +61,16 @@ def as_array(
     if not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise InputError(f"{name} must be finite, got {arr[bad]} at index {bad}")
-    if bound is not None and arr.size and np.abs(arr).max() > bound:
+    if bound is not None:
+        check_bound(name, arr, bound)
+    return arr
+
+
+def check_bound(name: str, arr: FloatArray, bound: float) -> None:
+    """Raise :class:`InputError` naming ``name`` when the finite ``arr`` exceeds ``±bound``."""
+    if arr.size and np.abs(arr).max() > bound:
         big = tuple(int(i) for i in np.argwhere(np.abs(arr) > bound)[0])
         raise InputError(f"{name} must be within ±{bound:g}, got {arr[big]:g} at index {big}")
-    return arr
 
 
 def set_frozen_arrays(obj: object, **arrays: FloatArray) -> None:

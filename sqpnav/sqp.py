@@ -132,9 +132,12 @@ def heading_reference(
     th = float(x0[heading_index])
     target = goal
     if reference is not None and len(reference):
-        far = np.hypot(reference[:, 0] - x0[0], reference[:, 1] - x0[1]) >= HEADING_LOOKAHEAD
+        # a reference of one repeated row (the planner's own: the goal at every stage,
+        # a broadcast view) is tested on that row alone: the same target
+        rows = reference[:1] if reference.strides[0] == 0 else reference
+        far = np.hypot(rows[:, 0] - x0[0], rows[:, 1] - x0[1]) >= HEADING_LOOKAHEAD
         if far.any():
-            target = reference[int(np.argmax(far))]
+            target = rows[int(np.argmax(far))]
     d = target - x0[:2]
     if float(np.hypot(d[0], d[1])) < HEADING_HOLD_DISTANCE:
         return th
@@ -237,20 +240,26 @@ def run_sqp(
     max_iterations: int,
     warm: WarmStart | None = None,
     budget: IterationBudget | None = None,
+    *,
+    heading: float | None = None,
 ) -> SQPOutcome:
     """Run SQP from ``nominal_controls`` (N, 2) and return the last accepted iterate.
 
     With a ``budget``, an iteration after the first runs only when the budget
     allows it (else the run stops with ``deadline_hit``); the last accepted
     iterate is a nonlinear rollout with its exact margins, so what is returned
-    is always a verified plan, converged or not.
+    is always a verified plan, converged or not. ``heading`` [rad] is the heading
+    term's target when the caller has it already (else :func:`heading_reference`
+    of ``x0``, ``goal`` and ``reference``).
     """
     w = builder.weights
     obj = builder.objective
     alphas = np.asarray(settings.backtracking)
     t_lin = t_asm = t_sol = t_ls = 0.0
 
-    th_ref = heading_reference(x0, goal, model.heading_index, reference)
+    th_ref = (
+        heading_reference(x0, goal, model.heading_index, reference) if heading is None else heading
+    )
     U = nominal_controls.copy()
     use_ls = settings.line_search is not False
     margins: np.ndarray | None = None
@@ -325,7 +334,8 @@ def run_sqp(
                 converged = True
                 break
             continue
-        qp_value = qp.objective(res.z)
+        # the verification's objective at res.z (GuardedBackend), else evaluated here
+        qp_value = res.objective if res.objective is not None else qp.objective(res.z)
         # backtracking: the first step length alone (usually accepted), then the
         # others in one batch; the first accepted one in the given order wins
         U1 = U + alphas[0] * dU

@@ -263,7 +263,7 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
     planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
     after_warm_up = versions()
-    assert len(after_warm_up) == 11
+    assert len(after_warm_up) == 19
     assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
     for planner in planners:
         people = bench.crossing_crowd(6, seed=1)
@@ -443,3 +443,108 @@ def test_nearest_cells_and_occupancy_kernels_equal_the_tree(yaw, numpy_path):
     d, i = cells.nearest(mid[None], 2, 1.0)
     if d[0, 0] == d[0, 1]:
         assert i[0, 0] < i[0, 1]
+
+
+def test_pursuit_rollout_equals_the_scalar_loop(numpy_path):
+    """The compiled pursuit rollout against the Python loop: equal to rounding of ``hypot``."""
+    from sqpnav.models._velocity import VelocityUnicycle
+
+    model = Unicycle()
+    limits = model.limits(PlannerConfig())
+    rng = np.random.default_rng(5)
+    exact = 0
+    for case in range(400):
+        x0 = np.array([*rng.uniform(-5, 5, 2), rng.uniform(-4, 4)])
+        if case % 3 == 0:  # at rest next to its goal: the distance caps the speed
+            targets = [x0[:2] + rng.normal(0, 0.05, 2)]
+        else:
+            targets = [rng.uniform(-6, 6, 2) for _ in range(int(rng.integers(1, 30)))]
+        prev = rng.uniform(-1, 1, 2)
+        fast = model.steer(x0, targets, 1.2, prev, 0.1, N, limits)
+        ref = VelocityUnicycle.steer(model, x0, targets, 1.2, prev, 0.1, N, limits)
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12)
+        exact += bool(np.array_equal(fast, ref))
+        with numpy_path():  # the numpy path is the loop itself
+            np.testing.assert_array_equal(model.steer(x0, targets, 1.2, prev, 0.1, N, limits), ref)
+    assert exact >= 300  # most are bit-identical (hypot differs in the last bit at times)
+
+
+def test_qp_objective_and_the_verified_objective_are_bit_identical(numpy_path):
+    """``P z`` compiled in scipy's order: the objective of every path is the same number."""
+    from sqpnav.kernels import checks
+    from sqpnav.solvers.verification import checked_objective
+
+    planner, data = _step_data(1)
+    qp = planner._builder.build(data)
+    res = planner.backend.solve(qp)
+    assert res.z is not None
+    rng = np.random.default_rng(2)
+    for z in (res.z, rng.normal(size=res.z.size)):
+        pz = np.empty(qp.n)
+        checks.csc_product(*kernels.csc_arrays(qp.P), z, pz)
+        np.testing.assert_array_equal(pz, qp.P @ z)
+        fast = qp.objective(z)
+        with numpy_path():
+            ref = qp.objective(z)
+            why_ref, obj_ref = checked_objective(qp, res.z, 1e-4)
+        assert fast == ref == float(0.5 * z @ (qp.P @ z) + qp.q @ z + qp.constant)
+    why, obj = checked_objective(qp, res.z, 1e-4)
+    assert (why, obj) == (why_ref, obj_ref) == ("", qp.objective(res.z))
+    assert res.verify_objective(qp, 1e-4) == "" and res.objective == obj
+    bad = np.where(np.arange(res.z.size) == 0, np.inf, res.z)
+    assert checked_objective(qp, bad, 1e-4)[0] == "a non-finite solution"
+
+
+def test_plain_keeps_one_copy_of_a_read_only_array_while_it_lives():
+    import gc
+
+    base = np.arange(6.0)
+    base.setflags(write=False)
+    first = kernels.plain(base)
+    assert first is not base and first.flags.writeable and np.array_equal(first, base)
+    assert kernels.plain(base) is first  # the same copy again
+    view = np.arange(6.0)[::1]
+    ro_view = view.view()
+    ro_view.setflags(write=False)  # a read-only view of a writeable array: copied every time
+    assert kernels.plain(ro_view) is not kernels.plain(ro_view)
+    key = id(base)
+    del base, first
+    gc.collect()
+    assert key not in kernels._COPIES
+
+
+def test_compiled_structure_and_value_checks_agree_with_numpy():
+    from sqpnav.kernels import checks
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        v = rng.normal(size=20)
+        v[rng.random(20) < 0.2] = np.inf
+        v[rng.random(20) < 0.1] = -np.inf
+        f = np.isfinite(v)
+        assert checks.same_finiteness(v, f)
+        g = f.copy()
+        g[int(rng.integers(20))] ^= True
+        assert not checks.same_finiteness(v, g)
+        lo, hi = v.copy(), -v
+        a = rng.normal(size=7)
+        expected = bool(np.isfinite(a).all() and (lo < np.inf).all() and (hi > -np.inf).all())
+        assert checks.assembled_values_ok(a, a, a, a, lo, hi) == expected
+
+
+def test_closed_loop_arriving_at_the_goal_equals_the_numpy_path(numpy_path):
+    """A robot arriving and staying at its goal (the pursuit rollout at rest runs every step)."""
+    runs = []
+    for on in (True, False):
+        kernels.ENABLED = on
+        planner = Planner(PlannerConfig(horizon=N, time_budget_ms=None))
+        x, model, plans = np.array([0.0, 0.0, 0.3]), Unicycle(), []
+        for _ in range(40):
+            res = planner.plan(x, (1.5, 0.4))
+            plans.append((res.controls, res.status, res.start))
+            x = model.step(x, res.control, 0.1)
+        runs.append(plans)
+    kernels.ENABLED = True
+    for (ca, sa, ra), (cb, sb, rb) in zip(*runs, strict=True):
+        assert (sa, ra) == (sb, rb)
+        np.testing.assert_allclose(ca, cb, atol=1e-9)

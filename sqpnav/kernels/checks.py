@@ -18,7 +18,15 @@ import numpy as np
 
 from sqpnav.kernels import jit
 
-__all__ = ["all_finite", "objective_finite", "sides_ok", "worst_violation"]
+__all__ = [
+    "all_finite",
+    "assembled_values_ok",
+    "csc_product",
+    "objective_finite",
+    "same_finiteness",
+    "sides_ok",
+    "worst_violation",
+]
 
 
 @jit
@@ -43,10 +51,44 @@ def sides_ok(lower: np.ndarray, upper: np.ndarray) -> bool:
 
 
 @jit
-def _csc_product(
+def assembled_values_ok(
+    a_data: np.ndarray,
+    c_data: np.ndarray,
+    q: np.ndarray,
+    b: np.ndarray,
+    c_lower: np.ndarray,
+    c_upper: np.ndarray,
+) -> bool:
+    """:func:`all_finite` of ``a_data``, ``c_data``, ``q``, ``b``; :func:`sides_ok` of the sides."""
+    return (
+        all_finite(a_data)
+        and all_finite(c_data)
+        and all_finite(q)
+        and all_finite(b)
+        and sides_ok(c_lower, c_upper)
+    )
+
+
+@jit
+def same_finiteness(v: np.ndarray, finite: np.ndarray) -> bool:
+    """Whether ``isfinite(v)`` equals the boolean ``finite`` entry by entry (same length)."""
+    if v.shape[0] != finite.shape[0]:
+        return False
+    for i in range(v.shape[0]):
+        if math.isfinite(v[i]) != finite[i]:
+            return False
+    return True
+
+
+@jit
+def csc_product(
     data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, z: np.ndarray, out: np.ndarray
 ) -> None:
-    """``out = M z`` for the CSC matrix ``(data, indices, indptr)``, column by column."""
+    """``out = M z`` for the CSC matrix ``(data, indices, indptr)``, column by column.
+
+    The products are summed in the order of scipy's CSC product (``M @ z``), so
+    ``out`` equals it bit for bit.
+    """
     out[:] = 0.0
     for j in range(indptr.shape[0] - 1):
         zj = z[j]
@@ -72,14 +114,14 @@ def worst_violation(
     """``max(‖Az − b‖_∞, max(l − Cz, Cz − u)⁺, max(lb − z, z − ub)⁺)``; NaN when one is NaN."""
     worst = 0.0
     az = np.empty(b.shape[0])
-    _csc_product(a_data, a_indices, a_indptr, z, az)
+    csc_product(a_data, a_indices, a_indptr, z, az)
     for i in range(b.shape[0]):
         r = abs(az[i] - b[i])
         if r != r:
             return math.nan
         worst = max(worst, r)
     cz = np.empty(c_lower.shape[0])
-    _csc_product(c_data, c_indices, c_indptr, z, cz)
+    csc_product(c_data, c_indices, c_indptr, z, cz)
     for i in range(cz.shape[0]):
         r1 = c_lower[i] - cz[i]
         r2 = cz[i] - c_upper[i]
@@ -101,7 +143,7 @@ def objective_finite(
 ) -> bool:
     """Whether ``½ zᵀPz + qᵀz`` is finite (``P`` CSC)."""
     pz = np.empty(z.shape[0])
-    _csc_product(p_data, p_indices, p_indptr, z, pz)
+    csc_product(p_data, p_indices, p_indptr, z, pz)
     total = 0.0
     for i in range(z.shape[0]):
         total += 0.5 * z[i] * pz[i] + q[i] * z[i]

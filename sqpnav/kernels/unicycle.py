@@ -8,7 +8,10 @@ dt·Σω``, the positions ``p_k = p_0 + dt·Σ v·(cos θ, sin θ)``), bit-ident
 ``−B_k`` of :meth:`Unicycle.jacobians <sqpnav.models.Unicycle.jacobians>` at
 their CSC positions and the offsets ``c_k = f(x̄_k, ū_k) − A_k x̄_k − B_k ū_k``
 (``c_0`` plus ``A_0 x_0``, added by the caller) — with the same arithmetic in
-the same order.
+the same order. :func:`steer_into` is the unicycle's pursuit rollout
+(:meth:`Unicycle.steer <sqpnav.models.Unicycle.steer>`) with the same scalar
+arithmetic, except that the distance is the C library's ``hypot``, which differs
+from Python's ``math.hypot`` in the last bit in a fraction of the cases.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 
 from sqpnav.kernels import jit
 
-__all__ = ["dynamics_values", "rollout_into"]
+__all__ = ["dynamics_values", "rollout_into", "steer_into"]
 
 
 @jit
@@ -111,3 +114,47 @@ def dynamics_values(
         a_data[b_pos[i]] = -b00
         a_data[b_pos[i + 1]] = -b10
         a_data[b_pos[i + 2]] = -dt
+
+
+@jit
+def steer_into(
+    x0: np.ndarray,
+    targets: np.ndarray,
+    speed: float,
+    previous_control: np.ndarray,
+    dt: float,
+    rate: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    gain: float,
+    pass_radius: float,
+    out: np.ndarray,
+) -> None:
+    """Pursuit controls (N, 2) through the way points ``targets`` (T, 2) [m], into ``out``.
+
+    From the pose ``x0`` (3,) and the last control ``previous_control`` (2,): at
+    each stage the first way point not within ``pass_radius`` [m] (never past the
+    last), ``ω = gain·error`` and ``v = min(speed, distance/dt)·cos⁺(error)``, each
+    clipped to ``rate`` (2,) around the last control, then to ``[lower, upper]``;
+    the pose moves along its heading, then turns.
+    """
+    px, py, th = x0[0], x0[1], x0[2]
+    lv, lw = previous_control[0], previous_control[1]
+    rv, rw = rate[0], rate[1]
+    vlo, wlo = lower[0], lower[1]
+    vhi, whi = upper[0], upper[1]
+    last = targets.shape[0] - 1
+    ti = 0
+    two_pi = 2.0 * math.pi
+    for k in range(out.shape[0]):
+        while ti < last and math.hypot(targets[ti, 0] - px, targets[ti, 1] - py) < pass_radius:
+            ti += 1
+        dx, dy = targets[ti, 0] - px, targets[ti, 1] - py
+        err = (math.atan2(dy, dx) - th + math.pi) % two_pi - math.pi
+        v = min(speed, math.hypot(dx, dy) / dt) * max(0.0, math.cos(err))
+        v = min(max(min(max(v, lv - rv), lv + rv), vlo), vhi)
+        w = min(max(min(max(gain * err, lw - rw), lw + rw), wlo), whi)
+        out[k, 0] = v
+        out[k, 1] = w
+        lv, lw = v, w
+        px, py, th = px + dt * v * math.cos(th), py + dt * v * math.sin(th), th + dt * w

@@ -8,10 +8,18 @@ import numpy as np
 
 from sqpnav import kernels
 from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
-from sqpnav.kernels.checks import all_finite, objective_finite, sides_ok, worst_violation
+from sqpnav.kernels.checks import (
+    all_finite,
+    assembled_values_ok,
+    csc_product,
+    objective_finite,
+    same_finiteness,
+    sides_ok,
+    worst_violation,
+)
 from sqpnav.kernels.merit import merit_into
 from sqpnav.kernels.scatter import scatter
-from sqpnav.kernels.unicycle import dynamics_values, rollout_into
+from sqpnav.kernels.unicycle import dynamics_values, rollout_into, steer_into
 
 __all__ = ["warm_up"]
 
@@ -51,6 +59,8 @@ def _run_each() -> None:
     U = np.zeros((1, 2, 2))
     states = np.empty((1, 3, 3))
     rollout_into(x0, U, 0.1, states)
+    steer_into(x0, np.ones((2, 2)), 1.0, np.zeros(2), 0.1, np.ones(2), -np.ones(2), np.ones(2),
+               2.0, 0.3, np.empty((2, 2)))  # fmt: skip
     a_pos, b_pos = np.arange(5, dtype=i8), np.arange(5, 11, dtype=i8)
     dynamics_values(np.zeros((3, 3)), np.zeros((2, 2)), 0.1, np.zeros((3, 3)), np.zeros(20), a_pos,
                     b_pos, np.empty((2, 3)))  # fmt: skip
@@ -73,3 +83,6 @@ def _run_each() -> None:
     data, indices, indptr = np.ones(3), np.arange(3, dtype=i4), np.arange(4, dtype=i4)
     worst_violation(data, indices, indptr, v, data, indices, indptr, v, v, v, v, v)
     objective_finite(data, indices, indptr, v, v)
+    csc_product(data, indices, indptr, v, np.empty(3))
+    assembled_values_ok(v, v, v, v, v, v)
+    same_finiteness(v, np.ones(3, dtype=np.bool_))

@@ -12,8 +12,9 @@ import numpy as np
 from sqpnav import kernels
 from sqpnav._validation import FloatArray
 from sqpnav.kernels import plain
-from sqpnav.kernels.unicycle import rollout_into
-from sqpnav.models._velocity import VelocityUnicycle
+from sqpnav.kernels.unicycle import rollout_into, steer_into
+from sqpnav.models._velocity import HEADING_GAIN, PASS_RADIUS, VelocityUnicycle
+from sqpnav.models.base import ModelLimits
 
 __all__ = ["Unicycle", "wrap_angle"]
 
@@ -40,6 +41,42 @@ class Unicycle(VelocityUnicycle):
     ) -> tuple[float, float, float]:
         """One step in scalar arithmetic: move along ``θ``, then turn."""
         return px + dt * v * math.cos(th), py + dt * v * math.sin(th), th + dt * w
+
+    def steer(
+        self,
+        x0: FloatArray,
+        targets: list[FloatArray],
+        speed: float,
+        previous_control: FloatArray,
+        dt: float,
+        horizon: int,
+        limits: ModelLimits,
+    ) -> FloatArray:
+        """Controls (N, 2) of the pursuit rollout through ``targets`` (each (2,) [m]).
+
+        :meth:`VelocityUnicycle.steer <sqpnav.models.Unicycle.steer>`'s rule; with the
+        compiled kernels (and this class's own :meth:`advance`) one pass of
+        :func:`~sqpnav.kernels.unicycle.steer_into`: the same arithmetic, the distance
+        from the C library's ``hypot`` (equal to ``math.hypot`` within one unit in
+        the last place).
+        """
+        if not (kernels.ENABLED and type(self).advance is Unicycle.advance and len(targets)):
+            return super().steer(x0, targets, speed, previous_control, dt, horizon, limits)
+        out = np.empty((horizon, 2))
+        steer_into(
+            plain(np.asarray(x0, dtype=np.float64)[:3]),
+            plain(np.array(targets, dtype=np.float64).reshape(-1, 2)),
+            float(speed),
+            plain(previous_control),
+            float(dt),
+            plain(limits.rate),
+            plain(limits.u_lower),
+            plain(limits.u_upper),
+            HEADING_GAIN,
+            PASS_RADIUS,
+            out,
+        )
+        return out
 
     def step(self, x: FloatArray, u: FloatArray, dt: float) -> FloatArray:
         """Next states (..., 3) for states (..., 3) and controls (..., 2)."""

@@ -79,7 +79,12 @@ class ControlLimits:
         the clipped value asks for the largest change the rate limit allows (here
         v_0 = 1.2, resp. 0); inside that range the control is unchanged.
         """
-        return np.clip(previous_control, self.lower - self.rate, self.upper + self.rate)
+        window = self.__dict__.get("_reachable_window")
+        if window is None:  # the limits are fixed: computed once
+            window = (self.lower - self.rate, self.upper + self.rate)
+            object.__setattr__(self, "_reachable_window", window)
+        # np.clip's value for finite controls (the request's are), without its dispatch
+        return np.minimum(np.maximum(previous_control, window[0]), window[1])
 
     def project(
         self, controls: np.ndarray, previous_control: np.ndarray, x0: np.ndarray

@@ -414,13 +414,15 @@ class Planner:
         # a measured control beyond what one rate-limited step can bring back within the
         # bounds would make every QP infeasible: plan from the nearest one that can
         u_prev = self._limits.reachable(u_prev)
-        clipped = not np.array_equal(u_prev, req.previous_control)
+        clipped = bool((u_prev != req.previous_control).any())
         obstacles = select_obstacles(req, cfg, self._risk)
         cons = obstacles.constrained
         self._ensure_capacity(cons.num_obstacles)
         builder = self._builder
         assert builder is not None
         t_pred = time.perf_counter()
+        # the heading term's target: the same for every start (and the result's context)
+        th_ref = heading_reference(x0, g, self.model.heading_index, ref)
 
         start = first_start(
             self._previous_controls, req.control_from_memory, x0, g, u_prev, self._limits, N, cfg.dt
@@ -433,8 +435,9 @@ class Planner:
         # checks every solution; hands the time left to the solvers that take a limit
         guard = GuardedBackend(self.backend, verification_tolerance(cfg), deadline)
         outcome = solve_from(
-            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, warm, deadline
-        )
+            start[1], x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, warm, deadline,
+            heading=th_ref,
+        )  # fmt: skip
         timings = dict(outcome.timings)
         best, best_start = outcome, start[0]
         alternatives: list[Start] = []
@@ -454,7 +457,7 @@ class Planner:
             rollout = reference_rollout(x0, ref, g, u_prev, self._limits, N, cfg.dt)
             phi_rs, _, _, states_r = merit(
                 x0, rollout, cons, ref, g, u_prev, self.model, cfg.dt, cfg.weights,
-                builder.objective,
+                builder.objective, heading=th_ref,
             )  # fmt: skip
             phi_r = float(phi_rs)
             # at rest beside a person or a wall the rollout's raw merit is often worse
@@ -495,8 +498,9 @@ class Planner:
                 deadline.skip(f"start:{name}")
                 continue
             cand = solve_from(
-                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None, deadline
-            )
+                controls, x0, cons, ref, g, u_prev, self.model, cfg, builder, guard, None, deadline,
+                heading=th_ref,
+            )  # fmt: skip
             for key, val in cand.timings.items():
                 timings[key] = timings.get(key, 0.0) + val
             if better(cand, best, cfg.sqp.margin_tolerance):
@@ -512,7 +516,7 @@ class Planner:
             ref,
             g,
             u_prev,
-            heading_reference(x0, g, self.model.heading_index, ref),
+            th_ref,
             obstacles.all,
         )
 

@@ -16,7 +16,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sqpnav._validation import MAX_COORDINATE, MAX_VARIANCE, as_array, check_psd_2x2
+from sqpnav._validation import (
+    MAX_COORDINATE,
+    MAX_VARIANCE,
+    as_array,
+    check_bound,
+    check_psd_2x2,
+)
 from sqpnav.config import PlannerConfig
 from sqpnav.errors import InputError
 from sqpnav.models.base import DynamicsModel
@@ -109,7 +115,7 @@ def validate_request(
             f"state[{h}] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[h]:g}; "
             "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
         )
-    as_array("state[:2] (position)", x0[:2], bound=MAX_COORDINATE)
+    check_bound("state[:2] (position)", x0[:2], MAX_COORDINATE)  # x0 is finite
     g = as_array("goal", goal, (2,), bound=MAX_COORDINATE)
     if reference is None:
         ref = np.broadcast_to(g, (N, 2))

@@ -106,7 +106,7 @@ class GuardedBackend:
         t0 = time.perf_counter()
         if self.deadline is not None and res.status is SolveStatus.TIME_LIMIT:
             res = self._inexact(res, qp)
-        why = res.verify(qp, self.tolerance)
+        why = res.verify_objective(qp, self.tolerance)
         self.verify_s += time.perf_counter() - t0
         if not why:
             return res if _well_formed_duals(res, qp) else replace(res, **_clean_duals(res, qp))
@@ -169,7 +169,11 @@ def _dual_sizes(qp: QuadraticProgram) -> dict[str, int]:
 
 
 def _well_formed_duals(res: QPResult, qp: QuadraticProgram) -> bool:
-    return all(_vector_or_none(getattr(res, k), n) for k, n in _dual_sizes(qp).items())
+    return (
+        _vector_or_none(res.y_eq, qp.A.shape[0])
+        and _vector_or_none(res.y_ineq, qp.C.shape[0])
+        and _vector_or_none(res.y_box, qp.q.shape[0])
+    )
 
 
 def _clean_duals(res: QPResult, qp: QuadraticProgram) -> dict[str, Any]:
@@ -193,6 +197,8 @@ def solve_from(
     backend: object,
     warm: WarmStart | None,
     deadline: Deadline | None = None,
+    *,
+    heading: float | None = None,
 ) -> SQPOutcome:
     """Run SQP from ``nominal_controls`` (N, 2) through the guarded ``backend``.
 
@@ -221,6 +227,9 @@ def solve_from(
         Warm start for the first QP.
     deadline : Deadline, optional
         The plan's deadline (further SQP iterations run only while they fit).
+    heading : float, optional
+        The heading term's target [rad] (default:
+        :func:`~sqpnav.sqp.heading_reference` of ``x0``, ``goal``, ``reference``).
     """
     return run_sqp(
         x0,
@@ -241,6 +250,7 @@ def solve_from(
         config.max_iterations,
         warm,
         deadline if deadline is not None and deadline.budget is not None else None,
+        heading=heading,
     )
 
 

@@ -12,8 +12,8 @@ import scipy.sparse as sp
 
 from sqpnav import kernels
 from sqpnav.errors import InputError
-from sqpnav.kernels import plain
-from sqpnav.kernels.checks import all_finite, sides_ok
+from sqpnav.kernels import csc_arrays, plain
+from sqpnav.kernels.checks import assembled_values_ok, csc_product
 from sqpnav.qp.layout import QPLayout
 
 __all__ = ["QuadraticProgram", "read_only", "writeable"]
@@ -163,11 +163,14 @@ class QuadraticProgram:
             and _known(self.P)
             and _known(self.lb)
             and _known(self.ub)
-            and all_finite(plain(A.data))
-            and all_finite(plain(C.data))
-            and all_finite(plain(self.q))
-            and all_finite(plain(self.b))
-            and sides_ok(plain(self.c_lower), plain(self.c_upper))
+            and assembled_values_ok(
+                plain(A.data),
+                plain(C.data),
+                plain(self.q),
+                plain(self.b),
+                plain(self.c_lower),
+                plain(self.c_upper),
+            )
         )
 
     @classmethod
@@ -197,8 +200,24 @@ class QuadraticProgram:
         return int(self.q.size)
 
     def objective(self, z: np.ndarray) -> float:
-        """Objective value ``½ zᵀPz + qᵀz + constant`` at ``z``."""
-        return float(0.5 * z @ (self.P @ z) + self.q @ z + self.constant)
+        """Objective value ``½ zᵀPz + qᵀz + constant`` at ``z``.
+
+        With the compiled kernels, ``P z`` of a float64 vector ``z`` (n,) is
+        :func:`~sqpnav.kernels.checks.csc_product` (scipy's product, summed in the
+        same order: the same value), the dot products numpy's.
+        """
+        P = self.P
+        if (
+            kernels.ENABLED
+            and isinstance(z, np.ndarray)
+            and z.dtype == np.float64
+            and z.shape == (P.shape[1],)
+        ):
+            pz = np.empty(P.shape[0])
+            csc_product(*csc_arrays(P), plain(z), pz)
+        else:
+            pz = P @ z
+        return float(0.5 * z @ pz + self.q @ z + self.constant)
 
     def primal_residual(self, z: np.ndarray) -> float:
         """Max-norm violation of all constraints at ``z``."""

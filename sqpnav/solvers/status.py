@@ -8,7 +8,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sqpnav.solvers.verification import Residuals, check_solution, solution_residuals
+from sqpnav.solvers.verification import (
+    Residuals,
+    check_solution,
+    checked_objective,
+    finite_vector,
+    solution_residuals,
+)
 
 if TYPE_CHECKING:
     from sqpnav.qp.problem import QuadraticProgram
@@ -58,6 +64,10 @@ class QPResult:
         The backend's own status text.
     extras : dict
         Backend-specific details.
+    objective : float or None
+        ``½ zᵀPz + qᵀz + constant`` of the solved QP at ``z``, when the planner's
+        verification (:func:`~sqpnav.solvers.verification.checked_objective`)
+        computed it; ``None`` otherwise.
 
     The residual methods mirror qpsolvers' ``Solution`` (``primal_residual``,
     ``dual_residual``, ``duality_gap``, ``is_optimal``); their definitions are
@@ -75,6 +85,7 @@ class QPResult:
     y_box: np.ndarray | None = None
     raw_status: str = ""
     extras: dict = field(default_factory=dict)
+    objective: float | None = None
 
     @classmethod
     def crashed(
@@ -93,7 +104,12 @@ class QPResult:
     @property
     def usable(self) -> bool:
         """True when ``z`` is finite and the status is solved (possibly inaccurate)."""
-        return self.status.ok and self.z is not None and bool(np.all(np.isfinite(self.z)))
+        z = self.z
+        if not self.status.ok or z is None:
+            return False
+        if isinstance(z, np.ndarray) and z.ndim == 1 and z.dtype == np.float64:
+            return finite_vector(z, z.shape[0])  # compiled with the kernels
+        return bool(np.all(np.isfinite(z)))
 
     def residuals(self, qp: QuadraticProgram) -> Residuals:
         """Primal and dual residuals, duality gap and their scales on ``qp`` (max-norm)."""
@@ -131,3 +147,17 @@ class QPResult:
         if not self.status.ok:
             return f"status {self.status.value}"
         return check_solution(qp, self.z, tolerance)
+
+    def verify_objective(self, qp: QuadraticProgram, tolerance: float) -> str:
+        """:meth:`verify`, keeping the objective the check computed in :attr:`objective`.
+
+        :attr:`objective` is set when the solution passes (``""``), else left as it is.
+        """
+        if not isinstance(self.status, SolveStatus):
+            return f"a status of type {type(self.status).__name__}, not a SolveStatus"
+        if not self.status.ok:
+            return f"status {self.status.value}"
+        why, obj = checked_objective(qp, self.z, tolerance)
+        if not why:
+            self.objective = obj
+        return why

@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from sqpnav import kernels
+from sqpnav.kernels import plain
+from sqpnav.kernels.checks import same_finiteness
 from sqpnav.qp.problem import QuadraticProgram
 
 __all__ = ["QPStructure", "marked", "stack_marked", "upper_triangle"]
@@ -94,7 +97,12 @@ class QPStructure:
             if not (np.array_equal(mat.indptr, indptr) and np.array_equal(mat.indices, indices)):
                 return False
         sides = (qp.c_lower, qp.c_upper, qp.lb, qp.ub)
-        return all(
-            (v is seen and not v.flags.writeable) or np.array_equal(np.isfinite(v), f)
-            for v, seen, f in zip(sides, self.sides, self.finite, strict=True)
-        )
+        for v, seen, f in zip(sides, self.sides, self.finite, strict=True):
+            if v is seen and not v.flags.writeable:
+                continue
+            if kernels.ENABLED and v.dtype == np.float64 and v.ndim == 1:  # compiled
+                if not same_finiteness(plain(v), f):
+                    return False
+            elif not np.array_equal(np.isfinite(v), f):
+                return False
+        return True

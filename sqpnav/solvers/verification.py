@@ -42,8 +42,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sqpnav import kernels
-from sqpnav.kernels import plain
-from sqpnav.kernels.checks import all_finite, objective_finite, worst_violation
+from sqpnav.kernels import csc_arrays, plain
+from sqpnav.kernels.checks import all_finite, worst_violation
 
 if TYPE_CHECKING:
     from sqpnav.qp.problem import QuadraticProgram
@@ -53,6 +53,7 @@ __all__ = [
     "VERIFICATION_FACTOR",
     "Residuals",
     "check_solution",
+    "checked_objective",
     "finite_vector",
     "group_residuals",
     "solution_residuals",
@@ -199,6 +200,14 @@ def group_residuals(qp: QuadraticProgram, z: np.ndarray) -> dict[str, tuple[floa
 def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
     """Why ``z`` must not be used as a solution of ``qp`` (``""`` when it may).
 
+    See :func:`checked_objective`, which also gives the objective the check computed.
+    """
+    return checked_objective(qp, z, tolerance)[0]
+
+
+def checked_objective(qp: QuadraticProgram, z: object, tolerance: float) -> tuple[str, float]:
+    """Why ``z`` must not be used as a solution of ``qp`` (``""`` when it may).
+
     ``z`` passes when it is a float64 ``numpy`` vector of shape ``(qp.n,)``, finite,
     with a finite objective, and every row group's primal residual (see
     :func:`group_residuals`) is within ``tolerance·(1 + scale)``. The reason
@@ -209,19 +218,28 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
     fast: when the largest violation of all rows is within ``tolerance`` (which
     implies every group's test, the scales being ≥ 0), the groups are not
     computed one by one.
+
+    Returns
+    -------
+    tuple of (str, float)
+        The reason (``""`` when ``z`` may be used) and the objective
+        :meth:`QuadraticProgram.objective <sqpnav.qp.QuadraticProgram.objective>` at
+        ``z`` (NaN when a test before it failed), which SQP's line search then
+        takes instead of evaluating it again.
     """
+    nan = math.nan
     if z is None:
-        return "no solution"
+        return "no solution", nan
     if not isinstance(z, np.ndarray):
-        return f"a solution of type {type(z).__name__}, expected a numpy array"
+        return f"a solution of type {type(z).__name__}, expected a numpy array", nan
     if z.dtype != np.float64:
-        return f"a solution of dtype {z.dtype}, expected float64"
+        return f"a solution of dtype {z.dtype}, expected float64", nan
     if z.shape != (qp.n,):
-        return f"a solution of shape {z.shape}, expected ({qp.n},)"
+        return f"a solution of shape {z.shape}, expected ({qp.n},)", nan
     if kernels.ENABLED:  # the same tests, compiled
         return _check_compiled(qp, z, tolerance)
     if not np.isfinite(z).all():
-        return "a non-finite solution"
+        return "a non-finite solution", nan
     with np.errstate(all="ignore"):
         Cz = qp.C @ z
         worst = max(
@@ -232,32 +250,30 @@ def check_solution(qp: QuadraticProgram, z: object, tolerance: float) -> str:
         if not worst <= tolerance:  # some group may fail: test each against its scale
             for name, (r, scale) in group_residuals(qp, z).items():
                 if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
-                    return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
+                    return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})", nan
         obj = qp.objective(z)
+    return _objective_check(obj)
+
+
+def _objective_check(obj: float) -> tuple[str, float]:
     if not math.isfinite(obj):
-        return f"a non-finite objective ({obj})"
-    return ""
+        return f"a non-finite objective ({obj})", obj
+    return "", obj
 
 
-def _check_compiled(qp: QuadraticProgram, z: np.ndarray, tolerance: float) -> str:
-    """:func:`check_solution` after its type tests, with :mod:`sqpnav.kernels.checks`."""
+def _check_compiled(qp: QuadraticProgram, z: np.ndarray, tolerance: float) -> tuple[str, float]:
+    """:func:`checked_objective` after its type tests, with :mod:`sqpnav.kernels.checks`."""
     z = plain(z)
     if not all_finite(z):
-        return "a non-finite solution"
-    A, C, P = qp.A, qp.C, qp.P
-    i4 = np.int32
+        return "a non-finite solution", math.nan
     worst = worst_violation(
-        plain(A.data), plain(A.indices, i4), plain(A.indptr, i4), plain(qp.b),
-        plain(C.data), plain(C.indices, i4), plain(C.indptr, i4),
+        *csc_arrays(qp.A), plain(qp.b), *csc_arrays(qp.C),
         plain(qp.c_lower), plain(qp.c_upper), plain(qp.lb), plain(qp.ub), z,
     )  # fmt: skip
     if not worst <= tolerance:  # some group may fail: test each against its scale
         for name, (r, scale) in group_residuals(qp, z).items():
             if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
-                return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})"
-    p_args = (plain(P.data), plain(P.indices, i4), plain(P.indptr, i4))
-    if not objective_finite(*p_args, plain(qp.q), z):
+                return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})", math.nan
+    with np.errstate(all="ignore"):
         obj = qp.objective(z)
-        if not math.isfinite(obj):
-            return f"a non-finite objective ({obj})"
-    return ""
+    return _objective_check(obj)
