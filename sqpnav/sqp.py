@@ -344,9 +344,12 @@ def run_sqp(
                 x0, U1, cons, reference, goal, previous_control, model, dt, w, obj, heading=th_ref
             )
         else:  # φ(U) and φ(U1) in one batch
+            pair = np.empty((2, *U.shape))
+            pair[0] = U
+            pair[1] = U1
             phi01, J01, m01, X01 = merit(
                 x0,
-                np.stack([U, U1]),
+                pair,
                 cons,
                 reference,
                 goal,

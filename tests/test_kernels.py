@@ -247,12 +247,12 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     skips, so the count after the warm-up depends on the cache.)
     """
     from sqpnav.bench import plan as bench
-    from sqpnav.kernels import chance, checks, merit, scatter, unicycle
+    from sqpnav.kernels import chance, checks, limits, merit, scatter, unicycle
 
     def versions() -> dict[str, int]:
         return {
             f"{m.__name__}.{name}": len(f.signatures)
-            for m in (chance, checks, merit, scatter, unicycle)
+            for m in (chance, checks, limits, merit, scatter, unicycle)
             for name, f in vars(m).items()
             if hasattr(f, "signatures")
             and not name.startswith("_")
@@ -263,7 +263,7 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
     planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
     after_warm_up = versions()
-    assert len(after_warm_up) == 19
+    assert len(after_warm_up) == 20
     assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
     for planner in planners:
         people = bench.crossing_crowd(6, seed=1)
@@ -548,3 +548,31 @@ def test_closed_loop_arriving_at_the_goal_equals_the_numpy_path(numpy_path):
     for (ca, sa, ra), (cb, sb, rb) in zip(*runs, strict=True):
         assert (sa, ra) == (sb, rb)
         np.testing.assert_allclose(ca, cb, atol=1e-9)
+
+
+def test_limits_check_gives_the_numpy_verdict():
+    """Box and rate test of returned plans: compiled and numpy agree, window-miss case included."""
+    from sqpnav.kernels.limits import within_box_rate
+    from sqpnav.planner.limits import ControlLimits
+
+    limits = ControlLimits.from_model(Unicycle(), PlannerConfig(horizon=N))
+    lim = limits.limits
+    rng = np.random.default_rng(4)
+    verdicts = []
+    for case in range(600):
+        prev = rng.uniform(-0.3, 1.5, 2) if case % 4 else np.array([1.6, 0.0])  # beyond the box
+        steps = rng.uniform(-1, 1, (N, 2)) * lim.rate * rng.choice([0.5, 1.0, 1.3])
+        controls = prev + np.cumsum(steps, axis=0)
+        if case % 5 == 0:
+            controls = np.clip(controls, lim.u_lower, lim.u_upper)
+        if case % 7 == 0:  # on a bound exactly
+            controls[3] = lim.u_upper
+        if case % 8 == 0:  # u_{-1} beyond the box: u_0 on the bound, or one ulp inside
+            controls[0] = np.nextafter(lim.u_upper, 0.0) if case % 16 else lim.u_upper
+        ref = limits._within_box_rate(controls, prev)
+        fast = within_box_rate(controls, prev, lim.u_lower.copy(), lim.u_upper.copy(),
+                               lim.rate.copy())  # fmt: skip
+        assert fast == ref
+        assert limits.within(controls, prev) == ref
+        verdicts.append(ref)
+    assert 50 < sum(verdicts) < 550  # both verdicts occur

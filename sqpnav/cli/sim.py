@@ -301,7 +301,8 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
             "has_status and the metrics); plan_ms, plan_cpu_ms: each episode's plan wall and\n"
             "CPU times [ms], aligned with episodes; config: {scenarios, planners, episodes,\n"
             "seed_offset, sensing, command, config_file, set, options, planner_configs\n"
-            "(the full PlannerConfig of each SQP policy)}}. Undefined numbers are null.\n"
+            "(the full PlannerConfig of each SQP policy), budget_clock}}. Undefined numbers\n"
+            "are null.\n"
             "The file is rewritten (atomically) as episodes finish and on Ctrl-C; rerunning\n"
             "the same command runs only the episodes it does not hold yet.\n\n"
             "--csv: the episode rows. --plot: bar charts of the rates and nav_time with CIs.\n\n"
@@ -389,6 +390,15 @@ def register_crowd(subparsers: Any) -> argparse.ArgumentParser:
         help="also write every episode to DIR as a ROS 2 MCAP file "
         "(<planner>_<scenario>_h<M>_ep<index>.mcap: /odom, /cmd_vel, /tf, /plan, /local_plan, "
         "/tracked_people, /predicted_people, /map; see docs/ros2.md; needs sqpnav[ros])",
+    )
+    p.add_argument(
+        "--budget-clock",
+        choices=("cpu", "work"),
+        default="cpu",
+        help="clock of the SQP policies' time budget: cpu = the planning thread's CPU time; "
+        "work = an estimate of each QP solve's work from its iterations and size, so the "
+        "same seeds give the same episodes on any machine and under any load "
+        "(see docs/crowd_benchmark.md) (default: %(default)s)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=crowd_command)
@@ -608,7 +618,17 @@ def _print_table(summary: list[dict[str, Any]], file: IO[str] | None = None) -> 
 
 
 #: the report fields that say which episodes a results file holds (resume needs them equal)
-_RUN_FIELDS = ("scenarios", "planners", "episodes", "seed_offset", "sensing", "planner_configs")
+_RUN_FIELDS = (
+    "scenarios",
+    "planners",
+    "episodes",
+    "seed_offset",
+    "sensing",
+    "planner_configs",
+    "budget_clock",
+)
+#: the value of a run field that reports written before it existed hold
+_RUN_DEFAULTS = {"budget_clock": "cpu"}
 
 
 def _episode_key(row: dict[str, Any]) -> tuple[Any, ...]:
@@ -636,7 +656,7 @@ def _crowd_resume(path: str, run: dict[str, Any]) -> dict[tuple[Any, ...], dict[
     config = report.get("config")
     if not isinstance(episodes, list) or not isinstance(config, dict):
         raise SqpnavError(f"argument --json: {path!r} exists and is not a bench crowd report")
-    theirs = {k: config.get(k) for k in _RUN_FIELDS}
+    theirs = {k: config.get(k, _RUN_DEFAULTS.get(k)) for k in _RUN_FIELDS}
     ours = json.loads(json.dumps(_json_ready(run)))
     if theirs != ours:
         differ = [k for k in _RUN_FIELDS if theirs.get(k) != ours.get(k)]
@@ -689,6 +709,13 @@ def crowd_command(args: argparse.Namespace) -> int:
             raise SqpnavError(f"--workers must be >= 1, got {args.workers}")
         sensing = _sensing(args)
         planner_options = _planner_options(args)
+        budget_clock = getattr(args, "budget_clock", "cpu")
+        if budget_clock != "cpu":  # the SQP-based policies' time budget on that clock
+            for name in ("sqp", "deterministic"):
+                planner_options[name] = {
+                    **planner_options.get(name, {}),
+                    "budget_clock": budget_clock,
+                }
         record_dir = getattr(args, "record_dir", None)
         recorder = None
         if record_dir is not None:
@@ -713,6 +740,7 @@ def crowd_command(args: argparse.Namespace) -> int:
             "seed_offset": args.seed_offset,
             "sensing": sensing.to_dict(),
             "planner_configs": planner_configs,
+            "budget_clock": budget_clock,
         }
         done = _crowd_resume(json_file, run) if json_file else {}
         order = {

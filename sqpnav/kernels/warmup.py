@@ -17,6 +17,7 @@ from sqpnav.kernels.checks import (
     sides_ok,
     worst_violation,
 )
+from sqpnav.kernels.limits import within_box_rate
 from sqpnav.kernels.merit import merit_into
 from sqpnav.kernels.scatter import scatter
 from sqpnav.kernels.unicycle import dynamics_values, rollout_into, steer_into
@@ -59,6 +60,7 @@ def _run_each() -> None:
     U = np.zeros((1, 2, 2))
     states = np.empty((1, 3, 3))
     rollout_into(x0, U, 0.1, states)
+    within_box_rate(np.zeros((2, 2)), np.zeros(2), -np.ones(2), np.ones(2), np.ones(2))
     steer_into(x0, np.ones((2, 2)), 1.0, np.zeros(2), 0.1, np.ones(2), -np.ones(2), np.ones(2),
                2.0, 0.3, np.empty((2, 2)))  # fmt: skip
     a_pos, b_pos = np.arange(5, dtype=i8), np.arange(5, 11, dtype=i8)

@@ -13,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sqpnav import kernels
 from sqpnav.config import PlannerConfig
+from sqpnav.kernels import plain
+from sqpnav.kernels.limits import within_box_rate
 from sqpnav.models.base import DynamicsModel, ModelLimits, check_model
 
 __all__ = ["ControlLimits"]
@@ -109,9 +112,29 @@ class ControlLimits:
         lim = self.limits
         if controls.dtype != np.float64:
             return False
-        if not ((controls >= lim.u_lower) & (controls <= lim.u_upper)).all():
+        if kernels.ENABLED and controls.ndim == 2:  # the box and rate tests, compiled
+            if not within_box_rate(
+                plain(controls),
+                plain(previous_control),
+                plain(lim.u_lower),
+                plain(lim.u_upper),
+                plain(lim.rate),
+            ):
+                return False
+        elif not self._within_box_rate(controls, previous_control):
             return False
         if lim.n_polygon and not (controls @ lim.polygon_normals.T <= lim.polygon_offsets).all():
+            return False
+        if x0 is not None and self.model.integrators:
+            X = self.model.rollout(x0, controls, self.dt)
+            lo, hi = lim.stage_state_bounds(x0, controls.shape[0], self.dt, self.model.integrators)
+            return bool(((X[1:] >= lo) & (X[1:] <= hi)).all())
+        return True
+
+    def _within_box_rate(self, controls: np.ndarray, previous_control: np.ndarray) -> bool:
+        """The box and rate part of :meth:`within` in numpy (the compiled one's reference)."""
+        lim = self.limits
+        if not ((controls >= lim.u_lower) & (controls <= lim.u_upper)).all():
             return False
         prev = np.concatenate([previous_control[None], controls[:-1]])
         ok = (controls >= prev - lim.rate) & (controls <= prev + lim.rate)
@@ -122,10 +145,6 @@ class ControlLimits:
             ok[0] |= (above & (u0 == lim.u_upper)) | (below & (u0 == lim.u_lower))
             if not ok.all():
                 return False
-        if x0 is not None and self.model.integrators:
-            X = self.model.rollout(x0, controls, self.dt)
-            lo, hi = lim.stage_state_bounds(x0, controls.shape[0], self.dt, self.model.integrators)
-            return bool(((X[1:] >= lo) & (X[1:] <= hi)).all())
         return True
 
     def brake(self, horizon: int, previous_control: np.ndarray, x0: np.ndarray) -> np.ndarray:

@@ -55,7 +55,9 @@ class GuardedBackend:
     deadline : Deadline, optional
         The plan's deadline: before every solve, a backend with
         ``set_time_limit(seconds)`` (OSQP, Clarabel) gets the time left
-        (:meth:`~sqpnav.planner.deadline.Deadline.solver_limit`).
+        (:meth:`~sqpnav.planner.deadline.Deadline.solver_limit`); after it, a
+        deadline clock with ``charge_solve(qp, result)``
+        (:class:`~sqpnav.planner.work_clock.WorkClock`) is charged the solve's work.
 
     Attributes
     ----------
@@ -67,6 +69,7 @@ class GuardedBackend:
 
     __slots__ = (
         "backend",
+        "charge_solve",
         "deadline",
         "errors",
         "name",
@@ -81,6 +84,12 @@ class GuardedBackend:
         self.tolerance = float(tolerance)
         self.deadline = deadline if deadline is not None and deadline.budget is not None else None
         self.set_time_limit = getattr(backend, "set_time_limit", None)
+        # a clock of estimated work (sqpnav.planner.work_clock) is charged every solve
+        self.charge_solve = (
+            getattr(self.deadline.clock, "charge_solve", None)
+            if self.deadline is not None
+            else None
+        )
         self.name: str = str(getattr(backend, "name", type(backend).__name__))
         self.persistent: bool = bool(getattr(backend, "persistent", False))
         self.errors: list[str] = []
@@ -94,6 +103,8 @@ class GuardedBackend:
                 if limit is not None:
                     self.set_time_limit(limit)
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
+            if self.charge_solve is not None:
+                self.charge_solve(qp, res)
             if self.deadline is not None:
                 self.deadline.solve_returned()
         except Exception as exc:  # a solver failure is a status, never a crash

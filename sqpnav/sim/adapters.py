@@ -37,10 +37,12 @@ from sqpnav.sim.standing import StandingDetour
 from sqpnav.sim.tentative import TentativePeople, append_obstacles
 
 __all__ = [
+    "BUDGET_CLOCKS",
     "WALL_CROSS_RATIO",
     "CrowdMotionModel",
     "PlannerPolicy",
     "PlannerUnavailable",
+    "budget_clock_of",
     "deterministic_policy",
     "sampling_policy",
     "sqp_policy",
@@ -478,6 +480,7 @@ def sqp_policy(
     tentative_people: Any = True,
     give_way: bool = True,
     standing_detour: Any = True,
+    budget_clock: str = "cpu",
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -523,6 +526,14 @@ def sqp_policy(
     over the planner's horizon, a ``StandingDetour``: that one, ``False`` or
     ``None``: straight to the goal.
 
+    ``budget_clock``: the clock of the time budget. ``"cpu"`` (default): the
+    planning thread's CPU time; ``"work"``: a
+    :class:`~sqpnav.planner.work_clock.WorkClock`, which advances by an estimate of
+    each QP solve's work (iterations and size) instead of measured time, so that
+    the same seeds give the same episodes on any machine and under any load;
+    ``"wall"``: real time (:func:`sqpnav.planner.deadline.wall_clock`, what a robot
+    uses).
+
     ``tentative_people``: with tracker sensing, the people the tracker has not
     confirmed yet constrain the first second of the plan
     (:class:`sqpnav.sim.tentative.TentativePeople`); ``True`` (default): with
@@ -556,10 +567,10 @@ def sqp_policy(
             "motion_model must be 'default', 'sensing', None, a CrowdMotionModel or a callable, "
             f"got {motion_model!r}"
         )
-    # the time budget on the planning thread's CPU time: a shared machine's load must not
-    # change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock)
-    from sqpnav.planner import deadline
-
+    # the time budget on the planning thread's CPU time by default: a shared machine's
+    # load must not change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock);
+    # "work" makes them independent of the machine altogether
+    clock = budget_clock_of(budget_clock)
     tentative: Predictor | None
     if tentative_people is True:
         tentative = TentativePeople(robot_radius=robot_radius, robot_speed=v_max)
@@ -584,7 +595,7 @@ def sqp_policy(
             "standing_detour must be True, False, None or a StandingDetour, "
             f"got {standing_detour!r}"
         )
-    planner = planner_cls(cfg, model=model, clock=deadline.cpu_clock)
+    planner = planner_cls(cfg, model=model, clock=clock)
     route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0, give_way=give_way)
     return PlannerPolicy(
         planner,
@@ -596,6 +607,29 @@ def sqp_policy(
         tentative=tentative,
         detour=detour,
     )
+
+
+#: the names of :func:`sqp_policy`'s ``budget_clock``
+BUDGET_CLOCKS = ("cpu", "work", "wall")
+
+
+def budget_clock_of(name: str) -> Any:
+    """The time budget's clock named ``name`` (one of :data:`BUDGET_CLOCKS`).
+
+    ``"cpu"``: :func:`~sqpnav.planner.deadline.cpu_clock`; ``"work"``: a new
+    :class:`~sqpnav.planner.work_clock.WorkClock`; ``"wall"``:
+    :func:`~sqpnav.planner.deadline.wall_clock`.
+    """
+    from sqpnav.planner import deadline
+    from sqpnav.planner.work_clock import WorkClock
+
+    if name == "cpu":
+        return deadline.cpu_clock
+    if name == "work":
+        return WorkClock()
+    if name == "wall":
+        return deadline.wall_clock
+    raise ConfigError(f"budget_clock must be one of {', '.join(BUDGET_CLOCKS)}, got {name!r}")
 
 
 def deterministic_policy(
