@@ -7,7 +7,8 @@ update + solve) of every step, so that time spent waiting for a core counts in
 neither; and PIQP's own calls (``SparseSolver.update`` and ``solve``: the
 compiled solver alone, without the session's Python: its checks of the QP and
 the conversion of the result). Prints the medians: plan CPU, solver CPU, their
-ratio, their difference, PIQP's own CPU and the plan's ratio to it, the
+ratio, their difference, PIQP's own CPU and the plan's ratio to it (and the
+plan's median wall time, ``plan_wall_ms``, which a loaded machine inflates), the
 plan's p95 / median, and the ratios and difference over the steps before the
 robot reached its goal (``travel_*``: the rest are plans at rest on the goal,
 whose QPs are easier)::
@@ -82,15 +83,16 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     planner.backend.solve = timed  # type: ignore[method-assign]
     people = bench.crossing_crowd(10, seed=0)
     x, model = np.zeros(3), Unicycle()
-    plan_ms, solver_ms, qp_ms = [], [], []
+    plan_ms, solver_ms, qp_ms, wall_ms = [], [], [], []
     arrival = steps
     for k in range(steps):
         pred = bench._prediction(people, 25)
         spent.clear()
         _TimedPiqp.spent = 0.0
-        c0 = time.thread_time()
+        w0, c0 = time.perf_counter(), time.thread_time()
         res = planner.plan(x, (7.0, 0.0), pred)
         plan_ms.append((time.thread_time() - c0) * 1e3)
+        wall_ms.append((time.perf_counter() - w0) * 1e3)
         solver_ms.append(sum(spent) * 1e3)
         qp_ms.append(_TimedPiqp.spent * 1e3)
         x = model.step(x, res.control, 0.1)
@@ -102,6 +104,7 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     t = slice(0, arrival)  # the steps before the robot reached its goal
     return {
         "plan_cpu_ms": float(np.median(p)),
+        "plan_wall_ms": float(np.median(wall_ms)),
         "solver_cpu_ms": float(np.median(s)),
         "ratio": float(np.median(p / np.maximum(s, 1e-9))),
         "overhead_ms": float(np.median(p - s)),
