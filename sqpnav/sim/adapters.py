@@ -39,6 +39,7 @@ from sqpnav.sim.tentative import TentativePeople, append_obstacles
 __all__ = [
     "BUDGET_CLOCKS",
     "WALL_CROSS_RATIO",
+    "WALL_GROWTH_TIME",
     "CrowdMotionModel",
     "PlannerPolicy",
     "PlannerUnavailable",
@@ -51,6 +52,10 @@ __all__ = [
 #: :attr:`CrowdMotionModel.cross_ratio` of the SQP policy on the wall scenes
 #: (:data:`sqpnav.sim.scenarios.WALL_LAYOUTS`; see the class notes)
 WALL_CROSS_RATIO = 0.5
+
+#: :attr:`CrowdMotionModel.growth_time` [s] of the SQP policy on the wall scenes: the
+#: people's covariances stop growing after this lead time (see the class notes)
+WALL_GROWTH_TIME = 1.5
 
 #: ``(observation, horizon, dt) -> prediction``: a policy's own prediction of the crowd
 Predictor = Callable[[Observation, int, float], GaussianPrediction]
@@ -295,6 +300,16 @@ class CrowdMotionModel:
     cross_speeds : tuple of float
         ``(low, high)`` [m/s]: the across ratio is 1 up to ``low`` and
         ``cross_ratio`` from ``high`` on, linear in between (:meth:`cross_ratios`).
+    growth_time : float or None
+        Lead time [s] after which the people's position covariances stop growing:
+        every stage after :meth:`growth_stage` gets that stage's covariance (the
+        means go on at constant velocity). ``None`` (default): they grow over the
+        whole horizon. The planner replans every step, so a far stage is
+        constrained again, with a fresh observation, before the robot gets there;
+        held at a ``growth_time`` lead, the half-space of stage ``k`` bounds the
+        risk under the full model by ``1 − Φ(z·s_c/s_k)``, a per-stage risk that
+        rises with ``k`` (``docs/theory.md``, "Risk over the horizon when
+        replanning"). :data:`WALL_GROWTH_TIME` on the wall scenes.
 
     Notes
     -----
@@ -324,6 +339,7 @@ class CrowdMotionModel:
     robot_speed: float = 1.0
     cross_ratio: float = 1.0
     cross_speeds: tuple[float, float] = (0.5, 0.9)
+    growth_time: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -349,10 +365,29 @@ class CrowdMotionModel:
             )
         if self.start_vel_std is not None:
             nonnegative("motion_model.start_vel_std", self.start_vel_std)
+        if self.growth_time is not None and not (
+            isinstance(self.growth_time, (int, float))
+            and math.isfinite(self.growth_time)
+            and self.growth_time >= 0.0
+        ):
+            raise ConfigError(
+                "motion_model.growth_time must be None or a finite number >= 0 [s], "
+                f"got {self.growth_time!r}"
+            )
 
     def inflation(self, radii: np.ndarray, speeds: np.ndarray, dt: float) -> np.ndarray:
         """Radius inflation ``a`` (M,) [m] for radii (M,) [m] and speeds (M,) [m/s]."""
         return swept_inflation(radii, speeds, self.robot_radius, self.robot_speed, dt)
+
+    def growth_stage(self, dt: float) -> int:
+        """The last stage whose covariance grows (``⌊growth_time/dt⌋``, see the notes).
+
+        Only with ``growth_time`` set; the people's covariances of later stages
+        equal this stage's.
+        """
+        if self.growth_time is None:
+            raise ConfigError("motion_model.growth_time is None: the covariances always grow")
+        return math.floor(self.growth_time / dt + 1e-9)
 
     def cross_ratios(self, speeds: np.ndarray) -> np.ndarray:
         """Across-velocity standard-deviation ratio (M,) of people at ``speeds`` (M,) [m/s].
@@ -423,6 +458,9 @@ class CrowdMotionModel:
             means[idx], covs[idx] = part.means, part.covariances
             if walking and self.cross_ratio < 1.0:
                 covs[idx] = self._narrow_across(covs[idx], vel[idx], speeds[idx])
+        if self.growth_time is not None:
+            hold = self.growth_stage(dt)
+            covs[:m, hold + 1 :] = covs[:m, hold : hold + 1]
         means[m:] = discs[:, None, :2]
         covs[m:] = self.static_std**2 * np.eye(2)
         radii = np.concatenate([rad, discs[:, 2]])

@@ -66,15 +66,19 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
 def _wall_motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
     """On the wall scenes, the default prediction narrowed across fast walkers' velocity.
 
-    ``CrowdMotionModel(cross_ratio=WALL_CROSS_RATIO)`` unless ``motion_model`` is given
-    (see :class:`~sqpnav.sim.adapters.CrowdMotionModel`'s notes).
+    ``CrowdMotionModel(cross_ratio=WALL_CROSS_RATIO, growth_time=WALL_GROWTH_TIME)``
+    unless ``motion_model`` is given (see :class:`~sqpnav.sim.adapters.CrowdMotionModel`'s
+    notes): narrowed across a walker's velocity, and the covariances held after a 1.5 s lead.
     """
     if sc.layout not in WALL_LAYOUTS or opts.get("motion_model", "default") != "default":
         return opts
-    from sqpnav.sim.adapters import WALL_CROSS_RATIO, CrowdMotionModel
+    from sqpnav.sim.adapters import WALL_CROSS_RATIO, WALL_GROWTH_TIME, CrowdMotionModel
 
     model = CrowdMotionModel(
-        robot_radius=sc.robot_radius, robot_speed=sc.v_max, cross_ratio=WALL_CROSS_RATIO
+        robot_radius=sc.robot_radius,
+        robot_speed=sc.v_max,
+        cross_ratio=WALL_CROSS_RATIO,
+        growth_time=WALL_GROWTH_TIME,
     )
     return {**opts, "motion_model": model}
 
