@@ -238,6 +238,32 @@ def test_person_from_behind_faster_than_the_robot_is_escaped() -> None:
     assert any(c.startswith("least_risk:") for c in chosen)
 
 
+def test_a_fast_turn_out_of_the_path_of_a_person_from_behind() -> None:
+    # 2 m behind at 1.8 m/s (faster than the robot's 1 m/s): turning slowly first
+    # (escape_<φ>) leaves the robot in the person's path for the turn, an arc (dodge_*)
+    # comes back round into it; turning at full speed, then straight (sprint_<φ>),
+    # opens the gap soonest: it is the least-risk candidate, by more than the tolerance
+    t = np.arange(11) * 0.25
+    means = np.array([-2.0, 0.0])[None, None, :] + t[None, :, None] * np.array([1.8, 0.0])
+    covs = np.broadcast_to(SIGMA**2 * np.eye(2), (1, 11, 2, 2)).copy()
+    pred = GaussianPrediction(means, covs, np.array([0.3]))
+    res = Planner(_config("least_risk")).plan(
+        np.zeros(3), np.array([20.0, 0.0]), pred, previous_control=[1.0, 0.0]
+    )
+    assert res.status.value == "constraints_violated"
+    risks = res.extras["no_safe_plan"]
+    assert {f"sprint_{d}" for d in ESCAPE_HEADINGS if d != 0} <= set(risks)
+    assert res.start.startswith("least_risk:sprint_"), res.start
+    sprint = min(r for n, r in risks.items() if n.startswith("sprint_"))
+    others = min(r for n, r in risks.items() if n.startswith(("escape_", "dodge_", "yield_")))
+    assert (1 + RISK_TOLERANCE) * sprint < others
+    # the first command turns at full speed (ω_max within the rate limit from the last
+    # control), to the side of the chosen heading
+    assert res.control[0] == pytest.approx(1.0)
+    deg = int(res.start.rsplit("_", 1)[1])
+    assert np.sign(res.control[1]) == np.sign(deg) and abs(res.control[1]) >= 1.0
+
+
 def test_least_risk_keeps_the_manoeuvre_under_way() -> None:
     # a head-on person exactly on the robot's line: left and right are equally risky;
     # the side of the turn under way (the last control) is kept, whichever it is

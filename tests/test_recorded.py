@@ -246,3 +246,53 @@ def test_bench_crowd_runs_replay_scenes_and_files(tmp_path: Path, hand_file: Pat
     code = main(["bench", "crowd", "--replay-file", str(bad), "--episodes", "1"])
     assert code == 2
     assert "bad.txt:2: non-numeric" in capsys.readouterr().err
+
+
+def _appearing_person(first_step: int, gap: float, speed: float) -> str | None:
+    """Collision kind of a robot driving at 1 m/s along +x into a person who is
+    absent before ``first_step`` and then walks at it (−x) at ``speed`` [m/s]
+    from ``gap`` [m] (centre distance) ahead of the robot's position then."""
+    from sqpnav.sim.crowd import ReplayCrowd
+    from sqpnav.sim.episode import EpisodeInit
+    from sqpnav.sim.world import Simulation
+
+    sc = get_scenario("zara1")
+    dt, steps = sc.dt, 40
+    t = np.arange(steps + 1)
+    x = first_step * dt * 1.0 + gap - (t - first_step) * dt * speed
+    traj = np.stack([x, np.zeros_like(x)], axis=-1)[None].copy()
+    traj[0, :first_step] = np.nan
+    nan2 = np.full((1, 2), np.nan)
+    init = EpisodeInit(
+        seed=0,
+        robot_start=np.array([0.0, 0.0, 0.0]),
+        robot_goal=np.array([20.0, 0.0]),
+        human_positions=traj[:, 0].copy() if first_step == 0 else nan2,
+        human_velocities=np.array([[-speed, 0.0]]) if first_step == 0 else nan2,
+        human_waypoints=[np.zeros((0, 2))],
+        human_radii=np.array([0.3]),
+        human_v_pref=np.array([speed]),
+    )
+    sim = Simulation(sc, init, crowd=ReplayCrowd(traj))
+    for _ in range(steps):
+        outcome, _, _ = sim.step(UnicycleCommand(1.0, 0.0))
+        if outcome is not None:
+            return sim.collision if outcome == "collision" else outcome
+    return None
+
+
+def test_a_person_who_appears_overlapping_the_robot_is_an_unavoidable_collision() -> None:
+    from sqpnav.sim.world import UNAVOIDABLE_KINDS
+
+    # first annotated 0.4 m from the robot's centre (radii sum 0.6 m): already overlapping
+    assert _appearing_person(6, 0.4, 1.0) == "appeared"
+    assert "appeared" in UNAVOIDABLE_KINDS
+    # first annotated 1.5 m ahead, walking at the robot: the robot had a step to react
+    assert _appearing_person(6, 1.5, 1.5) == "avoidable"
+    # present from the start on the same line: an ordinary head-on collision
+    assert _appearing_person(0, 4.0, 1.0) == "avoidable"
+    state = np.array([0.0, 0.0, 0.0])
+    v = np.array([1.0, 0.0])
+    ahead = np.array([0.3, 0.0])
+    assert collision_kind(state, v, ahead, np.zeros(2), 1.0, appeared_in_contact=True) == "appeared"
+    assert collision_kind(state, v, ahead, np.zeros(2), 1.0) == "avoidable"

@@ -26,7 +26,13 @@ least risk:
     path. An arc at ``ω_max`` (``dodge``) comes back round within the horizon
     (a full circle takes ``2π/ω_max`` ≈ 3.5 s at 1.8 rad/s); against a person
     closing in from behind or from the side, a straight line across or away
-    from their path is what opens the gap.
+    from their path is what opens the gap;
+``sprint_<φ>`` for the same ``φ`` but ``0``
+    the same lines with the turn made at ``v_max`` (an arc at ``ω_max`` into
+    the straight line): the fastest way sideways out of the path of a person
+    closing in from behind or from the side, where turning on the spot first
+    leaves the robot in their path for the whole turn (about 0.9 s for 90° at
+    1.8 rad/s).
 
 These are ``[v, ω]`` commands of the velocity unicycles. For any other model
 (no heading, e.g. :class:`~sqpnav.models.Holonomic`, or velocity states, e.g.
@@ -285,6 +291,11 @@ def _unicycle_candidates(
             cands[f"escape_{deg}"] = escape_controls(
                 np.deg2rad(deg), N, config.dt, slow, v_hi, w_hi
             )
+        for deg in ESCAPE_HEADINGS:
+            if deg != 0:
+                cands[f"sprint_{deg}"] = escape_controls(
+                    np.deg2rad(deg), N, config.dt, v_hi, v_hi, w_hi
+                )
     if v_lo < 0:
         back = max(v_lo, -config.slack_speed)
         cands["back_off"] = np.tile([back, 0.0], (N, 1))

@@ -3,10 +3,11 @@
 Per episode (:func:`episode_metrics`):
 
 - ``outcome``: ``success`` / ``collision`` / ``timeout``;
-- ``collision_kind``: ``at_rest`` / ``from_behind`` / ``avoidable`` for a
-  collision with a person (see :func:`sqpnav.sim.world.collision_kind`),
-  ``wall`` for one with a wall, else ``None``; ``unavoidable``: a collision
-  of the first two kinds, ``avoidable_collision``: of the third,
+- ``collision_kind``: ``appeared`` / ``at_rest`` / ``from_behind`` /
+  ``avoidable`` for a collision with a person (see
+  :func:`sqpnav.sim.world.collision_kind`), ``wall`` for one with a wall,
+  else ``None``; ``unavoidable``: a collision of the first three kinds
+  (:data:`sqpnav.sim.world.UNAVOIDABLE_KINDS`), ``avoidable_collision``: of the fourth,
   ``wall_collision``: of the fourth (``collision = unavoidable +
   avoidable_collision + wall_collision``);
 - ``nav_time`` [s]: episode time (reported over successes only when aggregated);
@@ -66,7 +67,7 @@ import numpy as np
 from scipy import stats
 
 from sqpnav._validation import FloatArray
-from sqpnav.sim.world import EpisodeLog
+from sqpnav.sim.world import UNAVOIDABLE_KINDS, EpisodeLog
 
 __all__ = [
     "DANGER_DISTANCE",
@@ -157,7 +158,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     # "deadline": a plan cut short by the time budget that meets every chance constraint
     failures = sum(1 for s in log.statuses if s is not None and s not in ("solved", "deadline"))
     collided = log.outcome == "collision"
-    unavoidable = collided and log.collision in ("at_rest", "from_behind")
+    unavoidable = collided and log.collision in UNAVOIDABLE_KINDS
     wall_hit = collided and log.collision == "wall"
     ttc = np.asarray(log.ttc, dtype=np.float64)
     min_ttc = min(float(ttc.min()), TTC_CAP) if ttc.size else TTC_CAP

@@ -25,14 +25,20 @@ is sensed only when the segment from the robot's centre to the person's crosses
 no wall (:meth:`~sqpnav.sim.walls.WallMap.line_of_sight`); hidden people are
 handed to the sensor as absent. Collisions and metrics always use everyone.
 A collision is classified (:func:`collision_kind`):
+``appeared`` when the person was absent at the previous step (a recorded
+person whose annotation starts, or resumes after a gap, at this step) and
+already overlaps the robot (centre distance below the sum of the radii) at
+the start of the step: no sensor saw them before, and no command can undo an
+overlap that is there before the robot moves;
 ``at_rest`` when the robot's commanded speed is below ``REST_SPEED``;
 ``from_behind`` when the person is behind the robot (relative position
 against the robot's heading ``≤ 0``) and closes in faster than the robot's
 top speed ``v_max`` (speed component towards the robot); else ``avoidable``.
-The first two are the collisions that a robot which cannot move backwards or
-sideways cannot avoid by itself against people who do not react to it; the
-benchmark counts them apart (``unavoidable``). A collision with a wall is of
-kind ``wall`` (a person collision in the same step takes precedence).
+The first three (:data:`UNAVOIDABLE_KINDS`) are the collisions that a robot
+which cannot move backwards or sideways cannot avoid by itself against people
+who do not react to it; the benchmark counts them apart (``unavoidable``). A
+collision with a wall is of kind ``wall`` (a person collision in the same step
+takes precedence).
 
 Each step also records the time to collision (:func:`time_to_collision`) of
 the robot with every person at their current velocities (minimum over the
@@ -74,6 +80,7 @@ from sqpnav.sim.walls import WallMap
 __all__ = [
     "COLLISION_KINDS",
     "REST_SPEED",
+    "UNAVOIDABLE_KINDS",
     "EpisodeLog",
     "Outcome",
     "Simulation",
@@ -88,7 +95,9 @@ Outcome = str  # "success" | "collision" | "timeout"
 #: Robot speed below which a collision counts as ``at_rest`` [m/s].
 REST_SPEED = 0.05
 #: Classification of a collision (see the module docstring).
-COLLISION_KINDS = ("at_rest", "from_behind", "avoidable", "wall")
+COLLISION_KINDS = ("appeared", "at_rest", "from_behind", "avoidable", "wall")
+#: The kinds of :data:`COLLISION_KINDS` counted as unavoidable (module docstring).
+UNAVOIDABLE_KINDS = ("appeared", "at_rest", "from_behind")
 
 
 def collision_kind(
@@ -97,6 +106,7 @@ def collision_kind(
     human_position: FloatArray,
     human_velocity: FloatArray,
     v_max: float,
+    appeared_in_contact: bool = False,
 ) -> str:
     """Classify a collision (see the module docstring).
 
@@ -110,12 +120,18 @@ def collision_kind(
         The colliding person [m], [m/s].
     v_max : float
         Robot top speed [m/s].
+    appeared_in_contact : bool
+        The person was absent at the previous step and already overlaps the
+        robot at the start of this one (decided by the caller, which knows
+        the previous step and the radii).
 
     Returns
     -------
     str
-        ``at_rest``, ``from_behind`` or ``avoidable``.
+        ``appeared``, ``at_rest``, ``from_behind`` or ``avoidable``.
     """
+    if appeared_in_contact:
+        return "appeared"
     if math.hypot(*robot_velocity) < REST_SPEED:
         return "at_rest"
     rel = np.asarray(human_position, dtype=np.float64) - robot_state[:2]
@@ -371,6 +387,8 @@ class Simulation:
         self.robot_state = init.robot_start.astype(np.float64).copy()
         self.robot_velocity = np.zeros(2)
         self.step_index = 0
+        # who was present at the previous step (the ``appeared`` kind); everyone at the start
+        self._was_present = np.ones(self.state.positions.shape[0], dtype=bool)
         if init.static_map is not None:
             self.walls: WallMap | None = init.static_map
         elif init.walls:
@@ -472,12 +490,14 @@ class Simulation:
             collision = bool(np.any(c < 0.0))
             if collision:
                 j = int(np.argmin(c))
+                overlap = math.hypot(*rel[j]) < self.state.radii[j] + sc.robot_radius
                 self.collision = collision_kind(
                     self.robot_state,
                     vel,
                     self.state.positions[j],
                     self.state.velocities[j],
                     sc.v_max,
+                    appeared_in_contact=overlap and not bool(self._was_present[j]),
                 )
         self.last_wall_clearance = math.inf
         if self.walls is not None:
@@ -498,6 +518,7 @@ class Simulation:
         # move everyone
         self.robot_state = next_robot
         self.robot_velocity = vel
+        self._was_present = np.isfinite(self.state.positions[:, 0])
         self.state.positions = next_pos
         self.state.velocities = next_vel
         self.step_index += 1
