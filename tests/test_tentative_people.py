@@ -184,7 +184,10 @@ def test_person_appearing_ahead_is_avoided_from_the_step_it_appears(gap, speed, 
 
 
 def test_walking_person_appearing_collides_only_on_confirmed_tracks():
-    with_tent = [_approach(True, 2.2, 0.8, y, s)[1] for y, s in ((0.05, 0), (-0.2, 1))]
-    blind = [_approach(False, 2.2, 0.8, y, s)[1] for y, s in ((0.05, 0), (-0.2, 1))]
+    # 2.5 m ahead at 1.2 m/s (closing at 2.2 m/s): seen as a tentative track from the
+    # first detection the robot gets out of the way; on confirmed tracks only (0.5 s
+    # later) even the least-risk rule's fast turns (sprint_<φ>) come too late
+    with_tent = [_approach(True, 2.5, 1.2, y, s)[1] for y, s in ((0.05, 0), (-0.2, 1))]
+    blind = [_approach(False, 2.5, 1.2, y, s)[1] for y, s in ((0.05, 0), (-0.2, 1))]
     assert min(with_tent) > 0.6
     assert min(blind) < 0.6
