@@ -20,6 +20,13 @@ whose QPs are easier)::
 ``--ab R`` runs R rounds of the numpy path (``sqpnav.kernels.ENABLED`` off) and the
 compiled kernels (on), alternating in one process, one line per run.
 
+``--cold R`` measures what PIQP's solve does to the Python after it: R solves of one
+QP of the loop, each followed by the same Python work (the session's checks of the QP,
+the conversion of PIQP's result, the verification of the solution) timed right after
+the solve and again when repeated at once (medians [µs])::
+
+    python benchmarks/bench_overhead_cpu.py --cold 300
+
 For an A/B of two trees, run it with ``PYTHONPATH=<tree>`` for each, alternating.
 """
 
@@ -118,6 +125,53 @@ def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
     }
 
 
+def cold_cache(solves: int) -> dict[str, float]:
+    """The same Python work right after a PIQP solve and repeated at once [µs] (medians)."""
+    from sqpnav.solvers.base import check_qp
+    from sqpnav.solvers.verification import checked_objective
+
+    cfg = PlannerConfig().replace(
+        horizon=25, dt=0.1, max_iterations=1, max_obstacles=10, time_budget_ms=None
+    )
+    planner = Planner(cfg)
+    people = bench.crossing_crowd(10, seed=0)
+    x, model = np.zeros(3), Unicycle()
+    for _ in range(30):  # travelling, among the people
+        res = planner.plan(x, (7.0, 0.0), bench._prediction(people, 25))
+        x = model.step(x, res.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    qp, session = res.qp, planner.backend
+    assert qp is not None
+    session.solve(qp)
+    solver = session._solver
+    values = {"c": qp.q, "A": qp.A, "b": qp.b, "G": qp.C, "h_l": qp.c_lower, "h_u": qp.c_upper}
+
+    def work() -> None:
+        check_qp(qp)
+        session._structure.matches(qp)
+        out = solver.result
+        z = np.array(out.x, dtype=np.float64)
+        np.array(out.z_u, dtype=np.float64) - np.array(out.z_l, dtype=np.float64)
+        checked_objective(qp, z, 1e-3)
+
+    cold, warm, solve = [], [], []
+    for _ in range(solves):
+        solver.update(**values)
+        c0 = time.thread_time()
+        solver.solve()
+        solve.append(time.thread_time() - c0)
+        t0 = time.perf_counter()
+        work()
+        t1 = time.perf_counter()
+        work()
+        t2 = time.perf_counter()
+        cold.append(t1 - t0)
+        warm.append(t2 - t1)
+    c, w = float(np.median(cold)) * 1e6, float(np.median(warm)) * 1e6
+    return {"after_solve_us": c, "repeated_us": w, "ratio": c / w,
+            "piqp_solve_ms": float(np.median(solve)) * 1e3}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command line (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -127,9 +181,21 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument(
         "--ab", type=int, default=0, help="rounds of numpy path vs kernels, alternating, 0..20"
     )
+    ap.add_argument(
+        "--cold",
+        type=int,
+        default=0,
+        help="solves of the cold-cache measurement, 0..100000 (0: the loop instead)",
+    )
     a = ap.parse_args(argv)
     if not 1 <= a.steps <= 100_000 or not 1 <= a.iterations <= 100 or not 0 <= a.ab <= 20:
         ap.error("--steps must be in 1..100000, --iterations in 1..100 and --ab in 0..20")
+    if not 0 <= a.cold <= 100_000:
+        ap.error("--cold must be in 0..100000")
+    if a.cold:
+        out = cold_cache(a.cold)
+        print(" ".join(f"{k} {v:.3f}" for k, v in out.items()))
+        return
     run(10, a.iterations, a.map)  # warm-up: imports, first setups
     if not a.ab:
         out = run(a.steps, a.iterations, a.map)
