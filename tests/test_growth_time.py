@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from scipy.stats import norm
+from test_sim_sqp_crowd import _observation as observation
 
 from sqpnav.errors import ConfigError
 from sqpnav.sim import get_scenario, make_policy
@@ -17,24 +18,11 @@ from sqpnav.sim.adapters import WALL_CROSS_RATIO, WALL_GROWTH_TIME, CrowdMotionM
 from sqpnav.sim.policy import Observation
 
 
-def _observation(step: int = 3) -> Observation:
-    pos = np.array([[1.0, 0.5], [3.0, -1.0], [-2.0, 2.0]])
-    vel = np.array([[0.9, 0.3], [0.0, 0.0], [-0.2, 0.4]])  # walking, standing, slow
-    return Observation(
-        time=0.25 * step,
-        step=step,
-        dt=0.25,
-        robot_state=np.array([0.0, 0.0, 0.0]),
-        robot_velocity=np.zeros(2),
-        robot_radius=0.3,
-        v_max=1.0,
-        w_max=1.8,
-        goal=np.array([5.0, 0.0]),
-        human_positions=pos,
-        human_velocities=vel,
-        human_radii=np.full(3, 0.3),
-        static_discs=np.array([[0.0, 3.0, 0.2]]),
-    )
+def _observation() -> Observation:
+    """Three people (walking, standing, slow) and one static disc, at step 3."""
+    pos = [[1.0, 0.5], [3.0, -1.0], [-2.0, 2.0]]
+    vel = [[0.9, 0.3], [0.0, 0.0], [-0.2, 0.4]]
+    return observation(pos, vel, discs=[[0.0, 3.0, 0.2]], step=3)
 
 
 @pytest.mark.parametrize(("growth", "ratio"), [(1.0, 1.0), (0.6, WALL_CROSS_RATIO), (0.0, 1.0)])
