@@ -106,8 +106,8 @@ def clearance_into(
         Whether the map's yaw is 0 (offsets need no rotation).
     resolution, half_size : float
         Cell side and half of it [m].
-    occupied : ndarray of bool, shape (H, W)
-        The lattice's obstacle cells.
+    occupied : ndarray of bool
+        The lattice's obstacle cells, shape (rows, columns).
     far : float
         Written where there is no cell at all.
     out : ndarray, shape (n,)
