@@ -68,6 +68,60 @@ def bucket_cells(
 
 
 @jit
+def _grid_frame(
+    px: float, py: float, origin: np.ndarray, axes: np.ndarray, aligned: bool
+) -> tuple[float, float]:
+    """Grid-frame coordinates ``(u, v)`` [m] of the world point ``(px, py)``."""
+    ux = px - origin[0]
+    uy = py - origin[1]
+    if aligned:
+        return ux, uy
+    return ux * axes[0, 0] + uy * axes[0, 1], ux * axes[1, 0] + uy * axes[1, 1]
+
+
+@jit
+def _ring(bi: int, bj: int, r: int, BH: int, BW: int, out: np.ndarray) -> int:
+    """Buckets at Chebyshev distance ``r`` from ``(bi, bj)``, written to ``out``; how many."""
+    i0, i1, j0, j1 = bi - r, bi + r, bj - r, bj + r
+    n = 0
+    for qi in range(max(i0, 0), min(i1, BH - 1) + 1):
+        step = 1 if (qi == i0 or qi == i1) else (j1 - j0)
+        qj = j0
+        while qj <= j1:
+            if 0 <= qj < BW:
+                out[n] = qi * BW + qj
+                n += 1
+            qj += step
+    return n
+
+
+@jit
+def _unvisited(
+    gu: float, gv: float, bi: int, bj: int, r: int, BH: int, BW: int, size: float
+) -> float:
+    """How near [m] a square of a bucket beyond ring ``r`` can come (``inf``: none is left).
+
+    Every unvisited bucket lies outside the block of rings ``0..r`` (a bucket holds
+    whole cells), less a rounding allowance for ``gu``, ``gv`` against the offsets.
+    """
+    i0, i1, j0, j1 = bi - r, bi + r, bj - r, bj + r
+    lo_u = gu - j0 * size if j0 > 0 else math.inf
+    hi_u = (j1 + 1) * size - gu if j1 < BW - 1 else math.inf
+    lo_v = gv - i0 * size if i0 > 0 else math.inf
+    hi_v = (i1 + 1) * size - gv if i1 < BH - 1 else math.inf
+    bound = min(min(lo_u, hi_u), min(lo_v, hi_v))
+    if bound == math.inf:
+        return bound
+    return bound - 1e-9 * (1.0 + abs(bound))
+
+
+@jit
+def _bucket_of(g: float, size: float, count: int) -> int:
+    """The bucket index along one axis of grid coordinate ``g`` [m], clamped to ``0..count-1``."""
+    return min(max(math.floor(g / size), 0), count - 1)
+
+
+@jit
 def clearance_into(
     points: np.ndarray,
     centres: np.ndarray,
@@ -120,67 +174,41 @@ def clearance_into(
     height, width = occupied.shape
     n = points.shape[0]
     P = order.shape[0]
+    ring = np.empty(8 * max(BH, BW) + 1, dtype=np.int64)
     for a in range(n):
         px = points[a, 0]
         py = points[a, 1]
-        # grid-frame coordinates, as ObstacleCells.occupied computes them
-        ux = px - origin[0]
-        uy = py - origin[1]
-        if not aligned:
-            gu = ux * axes[0, 0] + uy * axes[0, 1]
-            gv = ux * axes[1, 0] + uy * axes[1, 1]
-        else:
-            gu = ux
-            gv = uy
+        gu, gv = _grid_frame(px, py, origin, axes, aligned)
         j = math.floor(gu / resolution)
         i = math.floor(gv / resolution)
         inside[a] = not (0 <= i < height and 0 <= j < width) or occupied[i, j]
         if P == 0:
             out[a] = far
             continue
-        bj = min(max(math.floor(gu / bucket_size), 0), BW - 1)
-        bi = min(max(math.floor(gv / bucket_size), 0), BH - 1)
+        bj = _bucket_of(gu, bucket_size, BW)
+        bi = _bucket_of(gv, bucket_size, BH)
         best = math.inf
-        r = 0
-        rmax = max(BH, BW)
-        while r <= rmax:
-            i0, i1 = bi - r, bi + r
-            j0, j1 = bj - r, bj + r
-            for qi in range(max(i0, 0), min(i1, BH - 1) + 1):
-                edge_row = qi == i0 or qi == i1
-                step = 1 if edge_row else (j1 - j0)
-                qj = j0
-                while qj <= j1:
-                    if 0 <= qj < BW:
-                        b = qi * BW + qj
-                        for t in range(starts[b], starts[b + 1]):
-                            c = order[t]
-                            rx = px - centres[c, 0]
-                            ry = py - centres[c, 1]
-                            if not aligned:
-                                ru = rx * axes[0, 0] + ry * axes[0, 1]
-                                rv = rx * axes[1, 0] + ry * axes[1, 1]
-                            else:
-                                ru = rx
-                                rv = ry
-                            du = max(abs(ru) - half_size, 0.0)
-                            dv = max(abs(rv) - half_size, 0.0)
-                            d2 = du * du + dv * dv
-                            if d2 < best:
-                                best = d2
-                    qj += step
-            # every unvisited bucket lies outside the block [i0, i1] × [j0, j1]
-            lo_u = gu - j0 * bucket_size if j0 > 0 else math.inf
-            hi_u = (j1 + 1) * bucket_size - gu if j1 < BW - 1 else math.inf
-            lo_v = gv - i0 * bucket_size if i0 > 0 else math.inf
-            hi_v = (i1 + 1) * bucket_size - gv if i1 < BH - 1 else math.inf
-            bound = min(min(lo_u, hi_u), min(lo_v, hi_v))
-            if bound == math.inf:  # the block covers every bucket
+        for r in range(max(BH, BW) + 1):
+            for q in range(_ring(bi, bj, r, BH, BW, ring)):
+                b = ring[q]
+                for t in range(starts[b], starts[b + 1]):
+                    c = order[t]
+                    rx = px - centres[c, 0]
+                    ry = py - centres[c, 1]
+                    if not aligned:
+                        ru = rx * axes[0, 0] + ry * axes[0, 1]
+                        rv = rx * axes[1, 0] + ry * axes[1, 1]
+                    else:
+                        ru = rx
+                        rv = ry
+                    du = max(abs(ru) - half_size, 0.0)
+                    dv = max(abs(rv) - half_size, 0.0)
+                    d2 = du * du + dv * dv
+                    if d2 < best:
+                        best = d2
+            bound = _unvisited(gu, gv, bi, bj, r, BH, BW, bucket_size)
+            if bound == math.inf or (bound > 0.0 and best <= bound * bound):
                 break
-            bound -= 1e-9 * (1.0 + abs(bound))  # the rounding of gu, gv vs the offsets
-            if bound > 0.0 and best <= bound * bound:
-                break
-            r += 1
         out[a] = math.sqrt(best)
 
 
@@ -309,73 +337,46 @@ def nearest_into(
     """
     n, k = out_d.shape
     P = order.shape[0]
+    ring = np.empty(8 * max(BH, BW) + 1, dtype=np.int64)
     for a in range(n):
         px = points[a, 0]
         py = points[a, 1]
-        ux = px - origin[0]
-        uy = py - origin[1]
-        if not aligned:
-            gu = ux * axes[0, 0] + uy * axes[0, 1]
-            gv = ux * axes[1, 0] + uy * axes[1, 1]
-        else:
-            gu = ux
-            gv = uy
+        gu, gv = _grid_frame(px, py, origin, axes, aligned)
         for t in range(k):
             out_d[a, t] = math.inf
             out_i[a, t] = P
         found = 0
-        bj = min(max(math.floor(gu / bucket_size), 0), BW - 1)
-        bi = min(max(math.floor(gv / bucket_size), 0), BH - 1)
-        r = 0
-        rmax = max(BH, BW)
-        while r <= rmax:
-            i0, i1 = bi - r, bi + r
-            j0, j1 = bj - r, bj + r
-            for qi in range(max(i0, 0), min(i1, BH - 1) + 1):
-                step = 1 if (qi == i0 or qi == i1) else (j1 - j0)
-                qj = j0
-                while qj <= j1:
-                    if 0 <= qj < BW:
-                        b = qi * BW + qj
-                        for t in range(starts[b], starts[b + 1]):
-                            c = order[t]
-                            dx = px - centres[c, 0]
-                            dy = py - centres[c, 1]
-                            d = math.sqrt(dx * dx + dy * dy)
-                            if d >= radius:
-                                continue
-                            if found == k and (
-                                d > out_d[a, k - 1]
-                                or (d == out_d[a, k - 1] and c > out_i[a, k - 1])
-                            ):
-                                continue
-                            # insert (d, c) in order, dropping the last when full
-                            pos = found if found < k else k - 1
-                            while pos > 0 and (
-                                out_d[a, pos - 1] > d
-                                or (out_d[a, pos - 1] == d and out_i[a, pos - 1] > c)
-                            ):
-                                out_d[a, pos] = out_d[a, pos - 1]
-                                out_i[a, pos] = out_i[a, pos - 1]
-                                pos -= 1
-                            out_d[a, pos] = d
-                            out_i[a, pos] = c
-                            if found < k:
-                                found += 1
-                    qj += step
-            lo_u = gu - j0 * bucket_size if j0 > 0 else math.inf
-            hi_u = (j1 + 1) * bucket_size - gu if j1 < BW - 1 else math.inf
-            lo_v = gv - i0 * bucket_size if i0 > 0 else math.inf
-            hi_v = (i1 + 1) * bucket_size - gv if i1 < BH - 1 else math.inf
-            bound = min(min(lo_u, hi_u), min(lo_v, hi_v))
-            if bound == math.inf:
+        bj = _bucket_of(gu, bucket_size, BW)
+        bi = _bucket_of(gv, bucket_size, BH)
+        for r in range(max(BH, BW) + 1):
+            for q in range(_ring(bi, bj, r, BH, BW, ring)):
+                b = ring[q]
+                for t in range(starts[b], starts[b + 1]):
+                    c = order[t]
+                    dx = px - centres[c, 0]
+                    dy = py - centres[c, 1]
+                    d = math.sqrt(dx * dx + dy * dy)
+                    if d >= radius:
+                        continue
+                    last_d = out_d[a, k - 1]
+                    if found == k and (d > last_d or (d == last_d and c > out_i[a, k - 1])):
+                        continue
+                    # insert (d, c) in order, dropping the last when full
+                    pos = found if found < k else k - 1
+                    while pos > 0 and (
+                        out_d[a, pos - 1] > d or (out_d[a, pos - 1] == d and out_i[a, pos - 1] > c)
+                    ):
+                        out_d[a, pos] = out_d[a, pos - 1]
+                        out_i[a, pos] = out_i[a, pos - 1]
+                        pos -= 1
+                    out_d[a, pos] = d
+                    out_i[a, pos] = c
+                    if found < k:
+                        found += 1
+            bound = _unvisited(gu, gv, bi, bj, r, BH, BW, bucket_size)
+            # nothing unvisited is within the radius, or nearer than the k found
+            if bound == math.inf or bound >= radius or (found == k and out_d[a, k - 1] < bound):
                 break
-            bound -= 1e-9 * (1.0 + abs(bound))
-            if bound >= radius:  # nothing unvisited is within the radius
-                break
-            if found == k and out_d[a, k - 1] < bound:
-                break
-            r += 1
 
 
 @jit
@@ -395,14 +396,7 @@ def occupied_into(
     """
     height, width = occupied.shape
     for a in range(points.shape[0]):
-        ux = points[a, 0] - origin[0]
-        uy = points[a, 1] - origin[1]
-        if not aligned:
-            gu = ux * axes[0, 0] + uy * axes[0, 1]
-            gv = ux * axes[1, 0] + uy * axes[1, 1]
-        else:
-            gu = ux
-            gv = uy
+        gu, gv = _grid_frame(points[a, 0], points[a, 1], origin, axes, aligned)
         j = math.floor(gu / resolution)
         i = math.floor(gv / resolution)
         out[a] = not (0 <= i < height and 0 <= j < width) or occupied[i, j]
@@ -422,29 +416,25 @@ def warm_up_cells() -> None:
     """
     global _warm
     from sqpnav import kernels
+    from sqpnav.kernels.warmup import compile_or_disable
 
     if _warm or not kernels.ENABLED:
         return
-    try:
-        pts = np.array([[0.5, 0.5], [1.5, 0.5]])
-        order, starts, BH, BW = bucket_cells(np.zeros(2, np.int64), np.arange(2), (1, 2), 1)
-        occ = np.ones((1, 2), dtype=np.bool_)
-        out, inside = np.empty(1), np.empty(1, dtype=np.bool_)
-        clearance_into(np.zeros((1, 2)), pts, order, starts, BH, BW, 1.0, np.zeros(3),
-                       np.eye(2), True, 1.0, 0.5, occ, 1e6, out, inside)  # fmt: skip
-        nearest_into(np.zeros((1, 2)), pts, order, starts, BH, BW, 1.0, np.zeros(3), np.eye(2),
-                     True, 1.0, np.empty((1, 2)), np.empty((1, 2), np.int64))  # fmt: skip
-        occupied_into(np.zeros((1, 2)), np.zeros(3), np.eye(2), True, 1.0, occ, inside)
-        sector_rows_into(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2), np.int64),
-                         np.vstack([pts, [[1e6, 1e6]]]), 2, 2, np.eye(2), True, 0.5, 0.3,
-                         np.empty((1, 2, 2)), np.empty((1, 2)))  # fmt: skip
-    except Exception as exc:  # a broken numba must not break the planner: numpy it is
-        import warnings
-
-        kernels.ENABLED = False
-        warnings.warn(
-            f"sqpnav.kernels disabled, the numpy path is used: {type(exc).__name__}: {exc}",
-            RuntimeWarning,
-            stacklevel=2,
-        )
+    compile_or_disable(_run_each)
     _warm = True
+
+
+def _run_each() -> None:
+    """Each kernel once on a tiny map, with the callers' argument types."""
+    pts = np.array([[0.5, 0.5], [1.5, 0.5]])
+    order, starts, BH, BW = bucket_cells(np.zeros(2, np.int64), np.arange(2), (1, 2), 1)
+    occ = np.ones((1, 2), dtype=np.bool_)
+    out, inside = np.empty(1), np.empty(1, dtype=np.bool_)
+    clearance_into(np.zeros((1, 2)), pts, order, starts, BH, BW, 1.0, np.zeros(3),
+                   np.eye(2), True, 1.0, 0.5, occ, 1e6, out, inside)  # fmt: skip
+    nearest_into(np.zeros((1, 2)), pts, order, starts, BH, BW, 1.0, np.zeros(3), np.eye(2),
+                 True, 1.0, np.empty((1, 2)), np.empty((1, 2), np.int64))  # fmt: skip
+    occupied_into(np.zeros((1, 2)), np.zeros(3), np.eye(2), True, 1.0, occ, inside)
+    sector_rows_into(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2), np.int64),
+                     np.vstack([pts, [[1e6, 1e6]]]), 2, 2, np.eye(2), True, 0.5, 0.3,
+                     np.empty((1, 2, 2)), np.empty((1, 2)))  # fmt: skip

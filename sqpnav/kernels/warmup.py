@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from sqpnav.kernels.merit import merit_into
 from sqpnav.kernels.scatter import scatter
 from sqpnav.kernels.unicycle import dynamics_values, rollout_into, steer_into
 
-__all__ = ["warm_up"]
+__all__ = ["compile_or_disable", "warm_up"]
 
 _done = False
 
@@ -41,16 +42,25 @@ def warm_up() -> None:
     global _done
     if _done or not kernels.ENABLED:
         return
+    compile_or_disable(_run_each)
+    _done = True
+
+
+def compile_or_disable(run: Callable[[], None]) -> None:
+    """``run()`` (kernel calls that compile them); on any error, the numpy path from now on.
+
+    A broken numba must not break the planner: :data:`sqpnav.kernels.ENABLED`
+    becomes ``False`` with a ``RuntimeWarning`` naming the error.
+    """
     try:
-        _run_each()
-    except Exception as exc:  # a broken numba must not break the planner: numpy it is
+        run()
+    except Exception as exc:
         kernels.ENABLED = False
         warnings.warn(
             f"sqpnav.kernels disabled, the numpy path is used: {type(exc).__name__}: {exc}",
             RuntimeWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-    _done = True
 
 
 def _run_each() -> None:
