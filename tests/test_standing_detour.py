@@ -175,3 +175,19 @@ def test_closed_loop_the_robot_goes_round_a_row_of_standing_people():
     assert len(xs_on) - 1 < 60
     assert gap(xs_on) > 0.0
     assert gap(xs_off) > 0.0
+
+
+def test_the_policy_options_take_true_false_none_or_an_instance():
+    args = {"dt": 0.25, "robot_radius": 0.3, "v_max": 1.0, "w_max": 1.5}
+    own = StandingDetour(1.0, 10, 0.25)
+    for value, want in ((True, StandingDetour), (False, None), (None, None), (own, own)):
+        got = sqp_policy(**args, standing_detour=value).detour
+        assert got is want if want is None or want is own else isinstance(got, want)
+    with pytest.raises(
+        ConfigError, match="standing_detour must be True, False, None or a StandingDetour, got 'x'"
+    ):
+        sqp_policy(**args, standing_detour="x")
+    with pytest.raises(
+        ConfigError, match="tentative_people must be True, False, None or a TentativePeople, got 3"
+    ):
+        sqp_policy(**args, tentative_people=3)

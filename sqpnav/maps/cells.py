@@ -105,7 +105,7 @@ class ObstacleCells:
         self._origin = kernels.plain(field.origin)
         self._axes = kernels.plain(self.axes)
         self._occupied_plain = np.ascontiguousarray(occ)
-        self.padded_points_plain = kernels.plain(self.padded_points)
+        self._padded_plain = kernels.plain(self.padded_points)
         warm_up_cells()  # compiled now, not in the first plan
 
     @property
@@ -147,8 +147,9 @@ class ObstacleCells:
         dq, iq = self._tree.query(flat, k=k, distance_upper_bound=radius)
         d = np.asarray(dq, dtype=np.float64).reshape(-1, k)
         i = np.asarray(iq, dtype=np.int64).reshape(-1, k)
-        i[~(d < radius)] = self.count  # the tree keeps d == radius; absent as `count`
-        d[~(d < radius)] = np.inf
+        absent = ~(d < radius)  # the tree keeps d == radius; absent as `count`
+        i[absent] = self.count
+        d[absent] = np.inf
         rank = np.lexsort((i, d), axis=-1)  # ties by index
         d = np.take_along_axis(d, rank, axis=-1)
         i = np.take_along_axis(i, rank, axis=-1)
@@ -167,9 +168,9 @@ class ObstacleCells:
             return np.full(lead, FAR)
         flat = p.reshape(-1, 2)
         if kernels.ENABLED:
-            return self._compiled_clearance(flat).reshape(lead)
-        dist = self._tree_clearance(flat)
-        inside = self.occupied(flat)
+            dist, inside = self._compiled_clearance(flat)
+        else:
+            dist, inside = self._tree_clearance(flat), self.occupied(flat)
         if np.any(inside):
             dist = np.where(inside, np.minimum(self.field.values(flat), 0.0), dist)
         return np.asarray(dist.reshape(lead))
@@ -225,13 +226,18 @@ class ObstacleCells:
         normals = np.empty((N, K, 2))
         rhs = np.empty((N, K))
         sector_rows_into(kernels.plain(positions), kernels.plain(dist),
-                         kernels.plain(idx, np.int64), self.padded_points_plain, self.count, K,
+                         kernels.plain(idx, np.int64), self._padded_plain, self.count, K,
                          self._axes, self._aligned, self.half_size, clearance, normals,
                          rhs)  # fmt: skip
         return normals, rhs
 
-    def _compiled_clearance(self, flat: NDArray[np.float64]) -> NDArray[np.float64]:
-        """:meth:`clearance` of points (n, 2) by :func:`sqpnav.kernels.cells.clearance_into`."""
+    def _compiled_clearance(
+        self, flat: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Distances (n,) to the nearest boundary square and :meth:`occupied` (n,), compiled.
+
+        :func:`sqpnav.kernels.cells.clearance_into` on points (n, 2).
+        """
         centres, order, starts, BH, BW, size = self._buckets
         n = flat.shape[0]
         dist = np.empty(n)
@@ -239,9 +245,7 @@ class ObstacleCells:
         clearance_into(kernels.plain(flat), centres, order, starts, BH, BW, size, self._origin,
                        self._axes, self._aligned, self.field.resolution, self.half_size,
                        self._occupied_plain, FAR, dist, inside)  # fmt: skip
-        if inside.any():
-            dist = np.where(inside, np.minimum(self.field.values(flat), 0.0), dist)
-        return dist
+        return dist, inside
 
     def occupied(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether points (..., 2) lie in an obstacle cell (off the lattice counts as one)."""

@@ -10,6 +10,7 @@ initial nominals, the braking fallback and a measured previous control.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -82,12 +83,14 @@ class ControlLimits:
         the clipped value asks for the largest change the rate limit allows (here
         v_0 = 1.2, resp. 0); inside that range the control is unchanged.
         """
-        window = self.__dict__.get("_reachable_window")
-        if window is None:  # the limits are fixed: computed once
-            window = (self.lower - self.rate, self.upper + self.rate)
-            object.__setattr__(self, "_reachable_window", window)
+        low, high = self._reachable_window
         # np.clip's value for finite controls (the request's are), without its dispatch
-        return np.minimum(np.maximum(previous_control, window[0]), window[1])
+        return np.minimum(np.maximum(previous_control, low), high)
+
+    @cached_property
+    def _reachable_window(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower − rate, upper + rate)`` (nu,) each: the limits are fixed, computed once."""
+        return self.lower - self.rate, self.upper + self.rate
 
     def project(
         self, controls: np.ndarray, previous_control: np.ndarray, x0: np.ndarray

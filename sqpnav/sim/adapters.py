@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -609,30 +609,18 @@ def sqp_policy(
     # load must not change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock);
     # "work" makes them independent of the machine altogether
     clock = budget_clock_of(budget_clock)
-    tentative: Predictor | None
-    if tentative_people is True:
-        tentative = TentativePeople(robot_radius=robot_radius, robot_speed=v_max)
-    elif tentative_people is False or tentative_people is None:
-        tentative = None
-    elif isinstance(tentative_people, TentativePeople):
-        tentative = tentative_people
-    else:
-        raise ConfigError(
-            "tentative_people must be True, False, None or a TentativePeople, "
-            f"got {tentative_people!r}"
-        )
-    detour: StandingDetour | None
-    if standing_detour is True:
-        detour = StandingDetour(v_max, cfg.horizon, cfg.dt)
-    elif standing_detour is False or standing_detour is None:
-        detour = None
-    elif isinstance(standing_detour, StandingDetour):
-        detour = standing_detour
-    else:
-        raise ConfigError(
-            "standing_detour must be True, False, None or a StandingDetour, "
-            f"got {standing_detour!r}"
-        )
+    tentative: Predictor | None = _optional_part(
+        "tentative_people",
+        tentative_people,
+        TentativePeople,
+        lambda: TentativePeople(robot_radius=robot_radius, robot_speed=v_max),
+    )
+    detour = _optional_part(
+        "standing_detour",
+        standing_detour,
+        StandingDetour,
+        lambda: StandingDetour(v_max, cfg.horizon, cfg.dt),
+    )
     planner = planner_cls(cfg, model=model, clock=clock)
     route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0, give_way=give_way)
     return PlannerPolicy(
@@ -649,6 +637,25 @@ def sqp_policy(
 
 #: the names of :func:`sqp_policy`'s ``budget_clock``
 BUDGET_CLOCKS = ("cpu", "work", "wall")
+
+
+_Part = TypeVar("_Part")
+
+
+def _optional_part(
+    name: str, value: object, kind: type[_Part], make: Callable[[], _Part]
+) -> _Part | None:
+    """An optional part of a policy: ``True`` → ``make()``, ``False``/``None`` → none.
+
+    A ``kind`` is used as it is; anything else is a :class:`ConfigError` naming ``name``.
+    """
+    if value is True:
+        return make()
+    if value is False or value is None:
+        return None
+    if isinstance(value, kind):
+        return value
+    raise ConfigError(f"{name} must be True, False, None or a {kind.__name__}, got {value!r}")
 
 
 def budget_clock_of(name: str) -> Any:
