@@ -108,15 +108,132 @@ def test_the_work_after_a_solve_is_measured_and_held_back_from_the_solver_limit(
     assert est.after_solve == pytest.approx(0.006)  # 3 ms → its own reading at 9 ms
     d.record_iteration(0.001)  # no solve in this one: after_solve unchanged
     assert est.after_solve == pytest.approx(0.006)
-    assert est.state() == (est.iteration, est.finish, est.after_solve)
+    assert est.state() == (est.iteration, est.finish, est.after_solve, est.overrun)
     est.reset()
-    assert est.state() == (0.0, 0.0, 0.0)
+    assert est.state() == (0.0, 0.0, 0.0, 0.0)
     # on a real clock the solver gets what remains less the finish and the after-solve work
     est.load((0.002, 0.003, 0.004))
+    assert est.overrun == 0.0  # a snapshot of three: no overrun measured
     real = Deadline(0.050, time.perf_counter, est)
     limit = real.solver_limit()
     assert limit is not None and limit <= 0.050 - 0.003 - 0.004
     assert limit > 0.050 - 0.003 - 0.004 - 0.005  # (less than 5 ms elapsed)
+
+
+class ManualClock:
+    """Reads ``t`` [s]; only the test moves it (exact durations)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _realtime(deadline: Deadline) -> Deadline:
+    """``deadline`` handing solver limits as if its (fake) clock were real time."""
+    deadline.realtime = True
+    return deadline
+
+
+def test_the_first_plan_holds_back_a_reserve_until_a_finish_is_measured():
+    from sqpnav.planner.deadline import FIRST_PLAN_RESERVE
+
+    clock, est = ManualClock(), WorkEstimates()
+    clock.t = 0.004  # 4 ms before the first solve (validation, a workspace's setup, ...)
+    d = _realtime(Deadline(0.020, ManualClock(), est))
+    d.clock = clock
+    assert not est.measured
+    assert d.held_back() == pytest.approx(FIRST_PLAN_RESERVE * 0.020)
+    assert d.solver_limit() == pytest.approx(0.016 - FIRST_PLAN_RESERVE * 0.020)
+    est.record_finish(0.0005)  # after one plan: the measured durations, not the reserve
+    assert est.measured
+    est.record_after_solve(0.0003)
+    assert d.held_back() == pytest.approx(0.0008)
+    assert d.solver_limit() == pytest.approx(0.016 - 0.0008)
+    est.reset()  # a reset planner is a new one: the reserve again
+    assert d.held_back() == pytest.approx(FIRST_PLAN_RESERVE * 0.020)
+    # without a budget nothing is held back for a limit, and none is handed over
+    assert Deadline(None, clock, est).solver_limit() is None
+
+
+def test_held_back_durations_decay_slowly_so_one_slow_finish_is_remembered():
+    est = WorkEstimates()  # iteration decays by 0.9, the held-back ones by 0.98
+    est.record_finish(0.002)
+    est.record_iteration(0.002)
+    for _ in range(20):
+        est.record_finish(0.0001)
+        est.record_iteration(0.0001)
+    assert est.finish == pytest.approx(0.002 * 0.98**20)  # 1.33 ms: still held back
+    assert est.iteration == pytest.approx(max(0.0001, 0.002 * 0.9**20))
+
+
+class _OverrunningBackend:
+    """Takes its whole time limit and ``over`` [s] more on a manual clock, then reports it."""
+
+    name = "overrunning"
+    persistent = True
+
+    def __init__(self, clock: ManualClock, over: float, work: float) -> None:
+        self.clock, self.over, self.work = clock, over, work
+        self.limit: float | None = None
+        self.limits: list[float] = []
+
+    def set_time_limit(self, seconds: float | None) -> None:
+        self.limit = seconds
+
+    def solve(self, qp, warm=None):
+        from sqpnav.solvers.status import QPResult, SolveStatus
+
+        assert self.limit is not None
+        self.limits.append(self.limit)
+        if self.work <= self.limit:  # finishes in time
+            self.clock.t += self.work
+            return QPResult(None, SolveStatus.MAX_ITERATIONS, self.name)
+        self.clock.t += self.limit + self.over
+        return QPResult(None, SolveStatus.TIME_LIMIT, self.name)
+
+    def reset(self) -> None:
+        pass
+
+
+def test_a_solve_past_its_time_limit_is_measured_and_held_back_from_the_next_limits():
+    import scipy.sparse as sp
+
+    from sqpnav.qp.problem import QPLayout, QuadraticProgram
+
+    qp = QuadraticProgram(  # the backend never looks at it
+        P=sp.csc_matrix(np.eye(2)),
+        q=np.zeros(2),
+        A=sp.csc_matrix(np.array([[1.0, 1.0]])),
+        b=np.array([1.0]),
+        C=sp.csc_matrix(np.array([[1.0, -1.0]])),
+        c_lower=np.array([-np.inf]),
+        c_upper=np.array([0.4]),
+        lb=np.zeros(2),
+        ub=np.ones(2),
+        layout=QPLayout(1, 0, nx=1, nu=1, rate_rows=False),
+    )
+    clock, est = ManualClock(), WorkEstimates()
+    est.record_finish(0.0005)
+    backend = _OverrunningBackend(clock, over=0.003, work=1.0)
+    d = _realtime(Deadline(0.020, clock, est))
+    guard = GuardedBackend(backend, 1e-4, d)
+    guard.solve(qp)
+    assert backend.limits[0] == pytest.approx(0.020 - 0.0005)
+    assert est.overrun == pytest.approx(0.003)
+    assert clock.t == pytest.approx(0.0225)  # 2.5 ms past the budget: a solve's overrun
+    # the next plan's solver is told to stop 3 ms earlier: it ends within the budget
+    clock.t = 0.0
+    d2 = _realtime(Deadline(0.020, clock, est))
+    GuardedBackend(backend, 1e-4, d2).solve(qp)
+    assert backend.limits[1] == pytest.approx(0.020 - 0.0005 - 0.003)
+    assert clock.t == pytest.approx(0.020 - 0.0005)
+    # a solve that ends before its limit says nothing about overruns
+    fast = _OverrunningBackend(clock, over=0.0, work=0.001)
+    before = est.overrun
+    GuardedBackend(fast, 1e-4, _realtime(Deadline(0.020, clock, est))).solve(qp)
+    assert est.overrun == before
 
 
 def test_only_real_clocks_set_solver_time_limits():

@@ -21,7 +21,15 @@ import math
 import time
 from collections.abc import Callable
 
-__all__ = ["Clock", "Deadline", "WorkEstimates", "cpu_clock", "is_wall_clock", "wall_clock"]
+__all__ = [
+    "FIRST_PLAN_RESERVE",
+    "Clock",
+    "Deadline",
+    "WorkEstimates",
+    "cpu_clock",
+    "is_wall_clock",
+    "wall_clock",
+]
 
 #: a monotonic clock [s], e.g. :func:`time.perf_counter`
 Clock = Callable[[], float]
@@ -54,18 +62,33 @@ def is_wall_clock(clock: Clock) -> bool:
     return clock is _WALL_CLOCK or clock in (time.perf_counter, time.monotonic)
 
 
+#: the fraction of the budget a plan holds back from its QP solver's time limit while
+#: nothing has been measured yet (a new or reset planner's first plan): the first plan
+#: also pays one-off costs (a solver workspace's setup, first calls of code paths),
+#: so its finish cannot be estimated from history; 5 ms of a 20 ms budget
+FIRST_PLAN_RESERVE = 0.25
+
+
 class WorkEstimates:
-    """Estimated durations [s] of one SQP iteration and of the result assembly.
+    """Estimated durations [s] of the pieces of work a deadline plans around.
 
     Each estimate is a decaying maximum of the measured durations: a new
-    measurement above it replaces it, and it decays by ``decay`` per
+    measurement above it replaces it, and it decays by a factor per
     measurement toward smaller ones, so one slow step makes the next steps
-    careful without making them timid for good.
+    careful without making them timid for good. The durations held back from
+    a solver's time limit (:attr:`finish`, :attr:`after_solve`,
+    :attr:`overrun`) decay slowly (``hold_decay``): they are a high quantile
+    of the recent measurements rather than their running value, so that one
+    slow finish a few steps after another cannot push a plan past its budget.
 
     Parameters
     ----------
     decay : float
-        In (0, 1]: factor per measurement toward a smaller duration.
+        In (0, 1]: factor per measurement of :attr:`iteration` toward a smaller
+        duration.
+    hold_decay : float
+        In (0, 1]: the same for :attr:`finish`, :attr:`after_solve` and
+        :attr:`overrun` (0.98: a measurement's weight halves in 34 more).
 
     Attributes
     ----------
@@ -76,27 +99,41 @@ class WorkEstimates:
     after_solve : float
         The rest of an SQP iteration once its QP solve returned (verification of
         the solution, line search) [s]: held back from a solver's time limit.
+    overrun : float
+        How long a QP solve that used up its time limit ran past it [s] (a
+        solver checks its limit between iterations, and some of its work, e.g.
+        OSQP's refactorization after a ρ update, runs after the last check):
+        held back from the next limits.
     """
 
-    __slots__ = ("after_solve", "decay", "finish", "iteration")
+    __slots__ = ("after_solve", "decay", "finish", "hold_decay", "iteration", "overrun")
 
-    def __init__(self, decay: float = 0.9) -> None:
+    def __init__(self, decay: float = 0.9, hold_decay: float = 0.98) -> None:
         self.decay = float(decay)
+        self.hold_decay = float(hold_decay)
         self.iteration = 0.0
         self.finish = 0.0
         self.after_solve = 0.0
+        self.overrun = 0.0
 
     def reset(self) -> None:
         """Forget every measurement (a new planner's estimates)."""
-        self.iteration = self.finish = self.after_solve = 0.0
+        self.iteration = self.finish = self.after_solve = self.overrun = 0.0
 
-    def state(self) -> tuple[float, float, float]:
-        """``(iteration, finish, after_solve)`` [s] (for a planner's memory)."""
-        return (self.iteration, self.finish, self.after_solve)
+    @property
+    def measured(self) -> bool:
+        """Whether a plan has finished since the last :meth:`reset` (:attr:`finish` measured)."""
+        return self.finish > 0.0
 
-    def load(self, state: tuple[float, float, float]) -> None:
-        """Set the three estimates [s] from :meth:`state`."""
-        self.iteration, self.finish, self.after_solve = (float(v) for v in state)
+    def state(self) -> tuple[float, float, float, float]:
+        """``(iteration, finish, after_solve, overrun)`` [s] (for a planner's memory)."""
+        return (self.iteration, self.finish, self.after_solve, self.overrun)
+
+    def load(self, state: tuple[float, ...]) -> None:
+        """Set the estimates [s] from :meth:`state` (three values: an overrun of 0)."""
+        values = [float(v) for v in state]
+        self.iteration, self.finish, self.after_solve = values[:3]
+        self.overrun = values[3] if len(values) > 3 else 0.0
 
     def record_iteration(self, seconds: float) -> None:
         """Update :attr:`iteration` with a measured duration [s]."""
@@ -104,11 +141,15 @@ class WorkEstimates:
 
     def record_finish(self, seconds: float) -> None:
         """Update :attr:`finish` with a measured duration [s]."""
-        self.finish = max(float(seconds), self.decay * self.finish)
+        self.finish = max(float(seconds), self.hold_decay * self.finish)
 
     def record_after_solve(self, seconds: float) -> None:
         """Update :attr:`after_solve` with a measured duration [s]."""
-        self.after_solve = max(float(seconds), self.decay * self.after_solve)
+        self.after_solve = max(float(seconds), self.hold_decay * self.after_solve)
+
+    def record_overrun(self, seconds: float) -> None:
+        """Update :attr:`overrun` with how long [s] a limited solve ran past its limit (≥ 0)."""
+        self.overrun = max(max(float(seconds), 0.0), self.hold_decay * self.overrun)
 
 
 class Deadline:
@@ -205,12 +246,23 @@ class Deadline:
         """:meth:`allows` for one more SQP iteration (:attr:`WorkEstimates.iteration`)."""
         return self.allows(self.estimates.iteration, what)
 
-    def solver_limit(self, floor: float = 1e-3) -> float | None:
-        """Time limit [s] for the next QP solve: what remains, less the work after it, ≥ ``floor``.
+    def held_back(self) -> float:
+        """What a solver's time limit leaves of the remaining time [s].
 
-        The work after it: the rest of its SQP iteration
-        (:attr:`WorkEstimates.after_solve`) and the result assembly
-        (:attr:`WorkEstimates.finish`).
+        The work after the solve (:attr:`WorkEstimates.after_solve`,
+        :attr:`WorkEstimates.finish`) and how far a limited solve may run past
+        its limit (:attr:`WorkEstimates.overrun`); while nothing has been
+        measured (:attr:`WorkEstimates.measured`), at least
+        :data:`FIRST_PLAN_RESERVE` of the budget.
+        """
+        est = self.estimates
+        held = est.finish + est.after_solve + est.overrun
+        if not est.measured and self.budget is not None:
+            held = max(held, FIRST_PLAN_RESERVE * self.budget)
+        return held
+
+    def solver_limit(self, floor: float = 1e-3) -> float | None:
+        """Time limit [s] for the next QP solve: what remains, less :meth:`held_back`, ≥ ``floor``.
 
         ``None`` without a deadline, and when the clock is not real time
         (:func:`is_wall_clock`: a fake or simulated clock's seconds mean nothing
@@ -219,5 +271,11 @@ class Deadline:
         """
         if self.budget is None or not self.realtime:
             return None
-        held_back = self.estimates.finish + self.estimates.after_solve
-        return max(self.remaining() - held_back, floor)
+        return max(self.remaining() - self.held_back(), floor)
+
+    def solve_overran(self, seconds: float, limit: float) -> None:
+        """A solve given ``limit`` [s] took ``seconds`` [s] and used its limit up.
+
+        Records how far it ran past the limit (:meth:`WorkEstimates.record_overrun`).
+        """
+        self.estimates.record_overrun(seconds - limit)

@@ -44,11 +44,13 @@ class PlannerMemory:
         (:class:`~sqpnav.planner.multistart.StartSchedule`): the alternative
         start that gave the last plan (``None``: the warm start) and the starts
         the deadline cut in the last step; ``(None, ())``: no history.
-    work_estimates : (float, float, float)
+    work_estimates : (float, float, float, float)
         The measured durations the deadline uses to decide what still fits
         (:class:`~sqpnav.planner.deadline.WorkEstimates`): one SQP iteration,
-        the result assembly and an iteration's work after its QP solve [s];
-        ``(0.0, 0.0, 0.0)``: none measured yet.
+        the result assembly, an iteration's work after its QP solve and how
+        far a solve that used its time limit up ran past it [s];
+        ``(0.0, 0.0, 0.0, 0.0)``: none measured yet (a snapshot of three,
+        from before the overrun was measured, restores an overrun of 0).
 
     The arrays of a snapshot taken by :meth:`~sqpnav.planner.Planner.memory`
     are read-only copies, so that a snapshot cannot change after it is taken.
@@ -59,7 +61,7 @@ class PlannerMemory:
     warm_start: WarmStart | None
     multistart_backoff: tuple[int, int] = (0, 0)
     start_schedule: tuple[str | None, tuple[str, ...]] = (None, ())
-    work_estimates: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    work_estimates: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
 
 
 @overload
@@ -102,7 +104,7 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         arrays 1-D, finite and within ±:data:`~sqpnav.solvers.base.MAX_WARM_MAGNITUDE`
         (copied: a NaN or 1e300 guess made a ProxQP plan run for 90 s);
         ``multistart_backoff`` two integers ≥ 0; ``start_schedule`` a start
-        name or ``None`` and a tuple of start names; ``work_estimates`` three
+        name or ``None`` and a tuple of start names; ``work_estimates`` four (or three)
         finite durations ≥ 0 [s].
     horizon : int
         ``N``.
@@ -137,8 +139,10 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
             f"got {schedule!r}"
         )
     est = memory.work_estimates
-    if not _is_tuple_of(est, _is_duration, 3):
-        raise InputError(f"memory.work_estimates must be three finite durations >= 0, got {est!r}")
+    if not (_is_tuple_of(est, _is_duration, 4) or _is_tuple_of(est, _is_duration, 3)):
+        raise InputError(
+            f"memory.work_estimates must be four (or three) finite durations >= 0, got {est!r}"
+        )
     warm = _checked_warm_start(memory.warm_start)
     return PlannerMemory(
         controls,
@@ -146,7 +150,7 @@ def checked_memory(memory: object, horizon: int) -> PlannerMemory:
         warm,
         (int(backoff[0]), int(backoff[1])),
         (schedule[0], schedule[1]),
-        (float(est[0]), float(est[1]), float(est[2])),
+        (float(est[0]), float(est[1]), float(est[2]), float(est[3]) if len(est) > 3 else 0.0),
     )
 
 

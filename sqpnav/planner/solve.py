@@ -55,7 +55,9 @@ class GuardedBackend:
     deadline : Deadline, optional
         The plan's deadline: before every solve, a backend with
         ``set_time_limit(seconds)`` (OSQP, Clarabel) gets the time left
-        (:meth:`~sqpnav.planner.deadline.Deadline.solver_limit`); after it, a
+        (:meth:`~sqpnav.planner.deadline.Deadline.solver_limit`), and a solve
+        that used its limit up is measured against it
+        (:meth:`~sqpnav.planner.deadline.Deadline.solve_overran`); after it, a
         deadline clock with ``charge_solve(qp, result)``
         (:class:`~sqpnav.planner.work_clock.WorkClock`) is charged the solve's work.
 
@@ -98,15 +100,22 @@ class GuardedBackend:
     def solve(self, qp: QuadraticProgram, warm: WarmStart | None = None) -> QPResult:
         """``backend.solve(qp, warm)`` when verified, else a failed result saying why."""
         try:
-            if self.deadline is not None and self.set_time_limit is not None:
-                limit = self.deadline.solver_limit()
+            deadline = self.deadline
+            limit = None
+            if deadline is not None and self.set_time_limit is not None:
+                limit = deadline.solver_limit()
                 if limit is not None:
                     self.set_time_limit(limit)
+            t_solve = deadline.now() if limit is not None and deadline is not None else 0.0
             res = self.backend.solve(qp, warm)  # type: ignore[attr-defined]
             if self.charge_solve is not None:
                 self.charge_solve(qp, res)
-            if self.deadline is not None:
-                self.deadline.solve_returned()
+            if deadline is not None:
+                deadline.solve_returned()
+                if limit is not None:  # a solve that used its limit up: how far past it
+                    took = deadline.now() - t_solve
+                    if took >= limit or getattr(res, "status", None) is SolveStatus.TIME_LIMIT:
+                        deadline.solve_overran(took, limit)
         except Exception as exc:  # a solver failure is a status, never a crash
             self.reset()
             out = QPResult.crashed(self.name, exc)
