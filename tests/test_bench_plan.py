@@ -215,3 +215,59 @@ def test_closed_loop_reports_when_the_robot_arrived() -> None:
     # 0.8 m at up to 1 m/s: within the robot radius (0.25 m by default) after a few steps
     assert near["arrival_step"] is not None and 1 <= near["arrival_step"] < 30
     assert near["travel_steps"] == near["arrival_step"]
+
+
+def test_per_step_times_are_those_the_percentiles_are_taken_of() -> None:
+    r = time_closed_loop(8, 2, steps=6, max_iterations=1, per_step=True)
+    ps = r["per_step"]
+    assert all(len(v) == 6 for v in ps.values())
+    assert r["plan_ms"] == pytest.approx(np.median(ps["plan_ms"]))
+    assert r["plan_p95_ms"] == pytest.approx(np.percentile(ps["plan_ms"], 95))
+    assert r["solver_ms"] == pytest.approx(np.median(ps["solver_ms"]))
+    assert sorted(ps["status"]) == sorted(k for k, n in r["statuses"].items() for _ in range(n))
+    assert all(q >= 1 for q in ps["qps"]) and all(i >= 1 for i in ps["iterations"])
+    assert ps["start_s"] == sorted(ps["start_s"])  # the steps in order
+    assert "per_step" not in time_closed_loop(8, 2, steps=2, max_iterations=1)
+
+
+def test_step_minimum_spread_takes_each_steps_fastest_run() -> None:
+    from sqpnav.bench.plan import step_minimum_spread
+
+    work = {"qps": [1] * 20, "iterations": [9] * 20, "status": ["solved"] * 20}
+    base = np.full(20, 2.0)
+    base[3] = 3.0  # one step with more work in every run
+    slow_a, slow_b = base.copy(), base.copy()
+    slow_a[[5, 6]] = 6.0  # the machine slowed two steps of run a, two others of run b
+    slow_b[[10, 11]] = 6.0
+    runs = [
+        {**work, "plan_ms": list(slow_a), "cpu_ms": list(slow_a)},
+        {**work, "plan_ms": list(slow_b), "cpu_ms": list(base)},
+    ]
+    out = step_minimum_spread(runs)
+    expect = np.percentile(base, 95) / np.median(base)
+    assert out["step_min_p95_over_median"] == pytest.approx(expect)
+    assert out["step_min_cpu_p95_over_median"] == pytest.approx(expect)
+    assert np.percentile(slow_a, 95) / np.median(slow_a) > expect  # each run alone: worse
+    assert out["same_work"] is True
+    runs[1] = {**runs[1], "iterations": [9] * 19 + [10]}
+    assert step_minimum_spread(runs)["same_work"] is False
+    assert step_minimum_spread(runs[:1]) == {
+        "step_min_p95_over_median": None,
+        "step_min_cpu_p95_over_median": None,
+        "same_work": None,
+    }
+
+
+def test_repeated_runs_do_the_same_work_and_report_the_step_minimum(capsys) -> None:  # type: ignore[no-untyped-def]
+    doc = run_plan_bench(
+        ["piqp"], horizons=(8,), obstacles=(3,), modes=("rti",), steps=5, repeats=2
+    )
+    (row,) = doc["rows"]
+    assert row["same_work"] is True  # deterministic plans: the same QPs and iterations
+    assert row["step_min_p95_over_median"] >= 1.0
+    assert "per_step" not in row
+    one = run_plan_bench(["piqp"], horizons=(8,), obstacles=(3,), modes=("rti",), steps=3)
+    assert one["rows"][0]["step_min_p95_over_median"] is None
+    main(["bench", "plan", "--solver", "piqp", "--mode", "rti", "--horizon", "8",
+          "--obstacles", "3", "--steps", "4", "--repeats", "2", "--no-progress"])  # fmt: skip
+    assert "fastest of 2 runs" in capsys.readouterr().out

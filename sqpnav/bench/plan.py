@@ -53,6 +53,7 @@ __all__ = [
     "crossing_crowd",
     "fit_exponent",
     "run_plan_bench",
+    "step_minimum_spread",
     "time_closed_loop",
     "time_sampling",
 ]
@@ -145,6 +146,8 @@ def time_closed_loop(
     static_map: bool = False,
     goal_distance: float = GOAL[0],
     q_vel: float = Q_VEL,
+    per_step: bool = False,
+    between_steps: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Time ``steps`` closed-loop planning steps; medians over the steps.
 
@@ -179,6 +182,13 @@ def time_closed_loop(
     over the steps before the robot first came within its radius of the goal
     (the default loop of 200 steps reaches a goal 7 m ahead in about 80: the
     rest are plans at rest on the goal).
+    ``per_step=True`` adds ``per_step``: per step (lists of length ``steps``)
+    ``plan_ms``, ``cpu_ms``, ``solver_ms``, ``qps``, ``iterations`` (the solver
+    iterations of the step's QPs, summed), ``status`` and ``start_s`` (the
+    :func:`time.perf_counter` reading at the start of the plan [s], to match
+    events such as garbage collections to steps). ``between_steps``: called
+    after every step's timing (e.g. a reference workload timed between the
+    steps, to see the machine's own speed over the run).
     """
     start = base if base is not None else PlannerConfig()
     cfg = start.replace(
@@ -217,6 +227,8 @@ def time_closed_loop(
     clearance = wall_clearance = np.inf
     cut = 0
     arrival: int | None = None
+    step_status: list[str] = []
+    step_start: list[float] = []
     for k in range(steps):
         step_ms.clear()
         step_its.clear()
@@ -226,6 +238,10 @@ def time_closed_loop(
         r = planner.plan(x, goal, pred)
         total.append((time.perf_counter() - t0) * 1e3)
         cpu.append((time.process_time() - c0) * 1e3)
+        if between_steps is not None:
+            between_steps()
+        step_status.append(r.status.value)
+        step_start.append(t0)
         cut += int(r.deadline_hit)
         solver_ms.append(sum(step_ms))
         n_qp.append(len(step_ms))
@@ -276,6 +292,16 @@ def time_closed_loop(
         out["min_wall_clearance"] = wall_clearance
     if record:
         out["calls"] = calls
+    if per_step:
+        out["per_step"] = {
+            "plan_ms": list(total),
+            "cpu_ms": list(cpu),
+            "solver_ms": list(solver_ms),
+            "qps": list(n_qp),
+            "iterations": list(n_it),
+            "status": step_status,
+            "start_s": step_start,
+        }
     return out
 
 
@@ -378,7 +404,9 @@ def run_plan_bench(
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
     Returns ``{"rows": [...], "exponents": [...], "sampling": [...]}``: one row
-    per case (see :func:`time_closed_loop`, plus ``mode`` and ``plan_ms_runs``);
+    per case (see :func:`time_closed_loop`, plus ``mode``, ``plan_ms_runs`` and, from
+    the ``repeats`` runs, :func:`step_minimum_spread`'s ``step_min_p95_over_median``,
+    ``step_min_cpu_p95_over_median`` and ``same_work``);
     per (solver, mode) the fitted exponents of plan and solver time against
     ``N·M`` (``nan`` for a single ``N·M``); with ``sampling=True`` the sampling baseline
     sampling planner's median per (N, M) and its ratio to each row.
@@ -411,15 +439,17 @@ def run_plan_bench(
                                     int(N), int(M), steps, MODES[mode], preset, solver,
                                     density, prune, seed, sqp=sqp, base=base,
                                     static_map=with_map, goal_distance=goal_distance,
-                                    q_vel=q_vel,
+                                    q_vel=q_vel, per_step=True,
                                 )
                             )  # fmt: skip
                             if progress is not None:
                                 progress(f"{solver} {mode} N={N} M={M}")
                     for runs in by_map.values():
+                        spread = step_minimum_spread([r.pop("per_step") for r in runs])
                         runs.sort(key=lambda r: r["plan_ms"])
                         row = {"mode": mode, **runs[len(runs) // 2]}
                         row["plan_ms_runs"] = [r["plan_ms"] for r in runs]
+                        row.update(spread)
                         rows.append(row)
     exponents = []
     for solver in solvers:
@@ -450,6 +480,35 @@ def run_plan_bench(
                     if r["N"] == N and r["M"] == M:
                         r["sampling_ratio"] = ms / r["plan_ms"]
     return {"rows": rows, "exponents": exponents, "sampling": samp}
+
+
+def step_minimum_spread(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """p95 / median of each step's fastest time over repeated runs of the same closed loop.
+
+    ``runs``: the ``per_step`` dicts of :func:`time_closed_loop` for the same
+    case (each with lists of ``steps`` values). The plans are deterministic, so
+    every repeat does the same work step by step (the same QPs and solver
+    iterations: ``same_work``); a step's minimum over the repeats is its time
+    with the machine's noise (another process on the core, a slower phase of a
+    shared CPU) mostly taken out, and the spread of those minima is the spread
+    of the work itself. Returns ``step_min_p95_over_median`` and
+    ``step_min_cpu_p95_over_median`` (wall and CPU time; ``None`` with fewer
+    than two runs) and ``same_work`` (``None`` likewise).
+    """
+    if len(runs) < 2:
+        return {
+            "step_min_p95_over_median": None,
+            "step_min_cpu_p95_over_median": None,
+            "same_work": None,
+        }
+    work = [(r["qps"], r["iterations"], r["status"]) for r in runs]
+    wall = np.min([r["plan_ms"] for r in runs], axis=0)
+    cpu = np.min([r["cpu_ms"] for r in runs], axis=0)
+    return {
+        "step_min_p95_over_median": _spread(wall),
+        "step_min_cpu_p95_over_median": _spread(cpu),
+        "same_work": all(w == work[0] for w in work[1:]),
+    }
 
 
 def _spread(times: np.ndarray) -> float:

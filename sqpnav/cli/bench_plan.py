@@ -52,7 +52,11 @@ def register_plan(bench_subparsers: Any) -> Any:
         "time_budget_ms, deadline_steps, "
         "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
         "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_cpu_ms, "
-        "static_map (and min_wall_clearance with the map), plan_ms_runs (and "
+        "static_map (and min_wall_clearance with the map), plan_ms_runs, "
+        "step_min_p95_over_median, step_min_cpu_p95_over_median and same_work (with "
+        "--repeats >= 2: the p95/median of each step's fastest time over the repeats, "
+        "whose plans are the same step by step: the work's own spread without the "
+        "machine's noise; null with one run) (and "
         "sampling_ratio with "
         "--sampling); exponents: per (solver, mode) plan and solver_time (null for one N·M); "
         "sampling: per (N, M) the sampling planner's plan_ms}.\n"
@@ -209,6 +213,15 @@ def _table(doc: dict[str, Any]) -> list[str]:
                 f"{r['solver']} {r['mode']} N={r['N']} M={r['M']}: with / without the static "
                 f"map {r['plan_ms'] / a['plan_ms']:.2f}x wall, "
                 f"{r['plan_cpu_ms'] / max(a['plan_cpu_ms'], 1e-9):.2f}x CPU"
+            )
+    for r in doc["rows"]:
+        if r.get("step_min_p95_over_median") is not None:
+            lines.append(
+                f"{r['solver']} {r['mode']} N={r['N']} M={r['M']}: p95/median "
+                f"{r['p95_over_median']:.2f} (median run), of each step's fastest of "
+                f"{len(r['plan_ms_runs'])} runs {r['step_min_p95_over_median']:.2f} wall, "
+                f"{r['step_min_cpu_p95_over_median']:.2f} CPU"
+                + ("" if r["same_work"] else " (the runs' work differed)")
             )
     for e in doc["exponents"]:
         if np.isfinite(e["plan"]):
