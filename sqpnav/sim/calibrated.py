@@ -56,6 +56,7 @@ __all__ = [
     "online_calibration_run",
     "recorded_motion",
     "recorded_step_noise",
+    "recorded_velocity_reference",
     "scene_prediction_errors",
 ]
 
@@ -240,6 +241,20 @@ def motion_errors(pe: PredictionErrors, motion: FittedMotion | None) -> FloatArr
 
 
 @functools.lru_cache(maxsize=8)
+def recorded_velocity_reference(exclude: str = "", dt: float = 0.25, horizon: int = 10) -> float:
+    """The median track velocity standard deviation [m/s] of the shipped scenes except one.
+
+    Per axis (the square root of the mean of a track's two velocity variances), over
+    the confirmed tracks of the same tracked scenes as :func:`recorded_step_noise`:
+    the :class:`CalibratedCrowdModel` ``velocity_reference`` of a fit on them (the
+    tracks the fitted noise describes are mostly settled ones).
+    """
+    train = [_scene_errors(s, dt, horizon) for s in BUILTIN_SCENES if s != exclude]
+    p = np.concatenate([pe.track_covariances for pe in train])
+    return float(np.median(np.sqrt(0.5 * (p[:, 2, 2] + p[:, 3, 3]))))
+
+
+@functools.lru_cache(maxsize=8)
 def recorded_step_noise(
     exclude: str = "",
     dt: float = 0.25,
@@ -296,6 +311,15 @@ class CalibratedCrowdModel:
         The mean prediction (:func:`recorded_motion`); default constant velocity.
         ``noise`` should then be fitted to its errors
         (``recorded_step_noise(..., mean="fitted")``).
+    velocity_reference : float, optional
+        The velocity standard deviation per axis [m/s] of the tracks ``noise`` was
+        fitted on (:func:`recorded_velocity_reference`). A track whose own velocity
+        variance (the mean of ``observation.human_covariances``' velocity diagonal)
+        exceeds its square by ``e`` [m²/s²] gets ``(ℓ·dt)² e I`` added to stage
+        ``ℓ``'s covariance (before the online scale): a person tracked for only a few
+        steps has a less certain velocity, and their constant-velocity errors grow
+        by that much (``docs/recorded_people.md``, "Young tracks"). ``None``
+        (default): every track gets the fitted noise alone.
     """
 
     def __init__(
@@ -311,8 +335,15 @@ class CalibratedCrowdModel:
         static_std: float = 0.02,
         seed: int = 0,
         motion: FittedMotion | None = None,
+        velocity_reference: float | None = None,
     ) -> None:
         from sqpnav.sim.adapters import CrowdMotionModel
+
+        self.velocity_reference = (
+            None
+            if velocity_reference is None
+            else nonnegative("velocity_reference", velocity_reference)
+        )
 
         self.motion = motion
         self._velocities = VelocityHistory(motion.lag if motion is not None else 2)
@@ -362,6 +393,23 @@ class CalibratedCrowdModel:
             scores = direction_scores(err, covs[idx, lag] + r, n)
             self.calibration.update(lag, scores)
 
+    def _young_excess(self, observation: Observation, m: int, t: np.ndarray) -> FloatArray:
+        """Per-stage covariance (m, N+1, 2, 2) [m²] of the tracks' velocity uncertainty excess.
+
+        ``(t_ℓ)² max(0, σ_v² − velocity_reference²) I`` with ``σ_v²`` the mean of a
+        track's two velocity variances; zero without a reference or covariances.
+        """
+        out = np.zeros((m, t.size, 2, 2))
+        covs = observation.human_covariances
+        if self.velocity_reference is None or covs is None or m == 0:
+            return out
+        p = np.asarray(covs, dtype=np.float64).reshape(m, 4, 4)
+        excess = np.maximum(0.5 * (p[:, 2, 2] + p[:, 3, 3]) - self.velocity_reference**2, 0.0)
+        grow = excess[:, None] * (t**2)[None, :]  # (m, N+1)
+        out[:, :, 0, 0] = grow
+        out[:, :, 1, 1] = grow
+        return out
+
     def __call__(self, observation: Observation, horizon: int, dt: float) -> GaussianPrediction:
         """The prediction over ``horizon`` steps of ``dt`` [s] (people, then static discs)."""
         if self.online:
@@ -388,6 +436,7 @@ class CalibratedCrowdModel:
         base = np.empty((m, n1, 2, 2))
         base[:, : n + 1] = self.noise.covariances(vel, n)
         base[:, n + 1 :] = base[:, n : n + 1]  # beyond the fitted steps: the last one
+        base += self._young_excess(observation, m, t)
         r = self.measurement_std**2 * np.eye(2)
         scale = np.ones(n1)
         scale[: n + 1] = self.calibration.scale[: n + 1]

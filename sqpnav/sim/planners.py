@@ -41,13 +41,20 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
     online calibration; ``recorded_fit``: the same without the online part;
     ``recorded_motion``: the fitted mean prediction
     (:class:`~sqpnav.prediction.fitted.FittedMotion`, same scenes) instead of
-    constant velocity, its own residual fit, online calibration.
+    constant velocity, its own residual fit, online calibration. All three widen the
+    young tracks (``velocity_reference``: :func:`~sqpnav.sim.calibrated.recorded_velocity_reference`
+    of the same scenes).
     """
     name = opts.get("motion_model")
     if name not in RECORDED_MODELS:
         return opts
     from sqpnav.sim.adapters import default_horizon
-    from sqpnav.sim.calibrated import CalibratedCrowdModel, recorded_motion, recorded_step_noise
+    from sqpnav.sim.calibrated import (
+        CalibratedCrowdModel,
+        recorded_motion,
+        recorded_step_noise,
+        recorded_velocity_reference,
+    )
 
     horizon = int(opts.get("horizon", default_horizon(sc.dt)))
     exclude = sc.replay_scene if sc.layout == "replay" else ""
@@ -59,6 +66,7 @@ def _motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
         robot_radius=sc.robot_radius,
         robot_speed=sc.v_max,
         motion=recorded_motion(exclude, sc.dt, horizon) if fitted else None,
+        velocity_reference=recorded_velocity_reference(exclude, sc.dt, horizon),
     )
     return {**opts, "motion_model": model}
 
