@@ -149,9 +149,11 @@ def test_head_on_person_no_safe_plan_least_risk() -> None:
     chosen = res.start.split(":", 1)[1]
     # the documented rule: within the relative tolerance of the least risk ...
     assert risks[chosen] <= (1 + RISK_TOLERANCE) * min(risks.values()) + 1e-9
-    assert set(risks) >= {"brake", "slow_plan", "yield_left", "yield_right", "dodge_left"}
+    assert set(risks) >= {"brake", "slow_plan", "yield_left", "yield_right"}
     assert {f"escape_{d}" for d in ESCAPE_HEADINGS} <= set(risks)
-    if not chosen.startswith(("dodge", "escape")):
+    assert {f"sprint_{d}" for d in ESCAPE_HEADINGS if d != 0} <= set(risks)
+    assert not any(n.startswith("dodge_") for n in risks)  # not for a velocity unicycle
+    if not chosen.startswith(("sprint", "escape")):
         assert abs(res.control[0]) <= 0.3 + 1e-9  # a slack plan is never run at speed
     # the returned plan is the candidate's own rollout, with its margins
     assert np.isfinite(res.control).all()
@@ -177,7 +179,7 @@ def test_head_on_closed_loop_never_drives_a_slack_plan_at_speed() -> None:
         u = res.control
         if res.status.value == "constraints_violated":
             violated += 1
-            if not res.start.startswith(("least_risk:dodge", "least_risk:escape")):
+            if not res.start.startswith(("least_risk:sprint", "least_risk:escape")):
                 assert abs(u[0]) <= 0.3 + 1e-9
         x_next, vel, _ = apply_command(x, UnicycleCommand(*u), 0.25, 1.0, 1.8)
         gap = swept_clearance((p - x[:2])[None], (v_h - vel)[None], 0.25, np.array([0.6]))[0]
@@ -240,8 +242,8 @@ def test_person_from_behind_faster_than_the_robot_is_escaped() -> None:
 
 def test_a_fast_turn_out_of_the_path_of_a_person_from_behind() -> None:
     # 2 m behind at 1.8 m/s (faster than the robot's 1 m/s): turning slowly first
-    # (escape_<φ>) leaves the robot in the person's path for the turn, an arc (dodge_*)
-    # comes back round into it; turning at full speed, then straight (sprint_<φ>),
+    # (escape_<φ>) leaves the robot in the person's path for the turn, a slow arc
+    # (yield_*) stays in it; turning at full speed, then straight (sprint_<φ>),
     # opens the gap soonest: it is the least-risk candidate, by more than the tolerance
     t = np.arange(11) * 0.25
     means = np.array([-2.0, 0.0])[None, None, :] + t[None, :, None] * np.array([1.8, 0.0])
@@ -255,7 +257,7 @@ def test_a_fast_turn_out_of_the_path_of_a_person_from_behind() -> None:
     assert {f"sprint_{d}" for d in ESCAPE_HEADINGS if d != 0} <= set(risks)
     assert res.start.startswith("least_risk:sprint_"), res.start
     sprint = min(r for n, r in risks.items() if n.startswith("sprint_"))
-    others = min(r for n, r in risks.items() if n.startswith(("escape_", "dodge_", "yield_")))
+    others = min(r for n, r in risks.items() if n.startswith(("escape_", "yield_")))
     assert (1 + RISK_TOLERANCE) * sprint < others
     # the first command turns at full speed (ω_max within the rate limit from the last
     # control), to the side of the chosen heading

@@ -13,20 +13,21 @@ least risk:
     the QP's plan with its speeds clipped to ``±slack_speed``;
 ``yield_left``, ``yield_right``
     ``v = slack_speed`` turning at ``±ω_max`` (moving aside slowly);
-``dodge_left``, ``dodge_right``
-    ``v = v_max`` turning at ``±ω_max`` (the tightest fast arc out of the way:
-    against a person walking at the robot faster than it can back off, only
-    speed across their path opens the gap);
 ``back_off``, ``back_left``, ``back_right``
     only with ``v_min < 0``: ``v = max(v_min, −slack_speed)`` straight or
     turning at ``±ω_max``;
 ``escape_<φ>`` for ``φ`` in ``0, ±45, ±90, ±135, 180`` degrees
     turn at ``ω_max`` (at ``slack_speed``) until the heading is ``θ_0 + φ``,
     then drive straight at ``v_max``: a fast straight line out of a person's
-    path. An arc at ``ω_max`` (``dodge``) comes back round within the horizon
-    (a full circle takes ``2π/ω_max`` ≈ 3.5 s at 1.8 rad/s); against a person
-    closing in from behind or from the side, a straight line across or away
-    from their path is what opens the gap;
+    path. An arc at ``ω_max`` comes back round within the horizon (a full
+    circle takes ``2π/ω_max`` ≈ 3.5 s at 1.8 rad/s); against a person closing
+    in from behind or from the side, a straight line across or away from their
+    path is what opens the gap. (The constant arcs at ``v_max``, ``dodge_*``,
+    are not candidates for these robots since session 10: without them, on the
+    recorded people's development episodes 2000..2079, 4 of 240 episodes
+    changed, all for the better — 3 collisions and a timeout became
+    successes — and square crossing 20, 5000..5059, was unchanged in total,
+    ``docs/recorded_people.md``);
 ``sprint_<φ>`` for the same ``φ`` but ``0``
     the same lines with the turn made at ``v_max`` (an arc at ``ω_max`` into
     the straight line): the fastest way sideways out of the path of a person
@@ -283,9 +284,6 @@ def _unicycle_candidates(
     if slow > 0:
         cands["yield_left"] = np.tile([slow, w_hi], (N, 1))
         cands["yield_right"] = np.tile([slow, -w_hi], (N, 1))
-    if v_hi > slow:
-        cands["dodge_left"] = np.tile([v_hi, w_hi], (N, 1))
-        cands["dodge_right"] = np.tile([v_hi, -w_hi], (N, 1))
     if v_hi > slow and w_hi > 0:
         for deg in ESCAPE_HEADINGS:
             cands[f"escape_{deg}"] = escape_controls(
