@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -195,9 +197,78 @@ def test_follower_holds_every_stage_at_the_waiting_place_without_replanning():
         RouteFollower(field, (0.0, 3.0), 0.4, give_way="yes")  # type: ignore[arg-type]
 
 
+def _stuck_steps(rule, robot_at, person, steps, dt=0.25, go_to_place=False):
+    """The rule's answer at each of ``steps`` calls, the robot at ``robot_at(k)``.
+
+    ``go_to_place``: while the rule holds, the robot is at its waiting place.
+    """
+    field, path = _door_setup()
+    out: list = []
+    for k in range(steps):
+        p = np.asarray(robot_at(k), dtype=float)
+        if go_to_place and out and out[-1] is not None:
+            p = out[-1]
+        place = rule.hold(path, field, p, path.project(p), dt, person, np.zeros((1, 2)))
+        out.append(place)
+    return out
+
+
+def test_stuck_in_the_mouth_with_someone_beside_the_far_side_gives_way():
+    field, _ = _door_setup()
+    rule = _rule()
+    beside = np.array([[0.9, 0.6]])  # standing beside the door on the far side
+    mouth = np.array([0.0, -0.5])  # stopped in the near mouth
+    held = _stuck_steps(rule, lambda k: mouth, beside, 60, go_to_place=True)
+    on = [h is not None for h in held]
+    # nobody is on a path into the door nor in its far mouth: only the rest rule holds,
+    # after stuck_time = 1 s at rest (the 5th call of 0.25 s: watched over 1 s)
+    assert on[:4] == [False] * 4 and on[4]
+    place = held[4]
+    assert place[1] < -0.1 - 0.5 and abs(place[0]) >= 0.9 - 1e-9  # beside, before the door
+    assert float(field.values(place)) >= rule.wait_clearance
+    # yield_time = 3 s with the person still there (12 steps from the start), then
+    # clear_steps; back in the mouth and at rest there for 1 s, the robot waits once
+    # more, and never a third time
+    first = on.index(False, 4)
+    assert all(on[4:first]) and first - 4 == 12 + rule.clear_steps - 1
+    assert sum(1 for a, b in itertools.pairwise([False, *on]) if b and not a) == rule.max_yields
+    assert not any(on[-20:])
+    assert rule.waits == rule.max_yields
+
+
+def test_no_stuck_wait_while_moving_with_nobody_beyond_or_before_stuck_time():
+    beside = np.array([[0.9, 0.6]])
+    # moving 0.2 m/s through the mouth: more than rest_distance a second
+    moving = _stuck_steps(_rule(), lambda k: (0.0, -0.95 + 0.05 * k), beside, 12)
+    assert all(h is None for h in moving)
+    # at rest in the mouth, the person on the robot's side of the wall
+    near = _stuck_steps(_rule(), lambda k: (0.0, -0.5), np.array([[0.9, -0.6]]), 20)
+    assert all(h is None for h in near)
+    # at rest, but well before the mouth
+    back = _stuck_steps(_rule(), lambda k: (0.0, -2.0), beside, 20)
+    assert all(h is None for h in back)
+    # the rule switched off
+    off = _stuck_steps(_rule(max_yields=0), lambda k: (0.0, -0.5), beside, 20)
+    assert all(h is None for h in off)
+    # a longer stuck_time waits longer
+    late = [
+        h is not None
+        for h in _stuck_steps(_rule(stuck_time=2.0), lambda k: (0.0, -0.5), beside, 12)
+    ]
+    assert late.index(True) == 8
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("robot_radius", 0.0), ("max_wait", -1.0), ("clear_steps", 0), ("narrow_width", -0.5)],
+    [
+        ("robot_radius", 0.0),
+        ("max_wait", -1.0),
+        ("clear_steps", 0),
+        ("narrow_width", -0.5),
+        ("stuck_time", 0.0),
+        ("yield_time", -1.0),
+        ("max_yields", -1),
+    ],
 )
 def test_bad_parameters_name_the_field(field, value):
     kw = {"robot_radius": 0.3, field: value}

@@ -234,3 +234,63 @@ def test_stages_hidden_behind_a_wall_are_held_at_the_last_one_in_sight():
     p = p2
     assert all(in_sight(q) for q in r3[:5])
     np.testing.assert_allclose(r2[:5], r3[:5])
+
+
+def _corner_map() -> OccupancyGrid:
+    """Open floor with a block whose corner (−0.5, 0.5) hides the way up x = 0 from y = 0."""
+    return OccupancyGrid.from_polygons(
+        [[(-3.0, 0.5), (-0.5, 0.5), (-0.5, 3.0), (-3.0, 3.0)]], 0.05, (-5.0, -2.0, 3.0, 5.0)
+    )
+
+
+@pytest.mark.parametrize("x0", [-2.0, -1.5, -1.2, -0.8])
+def test_sight_time_limits_the_reference_speed_by_the_free_distance_in_sight(x0):
+    grid = _corner_map()
+    sdf = SignedDistanceField.from_grid(grid)
+    route = np.array([[x0, 0.0], [0.0, 0.0], [0.0, 4.5]])
+    speed, dt, n, T = 1.0, 0.25, 10, 4.0
+    f = RouteFollower(
+        sdf, (0.0, 4.5), 0.3, route=route, speed=speed, horizon=n, lookahead=1.0, sight_time=T
+    )
+    p = np.array([x0, 0.0])
+    ref, _ = f.reference(p, dt)
+    # brute force on the exact block (x in [-3, -0.5], y in [0.5, 3]), grown and shrunk
+    # by a cell for the rasterization: the first route point (every cm of arc) whose
+    # segment from the robot enters it
+    s0 = f.path.project(p)
+    reach = speed * dt * n + 1.0
+
+    def first_hidden(grow: float) -> float:
+        for s in s0 + np.arange(0.01, reach, 0.01):
+            seg = p + np.linspace(0.0, 1.0, 400)[:, None] * (f.path.point_at(s) - p)
+            x, y = seg[:, 0], seg[:, 1]
+            if np.any((x >= -3 - grow) & (x <= -0.5 + grow) & (y >= 0.5 - grow) & (y <= 3 + grow)):
+                return float(s - s0)
+        return reach
+
+    d_lo, d_hi = first_hidden(0.05), first_hidden(-0.05)
+
+    def limit(d: float) -> float:
+        return min(speed, max(f.sight_speed, d / T))
+
+    assert d_hi < reach and limit(d_hi) < speed  # the corner hides the way up within reach
+    # (before the corner the route is straight: stage 1 is v·dt from the robot; d is
+    # sampled every two cells)
+    got = float(np.linalg.norm(ref[0] - p)) / dt
+    assert limit(d_lo) - 0.1 / T - 1e-9 <= got <= limit(d_hi) + 1e-9
+    np.testing.assert_allclose(ref, f.path.point_at(s0 + got * dt * np.arange(1, n + 1)), atol=1e-9)
+    # without the limit, the full speed
+    plain = RouteFollower(sdf, (0.0, 4.5), 0.3, route=route, speed=speed, horizon=n)
+    ref_plain, _ = plain.reference(p, dt)
+    assert float(np.linalg.norm(ref_plain[0] - p)) / dt == pytest.approx(speed)
+
+
+def test_sight_time_keeps_the_speed_in_the_open_and_checks_its_inputs():
+    sdf = SignedDistanceField.from_grid(_corner_map())
+    route = np.array([[-4.5, -1.5], [2.5, -1.5]])  # along the open floor below the block
+    f = RouteFollower(sdf, (2.5, -1.5), 0.3, route=route, speed=0.8, horizon=8, sight_time=1.0)
+    ref, _ = f.reference((-4.0, -1.5), 0.25)
+    np.testing.assert_allclose(np.diff(ref[:, 0]), 0.8 * 0.25, atol=1e-9)
+    for bad in ({"sight_time": 0.0}, {"sight_speed": -0.1}):
+        with pytest.raises((ConfigError, InputError), match=next(iter(bad))):
+            RouteFollower(sdf, (2.5, -1.5), 0.3, route=route, **bad)

@@ -456,3 +456,47 @@ def test_route_reference_follows_the_route_and_hands_the_map_to_the_planner():
     assert policy.planner.static_map is not None  # the map reached the planner
     assert log.outcome == "timeout" and log.robot_states[-1, 0] > -2.0  # drove along the route
     assert np.all(log.wall_clearances > 0.0)
+
+
+def test_route_reference_takes_a_wide_route_where_the_map_allows_one():
+    from sqpnav.sim.adapters import WALL_PASSING_ROOM, sqp_policy
+    from sqpnav.sim.routing import RouteReference
+
+    def walls_within(route: np.ndarray, grid) -> float:
+        """Least distance [m] from the route (every cm) to an occupied cell's centre."""
+        dense = np.concatenate(
+            [
+                np.linspace(a, b, max(int(np.hypot(*(b - a)) / 0.01), 2))
+                for a, b in itertools.pairwise(route)
+            ]
+        )
+        occ = grid.cell_centers()[grid.occupied_mask()]
+        near = occ[np.linalg.norm(occ - dense.mean(axis=0), axis=1) < 20.0]
+        return float(np.min(np.linalg.norm(dense[:, None] - near[None], axis=2)))
+
+    sc = get_scenario("blind_corner", humans=0)
+    obs = Simulation(sc, sc.generate(0)).observation()
+    wide = RouteReference(speed=1.0, horizon=10, dt=0.25, wide_clearance=0.7)
+    wide.reference(obs)
+    grid = obs.static_map.grid
+    own = wide.follower.route
+    # the route round the corner keeps 0.7 m from every wall cell (less half a cell's
+    # diagonal: cell centres), the observation's comes to its radius + 0.1 m
+    assert walls_within(own, grid) >= 0.7 - 0.05
+    assert walls_within(np.asarray(obs.route), grid) < 0.6
+    np.testing.assert_allclose(own[0], obs.robot_state[:2])
+    np.testing.assert_allclose(own[-1], obs.goal)
+    # a door narrower than twice that: the observation's route, as it is
+    door = get_scenario("doorway", humans=0)
+    dobs = Simulation(door, door.generate(0)).observation()
+    narrow = RouteReference(speed=1.0, horizon=10, dt=0.25, wide_clearance=0.7)
+    narrow.reference(dobs)
+    np.testing.assert_array_equal(narrow.follower.route, dobs.route)
+    # the SQP policy's default, and its checks
+    pol = sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max)
+    assert pol.route_reference.wide_clearance == pytest.approx(sc.robot_radius + WALL_PASSING_ROOM)
+    assert (
+        sqp_policy(sc.dt, 0.3, 1.0, 1.8, wide_clearance=None).route_reference.wide_clearance is None
+    )
+    with pytest.raises(ConfigError, match="wide_clearance"):
+        sqp_policy(sc.dt, 0.3, 1.0, 1.8, wide_clearance=-1.0)

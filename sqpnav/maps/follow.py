@@ -103,6 +103,16 @@ class RouteFollower:
     give_way : GiveWay, optional
         The rule for the route's narrow sections (wait beside a door while people
         come through it); ``None`` (default): never wait.
+    sight_time : float, optional
+        [s], > 0: the reference speed is limited by the free distance the robot
+        can see along the route, ``min(speed, max(sight_speed, d/sight_time))``,
+        ``d`` the arc length to the first route point hidden from the robot (the
+        segment to it touches an obstacle; sampled every two cells up to the
+        reference's reach): round a blind corner it comes at a speed it can stop
+        from, and gives the people coming round it time to see it. ``None``
+        (default): no limit.
+    sight_speed : float
+        [m/s], ≥ 0: the least reference speed under ``sight_time``.
 
     Attributes
     ----------
@@ -132,6 +142,8 @@ class RouteFollower:
         max_detour: float = 6.0,
         sight_clearance: float | None = None,
         give_way: GiveWay | None = None,
+        sight_time: float | None = None,
+        sight_speed: float = 0.3,
     ) -> None:
         if isinstance(field, OccupancyGrid):
             field = SignedDistanceField.from_grid(field)
@@ -161,6 +173,8 @@ class RouteFollower:
         if give_way is not None and not isinstance(give_way, GiveWay):
             raise InputError(f"give_way must be a GiveWay or None, got {type(give_way).__name__}")
         self.give_way = give_way
+        self.sight_time = None if sight_time is None else positive("sight_time", sight_time)
+        self.sight_speed = nonnegative("sight_speed", sight_speed)
         # a robot that stopped closer than the clearance to a wall (yielding) still gets
         # a route: from its position to the nearest cell that keeps the clearance
         self._escape = self.clearance + self.field.resolution
@@ -228,11 +242,36 @@ class RouteFollower:
         if self._blocked(p):
             self._replan(p)
         ref, carrot = self.path.stage_reference(
-            p, self.speed, step, self.horizon, lookahead=self.lookahead
+            p, self.reference_speed(p, s, step), step, self.horizon, lookahead=self.lookahead
         )
         if self.sight_clearance is not None:
             ref, carrot = self._in_sight(p, ref, carrot)
         return ref, carrot
+
+    def reference_speed(self, p: NDArray[np.float64], progress: float, dt: float) -> float:
+        """The reference speed [m/s] at ``p`` (2,) [m], ``progress`` [m] along the route.
+
+        ``speed``, limited by the visible free distance with ``sight_time`` (the
+        constructor's notes).
+        """
+        if self.sight_time is None or self.path is None:
+            return self.speed
+        reach = self.speed * dt * self.horizon + self.lookahead
+        res = self.field.resolution
+        s = progress + np.arange(2.0 * res, reach + 1e-9, 2.0 * res)
+        s = s[s <= self.path.length]
+        if s.size == 0:
+            return self.speed
+        pts = self.path.point_at(s)  # (S, 2)
+        n = int(np.ceil(reach / (0.5 * res)))
+        t = np.linspace(0.0, 1.0, max(n, 2) + 1)[:, None, None]
+        samples = p + t * (pts - p)  # (T, S, 2)
+        seen = self.field.values(samples.reshape(-1, 2)).reshape(samples.shape[:2])
+        # the robot may stand closer to a wall than that: only look beyond its own cell
+        near = np.linalg.norm(samples - p, axis=2) < 2.0 * res
+        hidden = np.flatnonzero(~np.all((seen > 0.0) | near, axis=0))
+        free = reach if hidden.size == 0 else float(s[hidden[0]] - progress)
+        return float(min(self.speed, max(self.sight_speed, free / self.sight_time)))
 
     def _in_sight(
         self, p: NDArray[np.float64], ref: NDArray[np.float64], carrot: NDArray[np.float64]

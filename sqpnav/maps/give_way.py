@@ -48,10 +48,21 @@ steps without a conflict the robot goes; after ``max_wait`` seconds of waiting i
 goes regardless and does not yield at that section for ``commit_time`` seconds
 (someone in the door for good must not hold it forever: the route follower's
 blocked rule then takes over).
+
+**Stuck in the mouth.** The constant-velocity test misses people who walk along
+the far wall to the door and wait beside it, and a robot stopped by their
+predicted discs in the near mouth (``lo − mouth ≤ along < lo``, ``|across| ≤
+half_width``) blocks them in turn: nobody moves. When the robot has moved less
+than ``rest_distance`` over the last ``stuck_time`` seconds there while someone is
+on the far side (``hi < along ≤ hi + far_reach``, ``|across| ≤ far_reach``), it
+gives way as above for at least ``yield_time`` seconds while someone is still
+there (longer while the other conditions hold), at most ``max_yields`` times per
+section.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -271,6 +282,11 @@ class GiveWay:
     max_wait: float = 10.0
     commit_time: float = 6.0
     standing_wait: float = 3.0
+    stuck_time: float = 1.0
+    rest_distance: float = 0.1
+    far_reach: float = 2.5
+    yield_time: float = 3.0
+    max_yields: int = 2
     waits: int = field(default=0, init=False)
     waiting: NDArray[np.float64] | None = field(default=None, init=False)
 
@@ -280,10 +296,21 @@ class GiveWay:
         nonnegative("passing_margin", self.passing_margin)
         if self.narrow_width is not None:
             positive("narrow_width", self.narrow_width)
-        for name in ("mouth", "time_margin", "wait_clearance", "commit_time", "standing_wait"):
+        for name in (
+            "mouth",
+            "time_margin",
+            "wait_clearance",
+            "commit_time",
+            "standing_wait",
+            "rest_distance",
+            "far_reach",
+            "yield_time",
+        ):
             nonnegative(name, getattr(self, name))
-        for name in ("look_ahead", "speed", "conflict_time", "max_wait"):
+        for name in ("look_ahead", "speed", "conflict_time", "max_wait", "stuck_time"):
             positive(name, getattr(self, name))
+        if not isinstance(self.max_yields, int) or self.max_yields < 0:
+            raise InputError(f"max_yields must be an integer >= 0, got {self.max_yields!r}")
         nonnegative("moving_speed", self.moving_speed)
         nonnegative("follow_speed", self.follow_speed)
         if not self.wait_back or not self.wait_side:
@@ -308,6 +335,9 @@ class GiveWay:
         self._section: int | None = None
         self._committed: dict[int, float] = {}
         self._parked: dict[int, list[NDArray[np.float64]]] = {}
+        self._trail: deque[tuple[float, NDArray[np.float64]]] = deque()
+        self._yields: dict[int, int] = {}
+        self._yield_until: dict[int, float] = {}
         self.waiting = None
         self.waits = 0
 
@@ -317,6 +347,7 @@ class GiveWay:
             self._sections = narrow_sections(path, field, self.width)
             self._wait_start, self._section, self.waiting = None, None, None
             self._committed, self._parked = {}, {}
+            self._yields, self._yield_until = {}, {}
         return self._sections
 
     def conflict(
@@ -440,6 +471,9 @@ class GiveWay:
             raise InputError(f"velocities must have shape {pos.shape}, got {vel.shape}")
         present = np.all(np.isfinite(pos), axis=1) & np.all(np.isfinite(vel), axis=1)
         pos, vel = pos[present], vel[present]
+        self._trail.append((self._time, p.copy()))
+        while len(self._trail) > 1 and self._trail[1][0] <= self._time - self.stuck_time + 1e-9:
+            self._trail.popleft()
         ahead = [
             i
             for i, sec in enumerate(sections)
@@ -473,6 +507,8 @@ class GiveWay:
                 standing = standing[:0]
             busy = len(standing) > 0
         if not busy:
+            busy = self._stuck(i, sec, float(along), float(across), pos)
+        if not busy:
             if self.waiting is None:
                 return None
             self._clear += 1
@@ -491,6 +527,51 @@ class GiveWay:
             self._committed[i] = self._time + self.commit_time
             return self._go()
         return self.waiting
+
+    def far_side(self, section: NarrowSection, positions: NDArray[np.float64]) -> bool:
+        """Whether someone is on the far side of ``section`` (within ``far_reach``).
+
+        ``positions``: (M, 2) [m] of the present people.
+        """
+        if len(positions) == 0:
+            return False
+        uv = section.coordinates(positions)
+        return bool(
+            np.any(
+                (uv[:, 0] > section.hi)
+                & (uv[:, 0] <= section.hi + self.far_reach)
+                & (np.abs(uv[:, 1]) <= self.far_reach)
+            )
+        )
+
+    def at_rest(self) -> bool:
+        """Whether the robot moved less than ``rest_distance`` over the last ``stuck_time``."""
+        first_time = self._trail[0][0]
+        if first_time > self._time - self.stuck_time + 1e-9:
+            return False  # not watched that long yet
+        now = self._trail[-1][1]
+        return all(float(np.linalg.norm(q - now)) < self.rest_distance for _, q in self._trail)
+
+    def _stuck(
+        self,
+        i: int,
+        section: NarrowSection,
+        along: float,
+        across: float,
+        positions: NDArray[np.float64],
+    ) -> bool:
+        """The stuck-in-the-mouth condition at section ``i`` (module notes)."""
+        if not self.far_side(section, positions):
+            return False
+        if self._time < self._yield_until.get(i, -np.inf):
+            return True
+        before = section.lo - self.mouth <= along < section.lo
+        in_mouth = before and abs(across) <= section.half_width
+        if not in_mouth or self._yields.get(i, 0) >= self.max_yields or not self.at_rest():
+            return False
+        self._yields[i] = self._yields.get(i, 0) + 1
+        self._yield_until[i] = self._time + self.yield_time
+        return True
 
     def _go(self) -> NDArray[np.float64] | None:
         self.waiting, self._section, self._wait_start, self._clear = None, None, None, 0

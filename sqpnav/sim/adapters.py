@@ -40,6 +40,7 @@ __all__ = [
     "BUDGET_CLOCKS",
     "WALL_CROSS_RATIO",
     "WALL_GROWTH_TIME",
+    "WALL_PASSING_ROOM",
     "CrowdMotionModel",
     "PlannerPolicy",
     "PlannerUnavailable",
@@ -55,7 +56,12 @@ WALL_CROSS_RATIO = 0.5
 
 #: :attr:`CrowdMotionModel.growth_time` [s] of the SQP policy on the wall scenes: the
 #: people's covariances stop growing after this lead time (see the class notes)
-WALL_GROWTH_TIME = 1.5
+WALL_GROWTH_TIME = 1.0
+
+#: Room [m] beyond the robot's radius that the SQP policy's route keeps from the walls where
+#: the map allows (``sqp_policy(wide_clearance=)``): a person's radius and 0.1 m, so that a
+#: person turning a corner passes between the robot and the inner corner
+WALL_PASSING_ROOM = 0.4
 
 #: ``(observation, horizon, dt) -> prediction``: a policy's own prediction of the crowd
 Predictor = Callable[[Observation, int, float], GaussianPrediction]
@@ -519,6 +525,8 @@ def sqp_policy(
     give_way: bool = True,
     standing_detour: Any = True,
     budget_clock: str = "cpu",
+    sight_time: float | None = None,
+    wide_clearance: float | str | None = "default",
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -557,6 +565,13 @@ def sqp_policy(
     beside the door while people come through it
     (:class:`~sqpnav.sim.routing.RouteReference` ``give_way``,
     :class:`sqpnav.maps.GiveWay`); only with a route (the wall scenes).
+    ``wide_clearance``: the route the robot follows keeps this much [m] from the
+    walls where the map allows (``"default"``: ``robot_radius +``
+    :data:`WALL_PASSING_ROOM`; ``None``: the observation's route, radius + 0.1 m;
+    :class:`~sqpnav.sim.routing.RouteReference`): it takes corners wide, leaving
+    the inner corner to the people who turn there (``docs/walls.md``, session 10).
+    ``sight_time``: the reference speed limited by the free distance seen along
+    the route (``RouteFollower(sight_time=)``, [s]; default ``None``: no limit).
     ``standing_detour``: without a map route, the planner tracks a route round
     the people who stand still between the robot and its goal
     (:class:`sqpnav.sim.standing.StandingDetour`: slower than 0.1 m/s for 1 s;
@@ -622,7 +637,25 @@ def sqp_policy(
         lambda: StandingDetour(v_max, cfg.horizon, cfg.dt),
     )
     planner = planner_cls(cfg, model=model, clock=clock)
-    route = RouteReference(v_max, cfg.horizon, cfg.dt, lookahead=1.0, give_way=give_way)
+    if wide_clearance == "default":
+        wide_clearance = robot_radius + WALL_PASSING_ROOM
+    elif wide_clearance is not None and not (
+        isinstance(wide_clearance, (int, float))
+        and math.isfinite(wide_clearance)
+        and wide_clearance > 0
+    ):
+        raise ConfigError(
+            f"wide_clearance must be 'default', None or a number > 0 [m], got {wide_clearance!r}"
+        )
+    route = RouteReference(
+        v_max,
+        cfg.horizon,
+        cfg.dt,
+        lookahead=1.0,
+        give_way=give_way,
+        sight_time=sight_time,
+        wide_clearance=wide_clearance,
+    )
     return PlannerPolicy(
         planner,
         name,

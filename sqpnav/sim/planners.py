@@ -76,7 +76,8 @@ def _wall_motion_model(sc: Scenario, opts: dict[str, Any]) -> dict[str, Any]:
 
     ``CrowdMotionModel(cross_ratio=WALL_CROSS_RATIO, growth_time=WALL_GROWTH_TIME)``
     unless ``motion_model`` is given (see :class:`~sqpnav.sim.adapters.CrowdMotionModel`'s
-    notes): narrowed across a walker's velocity, and the covariances held after a 1.5 s lead.
+    notes): narrowed across a walker's velocity, and the covariances held after a
+    ``WALL_GROWTH_TIME`` lead.
     """
     if sc.layout not in WALL_LAYOUTS or opts.get("motion_model", "default") != "default":
         return opts

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from sqpnav._validation import FloatArray, positive
-from sqpnav.maps import GiveWay, PathReference, RouteFollower
+from sqpnav.maps import GiveWay, NoRouteError, PathReference, RouteFollower, plan_route
 from sqpnav.sim.policy import Observation
 
 __all__ = ["RouteCarrot", "RouteReference"]
@@ -96,6 +96,16 @@ class RouteReference:
         Wait beside the route's narrow sections (doors) while the observed people
         come through them (:class:`sqpnav.maps.GiveWay` with the robot's radius,
         the people's largest radius and ``speed``); ``False``: never wait.
+    sight_time : float, optional
+        The reference speed limited by the free distance the robot sees along the
+        route (``RouteFollower(sight_time=)``, [s]); ``None``: no limit.
+    wide_clearance : float, optional
+        [m]: when a route from the robot's start to the goal keeps this much from
+        the walls (:func:`sqpnav.maps.plan_route` on the observation's map), the
+        robot follows it instead of the observation's route (which keeps only its
+        radius plus a margin): it takes corners wide, away from the inner corner
+        that the people turning there cut, and sees round them earlier. ``None``:
+        the observation's route.
     """
 
     def __init__(
@@ -106,6 +116,8 @@ class RouteReference:
         lookahead: float = 1.0,
         clearance_margin: float = 0.1,
         give_way: bool = False,
+        sight_time: float | None = None,
+        wide_clearance: float | None = None,
     ) -> None:
         self.speed = positive("speed", speed)
         self.horizon = int(horizon)
@@ -113,6 +125,8 @@ class RouteReference:
         self.lookahead = float(lookahead)
         self.clearance_margin = float(clearance_margin)
         self.give_way = bool(give_way)
+        self.sight_time = sight_time
+        self.wide_clearance = wide_clearance
         self.follower: RouteFollower | None = None
         self._route: FloatArray | None = None
 
@@ -142,16 +156,25 @@ class RouteReference:
                     person_radius=float(radii.max()) if radii.size else 0.3,
                     speed=self.speed,
                 )
+            follow = self._route
+            if self.wide_clearance is not None:
+                try:
+                    follow = plan_route(
+                        wm.sdf, observation.robot_state[:2], observation.goal, self.wide_clearance
+                    )
+                except NoRouteError:
+                    follow = self._route
             self.follower = RouteFollower(
                 wm.sdf,
                 observation.goal,
                 observation.robot_radius + self.clearance_margin,
-                route=self._route,
+                route=follow,
                 speed=self.speed,
                 horizon=self.horizon,
                 lookahead=self.lookahead,
                 sight_clearance=observation.robot_radius,
                 give_way=rule,
+                sight_time=self.sight_time,
             )
         people = (observation.human_positions, observation.human_velocities)
         stages, carrot = self.follower.reference(observation.robot_state[:2], self.dt, people)
