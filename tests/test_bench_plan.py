@@ -266,6 +266,8 @@ def test_repeated_runs_do_the_same_work_and_report_the_step_minimum(capsys) -> N
     assert row["same_work"] is True  # deterministic plans: the same QPs and iterations
     assert row["step_min_p95_over_median"] >= 1.0
     assert "per_step" not in row
+    runs = row["p95_over_median_runs"]
+    assert len(runs) == 2 and row["p95_over_median"] in runs  # the median run's is one of them
     one = run_plan_bench(["piqp"], horizons=(8,), obstacles=(3,), modes=("rti",), steps=3)
     assert one["rows"][0]["step_min_p95_over_median"] is None
     main(["bench", "plan", "--solver", "piqp", "--mode", "rti", "--horizon", "8",

@@ -404,7 +404,8 @@ def run_plan_bench(
     """Every (solver, mode, N, M) closed loop; the run with the median plan time of ``repeats``.
 
     Returns ``{"rows": [...], "exponents": [...], "sampling": [...]}``: one row
-    per case (see :func:`time_closed_loop`, plus ``mode``, ``plan_ms_runs`` and, from
+    per case (see :func:`time_closed_loop`, plus ``mode``, ``plan_ms_runs``,
+    ``p95_over_median_runs`` (each run's, in the order of ``plan_ms_runs``) and, from
     the ``repeats`` runs, :func:`step_minimum_spread`'s ``step_min_p95_over_median``,
     ``step_min_cpu_p95_over_median`` and ``same_work``);
     per (solver, mode) the fitted exponents of plan and solver time against
@@ -449,6 +450,7 @@ def run_plan_bench(
                         runs.sort(key=lambda r: r["plan_ms"])
                         row = {"mode": mode, **runs[len(runs) // 2]}
                         row["plan_ms_runs"] = [r["plan_ms"] for r in runs]
+                        row["p95_over_median_runs"] = [r["p95_over_median"] for r in runs]
                         row.update(spread)
                         rows.append(row)
     exponents = []

@@ -53,6 +53,7 @@ def register_plan(bench_subparsers: Any) -> Any:
         "solver_ms, overhead_ratio, qps_per_step, solver_ms_per_qp, iterations_per_qp, "
         "solver_ms_per_iteration, statuses, goal_distance, min_clearance, plan_cpu_ms, "
         "static_map (and min_wall_clearance with the map), plan_ms_runs, "
+        "p95_over_median_runs, "
         "step_min_p95_over_median, step_min_cpu_p95_over_median and same_work (with "
         "--repeats >= 2: the p95/median of each step's fastest time over the repeats, "
         "whose plans are the same step by step: the work's own spread without the "
@@ -218,7 +219,9 @@ def _table(doc: dict[str, Any]) -> list[str]:
         if r.get("step_min_p95_over_median") is not None:
             lines.append(
                 f"{r['solver']} {r['mode']} N={r['N']} M={r['M']}: p95/median "
-                f"{r['p95_over_median']:.2f} (median run), of each step's fastest of "
+                f"{r['p95_over_median']:.2f} (median run; runs "
+                + ", ".join(f"{v:.2f}" for v in r["p95_over_median_runs"])
+                + f"), of each step's fastest of "
                 f"{len(r['plan_ms_runs'])} runs {r['step_min_p95_over_median']:.2f} wall, "
                 f"{r['step_min_cpu_p95_over_median']:.2f} CPU"
                 + ("" if r["same_work"] else " (the runs' work differed)")
