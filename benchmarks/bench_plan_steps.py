@@ -17,8 +17,10 @@ slowest steps of a run (above its p95) is then put down to
   running slower; the reference workload's time around it says by how much).
 
 Prints per repeat the p95 / median of wall and CPU time, the reference workload's
-p95 / median, the slowest steps with their cause, and the p95 / median of each step's
-fastest time over the repeats (``sqpnav.bench.plan.step_minimum_spread``)::
+p95 / median, that of the CPU time divided by the machine's speed (each step's
+reference time over the run's median, the median of the step and its neighbours),
+the slowest steps with their cause, and the p95 / median of each step's fastest time
+over the repeats (``sqpnav.bench.plan.step_minimum_spread``)::
 
     nice -n 10 python benchmarks/bench_plan_steps.py --steps 200 --repeats 3
 """
@@ -84,11 +86,17 @@ def one_run(solver: str, mode: str, steps: int) -> dict[str, Any]:
     return ps
 
 
+def machine_speed(reference_ms: list[float], half_window: int = 1) -> np.ndarray:
+    """Each step's reference time over the run's median (the median of its ±``half_window``)."""
+    ref = np.array(reference_ms)
+    near = [np.median(ref[max(0, k - half_window) : k + half_window + 1]) for k in range(len(ref))]
+    return np.array(near) / np.median(ref)
+
+
 def causes(run: dict[str, Any], step_min: np.ndarray) -> list[dict[str, Any]]:
     """The steps of ``run`` above its p95 [ms], slowest first, each with its cause."""
     wall, cpu = np.array(run["plan_ms"]), np.array(run["cpu_ms"])
-    ref = np.array(run["reference_ms"])
-    near = np.array([np.median(ref[max(0, k - 2) : k + 3]) for k in range(len(ref))])
+    speed = machine_speed(run["reference_ms"], 2)
     line, work_line = np.percentile(wall, 95), np.percentile(step_min, 95)
     out = []
     for k in np.argsort(wall)[::-1]:
@@ -111,7 +119,7 @@ def causes(run: dict[str, Any], step_min: np.ndarray) -> list[dict[str, Any]]:
                 "qps": int(run["qps"][k]),
                 "iterations": int(run["iterations"][k]),
                 "gc_ms": float(run["gc_ms"][k]),
-                "machine_slowdown": float(near[k] / np.median(ref)),
+                "machine_slowdown": float(speed[k]),
                 "cause": why,
             }
         )
@@ -140,11 +148,16 @@ def main() -> None:
         tally = {
             c: sum(s["cause"] == c for s in slow) for c in ("work", "machine", "waiting", "gc")
         }
+        normalized = cpu / machine_speed(run["reference_ms"])
+        run["speed_normalized_cpu_p95_over_median"] = float(
+            np.percentile(normalized, 95) / np.median(normalized)
+        )
         print(
             f"run {i + 1}: median {np.median(wall):.2f} ms, p95/median wall "
             f"{np.percentile(wall, 95) / np.median(wall):.2f}, CPU "
             f"{np.percentile(cpu, 95) / np.median(cpu):.2f}; reference work p95/median "
-            f"{np.percentile(ref, 95) / np.median(ref):.2f}; collections {run['collections']} "
+            f"{np.percentile(ref, 95) / np.median(ref):.2f}, CPU over the reference's "
+            f"{run['speed_normalized_cpu_p95_over_median']:.2f}; collections {run['collections']} "
             f"(in plans {sum(g > 0 for g in run['gc_ms'])}); slowest {len(slow)} steps: {tally}"
         )
         for s in slow:
