@@ -393,22 +393,22 @@ class CalibratedCrowdModel:
             scores = direction_scores(err, covs[idx, lag] + r, n)
             self.calibration.update(lag, scores)
 
-    def _young_excess(self, observation: Observation, m: int, t: np.ndarray) -> FloatArray:
-        """Per-stage covariance (m, N+1, 2, 2) [m²] of the tracks' velocity uncertainty excess.
+    def _add_young_excess(self, base: FloatArray, observation: Observation, t: np.ndarray) -> None:
+        """Add the tracks' velocity-uncertainty excess to ``base`` (m, N+1, 2, 2) [m²], in place.
 
-        ``(t_ℓ)² max(0, σ_v² − velocity_reference²) I`` with ``σ_v²`` the mean of a
-        track's two velocity variances; zero without a reference or covariances.
+        ``(t_ℓ)² max(0, σ_v² − velocity_reference²)`` on each stage's diagonal, with
+        ``σ_v²`` the mean of a track's two velocity variances and ``t`` (N+1,) the
+        stage times [s]; nothing without a reference or covariances.
         """
-        out = np.zeros((m, t.size, 2, 2))
         covs = observation.human_covariances
+        m = base.shape[0]
         if self.velocity_reference is None or covs is None or m == 0:
-            return out
+            return
         p = np.asarray(covs, dtype=np.float64).reshape(m, 4, 4)
         excess = np.maximum(0.5 * (p[:, 2, 2] + p[:, 3, 3]) - self.velocity_reference**2, 0.0)
         grow = excess[:, None] * (t**2)[None, :]  # (m, N+1)
-        out[:, :, 0, 0] = grow
-        out[:, :, 1, 1] = grow
-        return out
+        base[:, :, 0, 0] += grow
+        base[:, :, 1, 1] += grow
 
     def __call__(self, observation: Observation, horizon: int, dt: float) -> GaussianPrediction:
         """The prediction over ``horizon`` steps of ``dt`` [s] (people, then static discs)."""
@@ -436,7 +436,7 @@ class CalibratedCrowdModel:
         base = np.empty((m, n1, 2, 2))
         base[:, : n + 1] = self.noise.covariances(vel, n)
         base[:, n + 1 :] = base[:, n : n + 1]  # beyond the fitted steps: the last one
-        base += self._young_excess(observation, m, t)
+        self._add_young_excess(base, observation, t)
         r = self.measurement_std**2 * np.eye(2)
         scale = np.ones(n1)
         scale[: n + 1] = self.calibration.scale[: n + 1]

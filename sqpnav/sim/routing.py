@@ -162,8 +162,8 @@ class RouteReference:
                     follow = plan_route(
                         wm.sdf, observation.robot_state[:2], observation.goal, self.wide_clearance
                     )
-                except NoRouteError:
-                    follow = self._route
+                except NoRouteError:  # no such route: the observation's
+                    pass
             self.follower = RouteFollower(
                 wm.sdf,
                 observation.goal,
