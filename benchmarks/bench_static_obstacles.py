@@ -11,10 +11,14 @@ the line search) enters the inflated obstacles, the share of returned plans with
 violated static margin, the smallest clearance of the executed motion, successes,
 time to the goal, and the CPU time per plan.
 
-``speed``: :func:`sqpnav.bench.plan.run_plan_bench` with ``static_maps=(False, True)``:
-the RTI step among ``M`` people at horizon ``N`` without and with the static map
-(:func:`sqpnav.bench.plan.bench_map`), alternating in one run; wall and CPU time and
-the machine load.
+``speed``: :func:`sqpnav.bench.plan.time_closed_loop` without and with the static map
+(:func:`sqpnav.bench.plan.bench_map`), the RTI step among ``M`` people at horizon ``N``,
+alternating in one run (``--repeats`` rounds of both); wall and CPU time per step and the
+machine load. Two ratios, with / without: of the medians over all ``--steps`` plans (the
+loop reaches its goal 7 m ahead in about 70-80 steps, so the plans at rest on the goal are
+part of that median), and of the mean per step over the *travel window*, the steps before
+the first of the two robots came within its radius of the goal (both are travelling there,
+between the people and, with the map, the walls: the step the term is there for).
 
 Run::
 
@@ -32,7 +36,7 @@ import time
 import numpy as np
 
 from sqpnav import Planner, PlannerConfig
-from sqpnav.bench.plan import run_plan_bench
+from sqpnav.bench.plan import time_closed_loop
 from sqpnav.config import StaticObstacleSettings
 from sqpnav.maps import (
     NoRouteError,
@@ -181,6 +185,91 @@ def rows_study(rows: list[int], episodes: int) -> list[dict]:
     return out
 
 
+def speed_ab(horizon: int, obstacles: int, steps: int, repeats: int) -> dict:
+    """The RTI step without and with the static map, alternating ``repeats`` rounds.
+
+    Per round and arm: the median wall and CPU time over all ``steps`` plans [ms],
+    the arrival step, and the mean CPU and wall time per step [ms] over the round's
+    travel window (the steps before the first of the two arms arrived); the ratios
+    (with / without) per round: of those, of the travel window's median CPU time,
+    and of the mean CPU time over the travel steps where both arms solved one QP (no
+    multistart: the RTI step itself; the multistart runs where the people and the
+    walls together leave no plan meeting every constraint, a different situation from
+    the one without walls); and their medians over the rounds.
+    """
+    c0, t0 = time.process_time(), time.perf_counter()
+    rounds = []
+    for r in range(repeats):
+        runs = {}
+        for with_map in (False, True):  # alternating: the same load for both
+            out = time_closed_loop(
+                horizon, obstacles, steps, 1, solver="piqp", static_map=with_map, per_step=True
+            )
+            runs[with_map] = out
+        a, b = runs[False], runs[True]
+        window = min(x["arrival_step"] or steps for x in (a, b))
+        ca, cb = (np.array(x["per_step"]["cpu_ms"][:window]) for x in (a, b))
+        wa, wb = (np.array(x["per_step"]["plan_ms"][:window]) for x in (a, b))
+        qa, qb = (np.array(x["per_step"]["qps"][:window]) for x in (a, b))
+        one = (qa == 1) & (qb == 1)  # steps where both arms solved one QP (no multistart)
+        row = {
+            "round": r + 1,
+            "arrival_step": [a["arrival_step"], b["arrival_step"]],
+            "travel_window": window,
+            "median_cpu_ms": [a["plan_cpu_ms"], b["plan_cpu_ms"]],
+            "median_wall_ms": [a["plan_ms"], b["plan_ms"]],
+            "travel_mean_cpu_ms": [float(ca.mean()), float(cb.mean())],
+            "travel_mean_wall_ms": [float(wa.mean()), float(wb.mean())],
+            "median_cpu_ratio": b["plan_cpu_ms"] / a["plan_cpu_ms"],
+            "median_wall_ratio": b["plan_ms"] / a["plan_ms"],
+            "travel_cpu_ratio": float(cb.mean() / ca.mean()),
+            "travel_wall_ratio": float(wb.mean() / wa.mean()),
+            "travel_median_cpu_ratio": float(np.median(cb) / np.median(ca)),
+            "travel_qps_per_step": [float(qa.mean()), float(qb.mean())],
+            "one_qp_steps": int(one.sum()),
+            "one_qp_cpu_ratio": float(cb[one].mean() / ca[one].mean()) if one.any() else None,
+            "load": os.getloadavg()[0],
+        }
+        rounds.append(row)
+        print(
+            f"round {r + 1}: arrival {a['arrival_step']} / {b['arrival_step']}; all {steps} steps, "
+            f"median CPU {a['plan_cpu_ms']:.2f} -> {b['plan_cpu_ms']:.2f} ms "
+            f"({row['median_cpu_ratio']:.2f}x, wall {row['median_wall_ratio']:.2f}x); "
+            f"travel window 0..{window - 1}, mean CPU {ca.mean():.2f} -> {cb.mean():.2f} ms "
+            f"({row['travel_cpu_ratio']:.2f}x, wall {row['travel_wall_ratio']:.2f}x), median CPU "
+            f"{row['travel_median_cpu_ratio']:.2f}x, QPs per step "
+            f"{qa.mean():.2f} -> {qb.mean():.2f}; "
+            f"the {row['one_qp_steps']} steps with one QP in both: mean CPU "
+            f"{row['one_qp_cpu_ratio']:.2f}x; load {row['load']:.2f}",
+            flush=True,
+        )
+    keys = (
+        "median_cpu_ratio",
+        "median_wall_ratio",
+        "travel_cpu_ratio",
+        "travel_wall_ratio",
+        "travel_median_cpu_ratio",
+        "one_qp_cpu_ratio",
+    )
+    summary = {
+        key: float(np.median([x[key] for x in rounds if x[key] is not None])) for key in keys
+    }
+    med = [summary[k] for k in keys]
+    print(
+        f"RTI N={horizon} M={obstacles}, with / without the map, median of {repeats} rounds: "
+        f"all steps {med[0]:.2f}x CPU ({med[1]:.2f}x wall); travel window mean "
+        f"{med[2]:.2f}x CPU ({med[3]:.2f}x wall), median {med[4]:.2f}x CPU; one-QP steps "
+        f"{med[5]:.2f}x CPU",
+        flush=True,
+    )
+    return {
+        "rounds": rounds,
+        **summary,
+        "run_cpu_s": time.process_time() - c0,
+        "run_wall_s": time.perf_counter() - t0,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=20)
@@ -197,31 +286,7 @@ def main() -> None:
     if not args.skip_rows:
         doc["rows"] = rows_study([int(k) for k in args.rows.split(",")], args.episodes)
     if not args.skip_speed:
-        c0, t0 = time.process_time(), time.perf_counter()
-        speed = run_plan_bench(
-            ["piqp"],
-            horizons=(args.horizon,),
-            obstacles=(args.obstacles,),
-            modes=("rti",),
-            steps=args.steps,
-            repeats=args.repeats,
-            static_maps=(False, True),
-        )
-        a, b = speed["rows"]
-        doc["speed"] = {
-            "rows": [{k: v for k, v in r.items() if k != "calls"} for r in speed["rows"]],
-            "wall_ratio": b["plan_ms"] / a["plan_ms"],
-            "cpu_ratio": b["plan_cpu_ms"] / a["plan_cpu_ms"],
-            "run_cpu_s": time.process_time() - c0,
-            "run_wall_s": time.perf_counter() - t0,
-        }
-        print(
-            f"RTI N={args.horizon} M={args.obstacles}: without map {a['plan_ms']:.3f} ms wall "
-            f"{a['plan_cpu_ms']:.3f} ms CPU; with {b['plan_ms']:.3f} ms wall "
-            f"{b['plan_cpu_ms']:.3f} ms CPU; ratio {doc['speed']['wall_ratio']:.2f}x wall, "
-            f"{doc['speed']['cpu_ratio']:.2f}x CPU",
-            flush=True,
-        )
+        doc["speed"] = speed_ab(args.horizon, args.obstacles, args.steps, args.repeats)
     doc["load_after"] = os.getloadavg()
     print("load", doc["load_before"], "->", doc["load_after"])
     if args.json:
