@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_plan_per_solver.py [--solvers piqp,clarabel,osqp,proxqp] [--json PATH]
 
-The M=2 run is the corridor demo (``sqpnav demo``). The M=10 run adds eight
+The M=2 run is the scenario of ``sqpnav demo``. The M=10 run adds eight
 more pedestrians crossing the corridor at seeded positions and speeds. Each
 solver runs the same closed loop; the table gives median / p95 / max
 milliseconds per ``Planner.plan`` call, the mean SQP iterations and the
@@ -25,7 +25,7 @@ from sqpnav.models import Unicycle
 
 
 def crowd(m: int, seed: int = 7) -> np.ndarray:
-    """Pedestrian states (m, 4): the corridor demo's two plus m − 2 seeded crossers."""
+    """Pedestrian states (m, 4): ``sqpnav demo``'s two plus m − 2 seeded crossers."""
     rng = np.random.default_rng(seed)
     extra = m - 2
     xs = rng.uniform(1.5, 7.0, extra)

@@ -1,8 +1,9 @@
-"""The built-in demo: the corridor demo with two crossing pedestrians, in closed loop.
+"""The built-in demo: two pedestrians crossing the robot's path, in closed loop.
 
 The robot starts at the origin facing +x, the goal is (6, 0); pedestrian 1
 starts at (3, 1) walking at 0.6 m/s toward −y, pedestrian 2 at (4, −1.2)
-walking at 0.7 m/s toward +y (the corridor demo). The pedestrians move with
+walking at 0.7 m/s toward +y (docs/crowd_benchmark.md, scenario ``corridor``).
+The pedestrians move with
 their true constant velocity; every step the robot receives their current
 positions and velocities with the demo's track covariance
 (σ_pos = 0.15 m, σ_vel = 0.3 m/s) and predicts them forward with the
@@ -25,7 +26,7 @@ from sqpnav.prediction.gaussian import GaussianPrediction
 
 __all__ = ["DemoResult", "demo_scenario", "plot_demo", "run_demo"]
 
-#: the corridor demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
+#: the demo's pedestrians: [x, y, vx, vy] [m, m, m/s, m/s]
 DEMO_PEDESTRIANS = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
 DEMO_RADII = np.array([0.35, 0.35])
 DEMO_TRACK_COV = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
@@ -33,7 +34,7 @@ DEMO_GOAL = np.array([6.0, 0.0])
 
 
 def demo_scenario() -> dict[str, np.ndarray]:
-    """The corridor demo's initial robot state, goal, pedestrian states and radii."""
+    """The demo's initial robot state, goal, pedestrian states and radii."""
     return {
         "state": np.zeros(3),
         "goal": DEMO_GOAL.copy(),

@@ -13,7 +13,7 @@ SOLVERS = ("osqp", "clarabel", "proxqp", "piqp")
 def corridor_prediction(
     horizon: int = 25, dt: float = 0.1, q_vel: float = 0.05
 ) -> GaussianPrediction:
-    """The corridor demo's two crossing pedestrians as a CV prediction."""
+    """The two crossing pedestrians of ``sqpnav demo`` as a CV prediction."""
     P0 = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
     states = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
     return GaussianPrediction.constant_velocity(

@@ -54,7 +54,7 @@ controller_server:
 
 
 def _drive(ctrl, checker, path, max_steps=200, people=True):
-    """Corridor demo, closed loop: the robot follows the commands, the people walk straight."""
+    """The demo scenario, closed loop: the robot follows the commands, the people walk straight."""
     sc = demo_scenario()
     x, peds, radii = sc["state"].copy(), sc["pedestrians"].copy(), sc["radii"]
     model, dt, twist = Unicycle(), ctrl.planner_config.dt, Twist()

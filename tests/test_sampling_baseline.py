@@ -1,4 +1,4 @@
-"""The vectorized sampling MPC baseline reproduces its corridor demo (docs/references.md).
+"""The vectorized sampling MPC baseline on the demo scenario (docs/references.md).
 
 The reference below is an independent, deliberately plain loop
 implementation of that sampling MPC (loops and the math module only):
@@ -124,7 +124,7 @@ def ref_plan(x0, goal, tracks, dt, n_steps, v_range, w_range, n_v, n_w, delta, r
     return best, best_j
 
 
-# ---------------------------------------------------------------- the corridor demo
+# ------------------------------------------------- the demo scenario (``sqpnav demo``)
 
 DEMO_TRACKS = [(3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7)]
 POS_SIGMA, VEL_SIGMA, OBS_R = 0.15, 0.3, 0.35

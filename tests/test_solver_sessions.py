@@ -224,7 +224,7 @@ def test_make_backend_modes():
 
 
 def _closed_loop_calls(steps: int = 25) -> list:
-    """(qp, warm) pairs exactly as the planner passes them on the corridor demo."""
+    """(qp, warm) pairs exactly as the planner passes them on ``sqpnav demo``'s scenario."""
     P0 = np.diag([0.15**2, 0.15**2, 0.3**2, 0.3**2])
     ped = np.array([[3.0, 1.0, 0.0, -0.6], [4.0, -1.2, 0.0, 0.7]])
     planner = Planner(PlannerConfig(solver="clarabel"))

@@ -252,22 +252,22 @@ class SamplingStatus(Enum):
 
 @dataclass(frozen=True)
 class SamplingConfig:
-    """Configuration of the sampling MPC baseline (defaults = the corridor demo).
+    """Configuration of the sampling MPC baseline (defaults: ``sqpnav demo``'s, docs/references.md).
 
     Attributes
     ----------
     dt : float
-        Rollout step [s] (corridor demo 0.1).
+        Rollout step [s] (``sqpnav demo``: 0.1).
     horizon : int
-        Rollout steps ``N`` (corridor demo 25).
+        Rollout steps ``N`` (``sqpnav demo``: 25).
     v_range, w_range : (float, float)
         Candidate speed [m/s] and turn-rate [rad/s] ranges.
     n_v, n_w : int
-        Grid sizes (corridor demo 13 × 31).
+        Grid sizes (default 13 × 31).
     delta : float
         Per-step risk level for the tabulated z, in (0, 1).
     robot_radius : float
-        [m] (corridor demo 0.25).
+        [m] (``sqpnav demo``: 0.25).
     w_goal, w_control, w_risk : float
         The baseline's weights 1, 0.05, 10.
     w_static : float

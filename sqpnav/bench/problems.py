@@ -8,7 +8,7 @@ Two families:
   covariance shape (``iso``: round, ``ell``: elongated and rotated),
   ``near``: obstacles on the nominal path (active slacks). Solved cold.
 * ``cl-…``: QPs along a closed-loop run of :class:`~sqpnav.planner.Planner`
-  (the corridor demo's crossing, problem names ``cl-corridor-…``, or a random crowd
+  (``sqpnav demo``'s crossing, problem names ``cl-corridor-…``, or a random crowd
   of ``M`` people), exactly as the planner hands them to its solver, each
   twice: ``…/cold`` (no initial guess) and ``…/warm`` (the planner's
   primal-dual warm start: the previous SQP iterate, or the previous plan

@@ -1,4 +1,4 @@
-"""``sqpnav demo``: the corridor demo scenario in closed loop (see :mod:`sqpnav.demo`)."""
+"""``sqpnav demo``: two pedestrians crossing the robot's path (see :mod:`sqpnav.demo`)."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def _demo(args: argparse.Namespace) -> int:
     out: TextIO | None = None if args.quiet or args.json == "-" else sys.stdout
     if out is not None:
         out.write(
-            f"sqpnav demo: corridor demo, 2 crossing pedestrians, solver={cfg.solver}, "
+            f"sqpnav demo: 2 crossing pedestrians, solver={cfg.solver}, "
             f"N={cfg.horizon}, dt={cfg.dt}, delta={cfg.delta}\n"
         )
     result = run_demo(cfg, max_steps=args.max_steps, q_pos=args.q_pos, q_vel=args.q_vel, out=out)
@@ -68,11 +68,11 @@ def add_demo(sub: Any) -> None:
     """Add the ``demo`` subcommand to the top-level subparsers (sets ``func``)."""
     demo = sub.add_parser(
         "demo",
-        help="run the corridor demo scenario in closed loop",
+        help="run the demo scenario (two pedestrians crossing) in closed loop",
         formatter_class=ParagraphFormatter,
         description=(
             "Robot (unicycle, radius 0.25 m) at the origin facing +x, goal (6, 0); two\n"
-            "pedestrians (radius 0.35 m) cross its path at 0.6 and 0.7 m/s (the corridor demo).\n"
+            "pedestrians (radius 0.35 m) cross its path at 0.6 and 0.7 m/s.\n"
             "Each 0.1 s step the planner gets their true positions and velocities with the\n"
             "demo's track covariance, predicts them with a constant-velocity model, plans\n"
             "one chance-constrained trajectory and applies its first control. The run ends\n"

@@ -1,6 +1,6 @@
 """The ``sqpnav`` command.
 
-Subcommands: ``demo`` (the corridor demo scenario in closed loop), ``bench qp``
+Subcommands: ``demo`` (two pedestrians crossing the robot's path, in closed loop), ``bench qp``
 (solver benchmark on the planner's QPs), ``bench plan`` (closed-loop planner
 timing per solver, horizon and crowd size), ``bench crowd`` (closed-loop crowd
 benchmark), ``bench guarantee`` (chance constraints vs humans that move as

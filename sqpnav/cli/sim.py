@@ -268,14 +268,14 @@ def _add_scenario_args(p: argparse.ArgumentParser, multi: bool) -> None:
         type=float_in(0.0, MAX_NOISE),
         default=0.05,
         help=f"position process noise of the prediction [m per step], in [0, {MAX_NOISE:g}] "
-        "(default: %(default)s, the corridor demo's)",
+        "(default: %(default)s, sqpnav demo's)",
     )
     p.add_argument(
         "--q-vel",
         type=float_in(0.0, MAX_NOISE),
         default=0.2,
         help=f"velocity process noise of the prediction [m/s per step], in [0, {MAX_NOISE:g}] "
-        "(default: %(default)s, the corridor demo's)",
+        "(default: %(default)s, sqpnav demo's)",
     )
 
 

@@ -238,7 +238,7 @@ class PlannerPolicy:
 
 
 def default_horizon(dt: float, lookahead: float = 2.5) -> int:
-    """Steps covering ``lookahead`` seconds (the corridor demo's 25 × 0.1 s) at step ``dt``."""
+    """Steps covering ``lookahead`` seconds (``sqpnav demo``'s 25 × 0.1 s) at step ``dt``."""
     return max(1, math.ceil(lookahead / dt - 1e-9))
 
 

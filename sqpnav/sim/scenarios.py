@@ -402,7 +402,7 @@ def _init_from_agents(
     )
 
 
-# ------------------------------------------------------------------ the corridor demo
+# ---------------------- the demo scenario (``sqpnav demo``, docs/crowd_benchmark.md)
 
 CORRIDOR_TRACKS = ((3.0, 1.0, 0.0, -0.6), (4.0, -1.2, 0.0, 0.7))
 
@@ -534,7 +534,7 @@ SCENARIOS: dict[str, Scenario] = {
         time_limit=15.0,
         timeout_margin=0.0,
         seed_base=0,
-        description="the corridor demo: two pedestrians crossing, CV + diagonal process noise",
+        description="sqpnav demo's scenario: two pedestrians crossing, CV + diagonal process noise",
     ),
     "narrow_passage": Scenario(
         name="narrow_passage",

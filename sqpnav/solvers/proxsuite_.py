@@ -173,7 +173,7 @@ class ProxsuiteSession(CopyableSession):
         ``(mu_eq, mu_in)`` for warm-started solves. ProxQP's defaults
         (``1e-3``, ``1e-1``) suit a cold start; with them a primal-dual warm
         start is *slower* than a cold start on planner QPs (median 288 vs 50
-        iterations on the corridor demo's closed loop, some hitting ``max_iter``); with
+        iterations on the closed loop of ``sqpnav demo``, some hitting ``max_iter``); with
         ``(1e-7, 1e-5)`` the warm start takes a median of 11 iterations.
 
     Attributes
