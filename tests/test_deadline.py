@@ -319,13 +319,63 @@ def test_an_expired_budget_cuts_the_multistart_and_schedules_the_cut_starts_firs
             assert r.deadline_hit and r.status is not PlanStatus.SOLVED
             # nothing but the first run was solved: the plan is the warm start's
             assert r.start in ("warm", "rollout") or r.status.is_fallback
-            # the starts that were not built stay pending from the earlier steps
-            kept = [p for p in pending if p not in cut] if "starts" in skipped else []
+            # the starts that were not built stay pending from the earlier steps (a
+            # restart from the rollout that this plan ran is no longer pending)
+            restarted = r.start == "rollout" and "rollout" in pending
+            kept = [p for p in pending if p not in cut and not (restarted and p == "rollout")]
+            kept = kept if "starts" in skipped else []
             unbuilt_steps += "starts" in skipped
-            assert planner._schedule.pending == tuple(cut + kept)
+            now = planner._schedule.pending
+            assert tuple(p for p in now if p != "rollout") == tuple(
+                p for p in cut + kept if p != "rollout"
+            )
+            # the restart from the rollout is due when a warm start at rest had no time for it
+            due = "rollout" in cut + kept or (r.start == "warm" and "starts" in skipped)
+            assert ("rollout" in now) <= due
         x = model.step(x, r.control, 0.1)
         people[:, :2] += 0.1 * people[:, 2:]
     assert cut_steps > 0 and unbuilt_steps > 0
+
+
+def test_a_restart_the_deadline_cut_runs_first_in_the_next_plan():
+    """A warm start at rest whose restart found no time: the next plan starts from the rollout.
+
+    One QP per plan (an expired budget): the plan after such a step is exactly the
+    plan of a planner with the same memory but no previous plan (whose first start is
+    the same rollout toward the goal), and a restart never follows a restart.
+    """
+    from sqpnav.planner.memory import PlannerMemory
+
+    N, M = 25, 10
+    people = crossing_crowd(M, 0)
+    cfg = PlannerConfig(time_budget_ms=1e-6, max_iterations=1, max_obstacles=M)
+    planner = Planner(cfg, clock=FakeClock(1e-3))
+    other = Planner(cfg, clock=FakeClock(1e-3))
+    model, x = Unicycle(), np.zeros(3)
+    restarts, last = 0, ""
+    for _ in range(40):
+        pred = _crowd(M, N, people)
+        mem = planner.memory()
+        due = "rollout" in mem.start_schedule[1] and mem.previous_controls is not None
+        r = planner.plan(x, (12.0, 0.0), pred)
+        if due:
+            restarts += 1
+            assert r.start == "rollout" and last != "rollout"
+            winner, pending = mem.start_schedule
+            other.restore(
+                PlannerMemory(
+                    None, mem.previous_control, None, mem.multistart_backoff,
+                    (winner, tuple(p for p in pending if p != "rollout")), mem.work_estimates,
+                )
+            )  # fmt: skip
+            ref = other.plan(x, (12.0, 0.0), pred)
+            assert ref.start == "rollout"
+            # (the two solver sessions solved different QPs before: equal within its tolerance)
+            np.testing.assert_allclose(r.controls, ref.controls, rtol=0, atol=1e-6)
+        last = r.start
+        x = model.step(x, r.control, 0.1)
+        people[:, :2] += 0.1 * people[:, 2:]
+    assert restarts > 0
 
 
 def test_starts_are_not_built_when_no_sqp_iteration_fits(monkeypatch):

@@ -98,6 +98,11 @@ from sqpnav.terms import (
 __all__ = ["Planner"]
 
 
+#: the start name of the restart from the reference rollout (an alternative start of a
+#: warm start at rest; pending in the start schedule when the deadline cut it)
+_ROLLOUT = "rollout"
+
+
 class Planner:
     """Chance-constrained SQP planner for a robot with any :class:`~sqpnav.models.DynamicsModel`.
 
@@ -427,6 +432,14 @@ class Planner:
         start = first_start(
             self._previous_controls, req.control_from_memory, x0, g, u_prev, self._limits, N, cfg.dt
         )
+        # the last plan waited at rest and the deadline left no time for its restart from
+        # the reference rollout: this plan runs that restart first, instead of the warm
+        # start (a solver whose one QP takes the whole budget would otherwise never restart)
+        pending = self._schedule.pending
+        restart = start[0] == "warm" and _ROLLOUT in pending
+        if restart:
+            start = (_ROLLOUT, reference_rollout(x0, ref, g, u_prev, self._limits, N, cfg.dt))
+            pending = tuple(name for name in pending if name != _ROLLOUT)
         warm = (
             shift_warm_start(self._warm, builder.layout)
             if req.control_from_memory and getattr(self.backend, "uses_warm_start", True)
@@ -467,7 +480,7 @@ class Planner:
             speeds = planned_speeds(self.model, states_r, rollout)
             moves = float(speeds.max(initial=0.0)) >= cfg.sqp.restart_speed
             if (moves and not arriving(x0, g, cfg)) or rollout_is_better(outcome, phi_r):
-                alternatives.append(("rollout", rollout))
+                alternatives.append((_ROLLOUT, rollout))
         multistart = needs_multistart(outcome, cfg)
         if multistart and self._backoff.skips(outcome, cfg.sqp, cfg.dt):
             multistart = False
@@ -507,7 +520,9 @@ class Planner:
                 best, best_start = cand, name
         self._backoff.record(multistart, best is not outcome, outcome, cfg.sqp)
         if unbuilt:
-            skipped += [name for name in self._schedule.pending if name not in skipped]
+            if at_rest and not arriving(x0, g, cfg):  # the restart is due next step
+                skipped.append(_ROLLOUT)
+            skipped += [name for name in pending if name not in skipped]
         self._schedule.record(best_start, skipped)
         t_finish = deadline.now()
         timings["prediction"] = (t_pred - t_start) * 1e3
