@@ -232,3 +232,70 @@ def test_structure_skips_only_the_shared_read_only_sides():
         changed = dataclasses.replace(qp, **{name: side})
         assert not structure.matches(changed), name
         assert structure.matches(dataclasses.replace(qp, **{name: getattr(qp, name).copy()}))
+
+
+def test_the_fast_request_checks_accept_and_reject_exactly_what_the_full_ones_do(monkeypatch):
+    """State and goal: the fast test of float vectors against ``as_array``'s checks.
+
+    Every input either gives the same arrays as the full checks (fresh, writeable copies;
+    the input untouched) or the same error message, for numpy vectors, tuples and lists,
+    with NaN, ±inf, entries beyond the bounds, integers, other dtypes and shapes, and for
+    the unicycle (heading at index 2), the holonomic model (no heading) and a 5-state model.
+    """
+    import sqpnav.planner.request as request
+    from sqpnav.models import AccelerationUnicycle, Holonomic, Unicycle
+
+    cfg = PlannerConfig(horizon=N, time_budget_ms=None)
+    pred = GaussianPrediction.empty(N)
+    full = request._checked_vector
+
+    def outcome(state, goal, model, fast: bool):  # type: ignore[no-untyped-def]
+        monkeypatch.setattr(request, "_checked_vector", full if fast else lambda v, lim: None)
+        try:
+            req = validate_request(
+                cfg, np.zeros(2), state, goal, pred, None, None, None, None, model
+            )
+        except InputError as exc:
+            return ("error", str(exc))
+        return ("ok", req.state, req.goal)
+
+    rng = np.random.default_rng(7)
+    specials = [np.nan, np.inf, -np.inf, 2e9, -2e9, 1e9, 5e8, 3.0]
+    models = [Unicycle(), Holonomic(), AccelerationUnicycle()]
+    checked = rejected = 0
+    for case in range(600):
+        model = models[case % 3]
+        nx = model.nx
+        state = rng.normal(0, 3, nx)
+        goal = rng.normal(0, 3, 2)
+        for v in (state, goal):
+            if rng.random() < 0.5:
+                v[int(rng.integers(v.size))] = specials[int(rng.integers(len(specials)))]
+        kind = case % 6
+        s_in: object = state
+        g_in: object = goal
+        if kind == 1:
+            s_in, g_in = tuple(state.tolist()), list(goal.tolist())
+        elif kind == 2:
+            s_in = state.astype(np.float32)
+        elif kind == 3:
+            s_in, g_in = [int(v) if np.isfinite(v) else v for v in state.tolist()], (1, 2)
+        elif kind == 4:
+            s_in = np.append(state, 0.0)  # a wrong shape
+        elif kind == 5:
+            s_in = state.copy()
+            s_in.setflags(write=False)
+        before = [np.array(v, copy=True) for v in (s_in, g_in)]
+        fast, ref = outcome(s_in, g_in, model, True), outcome(s_in, g_in, model, False)
+        assert fast[0] == ref[0]
+        if fast[0] == "error":
+            assert fast[1] == ref[1]
+            rejected += 1
+        else:
+            for a, b, given in zip(fast[1:], ref[1:], (s_in, g_in), strict=True):
+                np.testing.assert_array_equal(a, b)
+                assert a.dtype == np.float64 and a.flags.writeable and a is not given
+            checked += 1
+        for v, b in zip((s_in, g_in), before, strict=True):  # never mutated
+            np.testing.assert_array_equal(np.array(v), b)
+    assert checked > 100 and rejected > 100

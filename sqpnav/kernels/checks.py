@@ -7,7 +7,9 @@ still runs its own, naming the bad entry, whenever one of these fails);
 :func:`~sqpnav.solvers.verification.check_solution`'s first test, with the
 products ``A z`` and ``C z`` summed column by column as scipy's CSC product
 does (so the same number), and :func:`objective_finite` whether
-``½ zᵀPz + qᵀz`` is finite.
+``½ zᵀPz + qᵀz`` is finite. :func:`verified_product` fuses what the verification
+of a solution needs in one call (finiteness, the worst violation, ``P z``), and
+:func:`all_finite3` the finiteness of three multiplier vectors.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ from sqpnav.kernels import jit
 
 __all__ = [
     "all_finite",
+    "all_finite3",
     "assembled_values_ok",
     "csc_product",
     "objective_finite",
     "same_finiteness",
     "sides_ok",
+    "verified_product",
     "worst_violation",
 ]
 
@@ -148,3 +152,43 @@ def objective_finite(
     for i in range(z.shape[0]):
         total += 0.5 * z[i] * pz[i] + q[i] * z[i]
     return math.isfinite(total)
+
+
+@jit
+def all_finite3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> bool:
+    """:func:`all_finite` of the three 1-D arrays."""
+    return all_finite(a) and all_finite(b) and all_finite(c)
+
+
+@jit
+def verified_product(
+    a_data: np.ndarray,
+    a_indices: np.ndarray,
+    a_indptr: np.ndarray,
+    b: np.ndarray,
+    c_data: np.ndarray,
+    c_indices: np.ndarray,
+    c_indptr: np.ndarray,
+    c_lower: np.ndarray,
+    c_upper: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    p_data: np.ndarray,
+    p_indices: np.ndarray,
+    p_indptr: np.ndarray,
+    z: np.ndarray,
+    pz: np.ndarray,
+) -> float:
+    """:func:`worst_violation` of ``z`` (n,), and ``pz = P z`` (:func:`csc_product`).
+
+    Returns ``−1.0`` (and leaves ``pz`` unwritten) when ``z`` has a non-finite
+    entry; else the worst violation (NaN when one is NaN), ``pz`` holding ``P z``
+    summed in scipy's order.
+    """
+    if not all_finite(z):
+        return -1.0
+    worst = worst_violation(
+        a_data, a_indices, a_indptr, b, c_data, c_indices, c_indptr, c_lower, c_upper, lb, ub, z
+    )
+    csc_product(p_data, p_indices, p_indptr, z, pz)
+    return worst

@@ -11,11 +11,13 @@ from sqpnav import kernels
 from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
 from sqpnav.kernels.checks import (
     all_finite,
+    all_finite3,
     assembled_values_ok,
     csc_product,
     objective_finite,
     same_finiteness,
     sides_ok,
+    verified_product,
     worst_violation,
 )
 from sqpnav.kernels.limits import within_box_rate
@@ -94,6 +96,9 @@ def _run_each() -> None:
     sides_ok(v, v)
     data, indices, indptr = np.ones(3), np.arange(3, dtype=i4), np.arange(4, dtype=i4)
     worst_violation(data, indices, indptr, v, data, indices, indptr, v, v, v, v, v)
+    verified_product(data, indices, indptr, v, data, indices, indptr, v, v, v, v, data, indices,
+                     indptr, v, np.empty(3))  # fmt: skip
+    all_finite3(v, v, v)
     objective_finite(data, indices, indptr, v, v)
     csc_product(data, indices, indptr, v, np.empty(3))
     assembled_values_ok(v, v, v, v, v, v)

@@ -9,6 +9,8 @@ so a request with several faults always reports the same one.
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -109,14 +111,18 @@ def validate_request(
     """
     N = config.horizon
     nx, h = (3, 2) if model is None else (model.nx, model.heading_index)
-    x0 = as_array("state", state, (nx,))
-    if h is not None and abs(x0[h]) > MAX_HEADING:
-        raise InputError(
-            f"state[{h}] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[h]:g}; "
-            "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
-        )
-    check_bound("state[:2] (position)", x0[:2], MAX_COORDINATE)  # x0 is finite
-    g = as_array("goal", goal, (2,), bound=MAX_COORDINATE)
+    x0 = _checked_vector(state, _state_limits(nx, h))
+    if x0 is None:  # some check fails (or an input type the fast test does not take)
+        x0 = as_array("state", state, (nx,))
+        if h is not None and abs(x0[h]) > MAX_HEADING:
+            raise InputError(
+                f"state[{h}] (heading) must be within ±{MAX_HEADING:g} rad, got {x0[h]:g}; "
+                "wrap it, e.g. with sqpnav.models.unicycle.wrap_angle"
+            )
+        check_bound("state[:2] (position)", x0[:2], MAX_COORDINATE)  # x0 is finite
+    g = _checked_vector(goal, _GOAL_LIMITS)
+    if g is None:
+        g = as_array("goal", goal, (2,), bound=MAX_COORDINATE)
     if reference is None:
         ref = np.broadcast_to(g, (N, 2))
     else:
@@ -145,6 +151,51 @@ def validate_request(
         deltas=_risk_levels(rows, deltas, N),
         report=rows.report,
     )
+
+
+#: the limits of :func:`_checked_vector` for a goal: a position
+_GOAL_LIMITS = (MAX_COORDINATE, MAX_COORDINATE)
+
+
+@functools.cache
+def _state_limits(nx: int, heading: int | None) -> tuple[float, ...]:
+    """Per-entry limits of a state (nx,): position, heading, the rest finite (``inf``)."""
+    limits = [math.inf] * nx
+    limits[:2] = [MAX_COORDINATE] * min(nx, 2)
+    if heading is not None:
+        limits[heading] = MAX_HEADING
+    return tuple(limits)
+
+
+def _checked_vector(value: object, limits: tuple[float, ...]) -> np.ndarray | None:
+    """A new float64 copy of ``value`` when it passes every check, else ``None``.
+
+    The fast test of the common input types — a float64 ``numpy`` vector, or a tuple
+    or list of Python floats, of ``len(limits)`` entries — with Python's float
+    comparisons: every entry finite and within ``±limits[i]`` (``inf``: finite
+    only). These are the checks of :func:`~sqpnav._validation.as_array` (with the
+    request's bounds); ``None`` hands the value to them, which then name what fails
+    (or accept an input type this test does not take, e.g. integers).
+    """
+    n = len(limits)
+    if type(value) is np.ndarray:
+        if value.dtype != np.float64 or value.shape != (n,):
+            return None
+        out = value.copy()
+        entries: Any = out.tolist()
+    elif type(value) in (tuple, list) and len(value) == n:  # type: ignore[arg-type]
+        entries = value
+        for v in entries:
+            if type(v) is not float:
+                return None
+        out = None
+    else:
+        return None
+    for v, limit in zip(entries, limits, strict=True):
+        a = abs(v)
+        if not (a <= limit and a < math.inf):  # NaN fails both
+            return None
+    return out if out is not None else np.array(entries, dtype=np.float64)
 
 
 def constraint_rows(

@@ -217,6 +217,10 @@ class QuadraticProgram:
             csc_product(*csc_arrays(P), plain(z), pz)
         else:
             pz = P @ z
+        return self.objective_from_product(z, pz)
+
+    def objective_from_product(self, z: np.ndarray, pz: np.ndarray) -> float:
+        """:meth:`objective` at ``z`` (n,) given ``pz = P z`` (n,): ``½ zᵀ(Pz) + qᵀz + c``."""
         return float(0.5 * z @ pz + self.q @ z + self.constant)
 
     def primal_residual(self, z: np.ndarray) -> float:

@@ -43,7 +43,7 @@ import numpy as np
 
 from sqpnav import kernels
 from sqpnav.kernels import csc_arrays, plain
-from sqpnav.kernels.checks import all_finite, worst_violation
+from sqpnav.kernels.checks import all_finite, all_finite3, verified_product
 
 if TYPE_CHECKING:
     from sqpnav.qp.problem import QuadraticProgram
@@ -55,6 +55,7 @@ __all__ = [
     "check_solution",
     "checked_objective",
     "finite_vector",
+    "finite_vectors",
     "group_residuals",
     "solution_residuals",
 ]
@@ -132,6 +133,19 @@ def finite_vector(v: object, n: int) -> bool:
     if kernels.ENABLED:  # the same test, compiled
         return bool(all_finite(plain(v)))
     return bool(np.isfinite(v).all())
+
+
+def finite_vectors(a: object, b: object, c: object, sizes: tuple[int, int, int]) -> bool:
+    """Whether ``a``, ``b``, ``c`` are finite float64 vectors of shapes ``(sizes[i],)``.
+
+    :func:`finite_vector` of each, their finiteness tested in one compiled call.
+    """
+    if not (_is_vector(a, sizes[0]) and _is_vector(b, sizes[1]) and _is_vector(c, sizes[2])):
+        return False
+    assert isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and isinstance(c, np.ndarray)
+    if kernels.ENABLED:
+        return bool(all_finite3(plain(a), plain(b), plain(c)))
+    return bool(np.isfinite(a).all() and np.isfinite(b).all() and np.isfinite(c).all())
 
 
 def solution_residuals(
@@ -262,18 +276,26 @@ def _objective_check(obj: float) -> tuple[str, float]:
 
 
 def _check_compiled(qp: QuadraticProgram, z: np.ndarray, tolerance: float) -> tuple[str, float]:
-    """:func:`checked_objective` after its type tests, with :mod:`sqpnav.kernels.checks`."""
+    """:func:`checked_objective` after its type tests, with :mod:`sqpnav.kernels.checks`.
+
+    One compiled pass gives the finiteness of ``z``, the worst violation and ``P z``
+    (:func:`~sqpnav.kernels.checks.verified_product`); the objective is then
+    :meth:`QuadraticProgram.objective_from_product`, the same number as
+    :meth:`QuadraticProgram.objective`.
+    """
     z = plain(z)
-    if not all_finite(z):
-        return "a non-finite solution", math.nan
-    worst = worst_violation(
+    pz = np.empty(z.shape[0])
+    worst = verified_product(
         *csc_arrays(qp.A), plain(qp.b), *csc_arrays(qp.C),
-        plain(qp.c_lower), plain(qp.c_upper), plain(qp.lb), plain(qp.ub), z,
+        plain(qp.c_lower), plain(qp.c_upper), plain(qp.lb), plain(qp.ub),
+        *csc_arrays(qp.P), z, pz,
     )  # fmt: skip
+    if worst < 0.0:
+        return "a non-finite solution", math.nan
     if not worst <= tolerance:  # some group may fail: test each against its scale
         for name, (r, scale) in group_residuals(qp, z).items():
             if not r <= tolerance * (1.0 + scale):  # also rejects a NaN residual
                 return f"{name} residual {r:.3g} > {tolerance:.3g}·(1 + {scale:.3g})", math.nan
     with np.errstate(all="ignore"):
-        obj = qp.objective(z)
+        obj = qp.objective_from_product(z, pz)
     return _objective_check(obj)
