@@ -268,9 +268,104 @@ def test_no_stuck_wait_while_moving_with_nobody_beyond_or_before_stuck_time():
         ("stuck_time", 0.0),
         ("yield_time", -1.0),
         ("max_yields", -1),
+        ("back_out_time", 0.0),
     ],
 )
 def test_bad_parameters_name_the_field(field, value):
     kw = {"robot_radius": 0.3, field: value}
     with pytest.raises((ConfigError, InputError), match=field):
         GiveWay(**kw)
+
+
+def _pressed_steps(rule, robot_at, person, velocity, steps, go_to_place=False):
+    """Like ``_stuck_steps`` with the person's velocity given."""
+    field, path = _door_setup()
+    out: list = []
+    for k in range(steps):
+        p = np.asarray(robot_at(k), dtype=float)
+        if go_to_place and out and out[-1] is not None:
+            p = out[-1]
+        out.append(rule.hold(path, field, p, path.project(p), 0.25, person, velocity))
+    return out
+
+
+@pytest.mark.parametrize("robot_y", [-0.05, 0.1, 0.3])
+def test_stuck_in_the_door_with_people_pressing_on_its_far_side_backs_out(robot_y):
+    field, path = _door_setup()
+    (sec,) = narrow_sections(path, field, _rule().width)
+    rule = _rule()
+    inside = np.array([0.0, robot_y])  # in the door (its body still in it at y = 0.3)
+    along = float(sec.coordinates(inside[None])[0, 0])
+    assert sec.lo <= along <= sec.hi + rule.robot_radius
+    pressing = np.array([[0.1, 0.75]])  # against the robot on the far side
+    held = _pressed_steps(rule, lambda k: inside, pressing, np.array([[0.0, -0.1]]), 60, True)
+    on = [h is not None for h in held]
+    # watched back_out_time = 2 s at rest: the 9th call of 0.25 s
+    assert on.index(True) == int(rule.back_out_time / 0.25)
+    place = held[on.index(True)]
+    # the waiting place is before the door, beside it, clear of the walls
+    assert float(sec.coordinates(place[None])[0, 0]) < sec.lo - 0.5
+    assert abs(place[0]) >= 0.9 - 1e-9
+    assert float(field.values(place)) >= rule.wait_clearance
+    # held there for at least yield_time, at most max_yields back-outs
+    start = on.index(True)
+    assert all(on[start : start + int(rule.yield_time / 0.25)])
+    # (the harness puts the robot back in the door once the rule lets go)
+    assert 1 <= rule.back_outs <= rule.max_yields and rule.waits >= 1
+
+
+def test_no_back_out_when_moving_past_alone_or_people_walking_away():
+    inside = np.array([0.0, 0.0])
+    far = np.array([[0.1, 0.75]])
+    coming = np.array([[0.0, -0.1]])
+    # moving on through the door at 0.1 m/s (0.2 m in back_out_time)
+    moving = _pressed_steps(_rule(), lambda k: (0.0, 0.025 * k), far, coming, 12)
+    assert all(h is None for h in moving)
+    # the person on the far side walks away from the door
+    away = _pressed_steps(_rule(), lambda k: inside, far, np.array([[0.0, 1.0]]), 20)
+    assert all(h is None for h in away)
+    # nobody beyond: the person is behind the robot, on its side of the wall
+    behind = _pressed_steps(_rule(), lambda k: inside, np.array([[0.3, -1.0]]), coming, 20)
+    assert all(h is None for h in behind)
+    # the robot out of the door on the far side (more than its radius past the section)
+    beyond = _pressed_steps(_rule(), lambda k: (0.0, 0.6), np.array([[0.6, 1.2]]), coming, 20)
+    assert all(h is None for h in beyond)
+    # the stuck rules off
+    off = _pressed_steps(_rule(max_yields=0), lambda k: inside, far, coming, 20)
+    assert all(h is None for h in off)
+    # a longer back_out_time waits longer
+    late = [
+        h is not None
+        for h in _pressed_steps(_rule(back_out_time=3.0), lambda k: inside, far, coming, 16)
+    ]
+    assert late.index(True) == 12
+
+
+def test_back_outs_are_limited_per_section_and_reset_forgets_them():
+    rule = _rule(max_yields=2)
+    inside = np.array([0.0, 0.0])
+    far = np.array([[0.1, 0.75]])
+    coming = np.array([[0.0, -0.1]])
+    # the robot never gets out (held in the door): it backs out twice, then stays
+    held = _pressed_steps(rule, lambda k: inside, far, coming, 80)
+    starts = sum(1 for a, b in itertools.pairwise([None, *held]) if b is not None and a is None)
+    assert rule.back_outs == 2 and starts >= 1
+    assert all(h is None for h in held[-10:])
+    rule.reset()
+    assert rule.back_outs == 0 and rule.waits == 0
+
+
+def test_the_follower_backs_out_of_a_door_with_the_rule():
+    field, path = _door_setup()
+    follower = RouteFollower(
+        field, (0.0, 3.0), 0.4, route=path.path, horizon=10, give_way=_rule()
+    )
+    inside = np.array([0.0, 0.0])
+    people = (np.array([[0.1, 0.75]]), np.array([[0.0, -0.1]]))
+    for _ in range(8):
+        ref, carrot = follower.reference(inside, 0.25, people)
+        assert ref[-1][1] > 0.5  # along the route through the door
+    ref, carrot = follower.reference(inside, 0.25, people)
+    # every stage and the carrot at the waiting place before the door
+    assert np.all(ref[:, 1] < -0.6) and np.ptp(ref, axis=0).max() == 0.0
+    np.testing.assert_array_equal(carrot, ref[0])

@@ -58,6 +58,17 @@ on the far side (``hi < along ≤ hi + far_reach``, ``|across| ≤ far_reach``),
 gives way as above for at least ``yield_time`` seconds while someone is still
 there (longer while the other conditions hold), at most ``max_yields`` times per
 section.
+
+**Stuck in the section.** A robot that got into the section (``lo ≤ along ≤ hi +
+robot_radius``, ``|across| ≤ half_width``: its body still in it) while people come
+up to its far side is worse: they press against it, it cannot go on, and nobody
+passes. When it has moved less than ``rest_distance`` over the last
+``back_out_time`` seconds there while someone is on the far side who does not walk
+away from the section (velocity along the axis ≤ ``follow_speed``), it backs out:
+the reference holds at a waiting place before the section (chosen as above) for at
+least ``yield_time`` seconds, and longer while the other conditions hold. The robot
+model decides how it gets there (a unicycle without reverse turns and drives out).
+It counts against the same ``max_yields``.
 """
 
 from __future__ import annotations
@@ -262,6 +273,19 @@ class GiveWay:
         People standing in the far mouth are waited for this long [s]; still
         standing then (the robot out of their way), they are taken to have stopped
         there for good and are not waited for again.
+    stuck_time : float
+        At rest this long [s] in the near mouth with someone on the far side: give way.
+    rest_distance : float
+        At rest: moved less than this [m] over the watched time.
+    far_reach : float
+        How far beyond the section (and to its sides) someone counts as on its far side [m].
+    yield_time : float
+        Least time [s] a stuck robot gives way (mouth or section).
+    max_yields : int
+        Give-way yields of a stuck robot per section (0: the stuck rules are off).
+    back_out_time : float
+        At rest this long [s] in the section itself with someone on the far side
+        who does not walk away: back out of it (module notes).
     """
 
     robot_radius: float
@@ -287,7 +311,9 @@ class GiveWay:
     far_reach: float = 2.5
     yield_time: float = 3.0
     max_yields: int = 2
+    back_out_time: float = 2.0
     waits: int = field(default=0, init=False)
+    back_outs: int = field(default=0, init=False)
     waiting: NDArray[np.float64] | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
@@ -307,7 +333,14 @@ class GiveWay:
             "yield_time",
         ):
             nonnegative(name, getattr(self, name))
-        for name in ("look_ahead", "speed", "conflict_time", "max_wait", "stuck_time"):
+        for name in (
+            "look_ahead",
+            "speed",
+            "conflict_time",
+            "max_wait",
+            "stuck_time",
+            "back_out_time",
+        ):
             positive(name, getattr(self, name))
         if not isinstance(self.max_yields, int) or self.max_yields < 0:
             raise InputError(f"max_yields must be an integer >= 0, got {self.max_yields!r}")
@@ -339,6 +372,7 @@ class GiveWay:
         self._yields: dict[int, int] = {}
         self._yield_until: dict[int, float] = {}
         self.waiting = None
+        self.back_outs = 0
         self.waits = 0
 
     def _sections_of(self, path: PathReference, field: SignedDistanceField) -> list[NarrowSection]:
@@ -472,8 +506,16 @@ class GiveWay:
         present = np.all(np.isfinite(pos), axis=1) & np.all(np.isfinite(vel), axis=1)
         pos, vel = pos[present], vel[present]
         self._trail.append((self._time, p.copy()))
-        while len(self._trail) > 1 and self._trail[1][0] <= self._time - self.stuck_time + 1e-9:
+        watch = max(self.stuck_time, self.back_out_time)
+        while len(self._trail) > 1 and self._trail[1][0] <= self._time - watch + 1e-9:
             self._trail.popleft()
+        for j, sec in enumerate(sections):
+            if self._committed.get(j, -np.inf) > self._time:
+                continue
+            along, across = sec.coordinates(p[None])[0]
+            if self._backing_out(j, sec, float(along), float(across), pos, vel):
+                self._clear = 0
+                return self._wait_at(j, sec, field, p, pos, vel)
         ahead = [
             i
             for i, sec in enumerate(sections)
@@ -516,8 +558,24 @@ class GiveWay:
                 return self._go()
             return self.waiting
         self._clear = 0
+        return self._wait_at(i, sec, field, p, pos, vel)
+
+    def _wait_at(
+        self,
+        i: int,
+        section: NarrowSection,
+        field: SignedDistanceField,
+        robot: NDArray[np.float64],
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+    ) -> NDArray[np.float64] | None:
+        """The waiting place of section ``i`` (chosen when the wait starts), or ``None``.
+
+        ``None`` when no place keeps ``wait_clearance`` or the wait lasted
+        ``max_wait`` (then no yielding there for ``commit_time``).
+        """
         if self.waiting is None or self._section != i:
-            place = self._waiting_place(sec, field, p, pos, vel)
+            place = self._waiting_place(section, field, robot, positions, velocities)
             if place is None:
                 return None
             self.waiting, self._section, self._wait_start = place, i, self._time
@@ -544,13 +602,71 @@ class GiveWay:
             )
         )
 
-    def at_rest(self) -> bool:
-        """Whether the robot moved less than ``rest_distance`` over the last ``stuck_time``."""
-        first_time = self._trail[0][0]
-        if first_time > self._time - self.stuck_time + 1e-9:
+    def at_rest(self, duration: float | None = None) -> bool:
+        """Whether the robot moved less than ``rest_distance`` over the last ``duration`` [s].
+
+        ``duration``: ``stuck_time`` by default; at most ``max(stuck_time,
+        back_out_time)`` (the positions kept).
+        """
+        span = self.stuck_time if duration is None else float(duration)
+        times = [t for t, _ in self._trail]
+        if times[0] > self._time - span + 1e-9:
             return False  # not watched that long yet
+        # the last position at or before the span's start, and every one after it
+        first = max(k for k, t in enumerate(times) if t <= self._time - span + 1e-9)
         now = self._trail[-1][1]
-        return all(float(np.linalg.norm(q - now)) < self.rest_distance for _, q in self._trail)
+        return all(
+            float(np.linalg.norm(q - now)) < self.rest_distance
+            for _, q in list(self._trail)[first:]
+        )
+
+    def pressing(
+        self,
+        section: NarrowSection,
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+    ) -> bool:
+        """Whether someone on the far side of ``section`` does not walk away from it.
+
+        On the far side within ``far_reach`` (:meth:`far_side`) with a velocity
+        along the axis ≤ ``follow_speed``: waiting for the way through, or coming.
+        ``positions``, ``velocities``: (M, 2) [m], [m/s] of the present people.
+        """
+        if len(positions) == 0:
+            return False
+        uv = section.coordinates(positions)
+        return bool(
+            np.any(
+                (uv[:, 0] > section.hi)
+                & (uv[:, 0] <= section.hi + self.far_reach)
+                & (np.abs(uv[:, 1]) <= self.far_reach)
+                & (velocities @ section.axis <= self.follow_speed)
+            )
+        )
+
+    def _backing_out(
+        self,
+        i: int,
+        section: NarrowSection,
+        along: float,
+        across: float,
+        positions: NDArray[np.float64],
+        velocities: NDArray[np.float64],
+    ) -> bool:
+        """The stuck-in-the-section condition at section ``i`` (module notes)."""
+        in_it = section.lo <= along <= section.hi + self.robot_radius
+        if not in_it or abs(across) > section.half_width:
+            return False
+        if not self.pressing(section, positions, velocities):
+            return False
+        if self._time < self._yield_until.get(i, -np.inf):
+            return True
+        if self._yields.get(i, 0) >= self.max_yields or not self.at_rest(self.back_out_time):
+            return False
+        self._yields[i] = self._yields.get(i, 0) + 1
+        self._yield_until[i] = self._time + self.yield_time
+        self.back_outs += 1
+        return True
 
     def _stuck(
         self,
