@@ -357,9 +357,7 @@ def test_back_outs_are_limited_per_section_and_reset_forgets_them():
 
 def test_the_follower_backs_out_of_a_door_with_the_rule():
     field, path = _door_setup()
-    follower = RouteFollower(
-        field, (0.0, 3.0), 0.4, route=path.path, horizon=10, give_way=_rule()
-    )
+    follower = RouteFollower(field, (0.0, 3.0), 0.4, route=path.path, horizon=10, give_way=_rule())
     inside = np.array([0.0, 0.0])
     people = (np.array([[0.1, 0.75]]), np.array([[0.0, -0.1]]))
     for _ in range(8):

@@ -177,3 +177,23 @@ def test_sqp_policy_motion_model_options():
     sc = get_scenario("circle_crossing")
     assert isinstance(make_policy("sqp", sc).predictor, CrowdMotionModel)
     assert make_policy("sqp", sc, {"motion_model": "sensing"}).predictor is None
+
+
+def test_motion_model_still_pos_std_only_changes_standing_people():
+    """still_pos_std: a standing person's initial position spread; walkers keep pos_std."""
+    kw = {"accel_std": 0.1, "pos_std": 0.05, "vel_std": 0.1, "still_std": 0.01}
+    base, tight = CrowdMotionModel(**kw), CrowdMotionModel(**kw, still_pos_std=0.02)
+    dt, n = 0.25, 10
+    obs = _observation([[1.0, 0.0], [3.0, 3.0]], [[1.0, 0.0], [0.0, 0.0]])
+    a, b = base(obs, n, dt), tight(obs, n, dt)
+    ell = np.arange(n + 1)
+    stand = 0.02**2 + (ell * dt * 0.01) ** 2 + dt**2 * 0.01**2 * np.cumsum(ell**2)
+    np.testing.assert_allclose(b.covariances[1, :, 0, 0], stand, rtol=1e-12)
+    np.testing.assert_allclose(b.covariances[1, :, 1, 1], stand, rtol=1e-12)
+    np.testing.assert_array_equal(b.covariances[0], a.covariances[0])  # the walker
+    np.testing.assert_array_equal(b.means, a.means)
+    # at step 0 nobody counts as standing: pos_std for all
+    first = tight(_observation([[3.0, 3.0]], [[0.0, 0.0]], step=0), n, dt)
+    assert first.covariances[0, 0, 0, 0] == pytest.approx(0.05**2)
+    with pytest.raises(ConfigError, match="still_pos_std"):
+        CrowdMotionModel(still_pos_std=-0.01)

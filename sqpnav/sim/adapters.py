@@ -316,6 +316,12 @@ class CrowdMotionModel:
         risk under the full model by ``1 − Φ(z·s_c/s_k)``, a per-stage risk that
         rises with ``k`` (``docs/theory.md``, "Risk over the horizon when
         replanning"). :data:`WALL_GROWTH_TIME` on the wall scenes.
+    still_pos_std : float or None
+        Initial position standard deviation [m] of a standing person (slower than
+        ``still_speed``, not at step 0); ``None`` (default): ``pos_std``. Smaller,
+        the robot may pass closer to people who stand still (wall scenes,
+        development episodes 5000..5039 with 0.02 m: 134 vs 133 successes of 160,
+        one more collision; ``docs/walls.md``, session 11): not used by default.
 
     Notes
     -----
@@ -346,6 +352,7 @@ class CrowdMotionModel:
     cross_ratio: float = 1.0
     cross_speeds: tuple[float, float] = (0.5, 0.9)
     growth_time: float | None = None
+    still_pos_std: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -371,6 +378,8 @@ class CrowdMotionModel:
             )
         if self.start_vel_std is not None:
             nonnegative("motion_model.start_vel_std", self.start_vel_std)
+        if self.still_pos_std is not None:
+            nonnegative("motion_model.still_pos_std", self.still_pos_std)
         if self.growth_time is not None and not (
             isinstance(self.growth_time, (int, float))
             and math.isfinite(self.growth_time)
@@ -444,14 +453,15 @@ class CrowdMotionModel:
         v_walk = self.vel_std
         if observation.step == 0 and self.start_vel_std is not None:
             v_walk = self.start_vel_std
+        still_pos = self.pos_std if self.still_pos_std is None else self.still_pos_std
         groups = (
-            (~still, v_walk, self.accel_std, True),
-            (still, self.still_std, self.still_std, False),
+            (~still, self.pos_std, v_walk, self.accel_std, True),
+            (still, still_pos, self.still_std, self.still_std, False),
         )
-        for mask, v_std, a_std, walking in groups:
+        for mask, p_std, v_std, a_std, walking in groups:
             if not np.any(mask):
                 continue
-            p0 = np.diag([self.pos_std**2] * 2 + [v_std**2] * 2)
+            p0 = np.diag([p_std**2] * 2 + [v_std**2] * 2)
             part = GaussianPrediction.constant_velocity(
                 np.hstack([pos[mask], vel[mask]]),
                 np.broadcast_to(p0, (int(mask.sum()), 4, 4)),
