@@ -197,19 +197,20 @@ def test_follower_holds_every_stage_at_the_waiting_place_without_replanning():
         RouteFollower(field, (0.0, 3.0), 0.4, give_way="yes")  # type: ignore[arg-type]
 
 
-def _stuck_steps(rule, robot_at, person, steps, dt=0.25, go_to_place=False):
+def _stuck_steps(rule, robot_at, person, steps, dt=0.25, go_to_place=False, velocity=None):
     """The rule's answer at each of ``steps`` calls, the robot at ``robot_at(k)``.
 
     ``go_to_place``: while the rule holds, the robot is at its waiting place.
+    ``velocity``: the person's (1, 2) [m/s] (default: standing).
     """
     field, path = _door_setup()
+    vel = np.zeros((1, 2)) if velocity is None else velocity
     out: list = []
     for k in range(steps):
         p = np.asarray(robot_at(k), dtype=float)
         if go_to_place and out and out[-1] is not None:
             p = out[-1]
-        place = rule.hold(path, field, p, path.project(p), dt, person, np.zeros((1, 2)))
-        out.append(place)
+        out.append(rule.hold(path, field, p, path.project(p), dt, person, vel))
     return out
 
 
@@ -278,15 +279,8 @@ def test_bad_parameters_name_the_field(field, value):
 
 
 def _pressed_steps(rule, robot_at, person, velocity, steps, go_to_place=False):
-    """Like ``_stuck_steps`` with the person's velocity given."""
-    field, path = _door_setup()
-    out: list = []
-    for k in range(steps):
-        p = np.asarray(robot_at(k), dtype=float)
-        if go_to_place and out and out[-1] is not None:
-            p = out[-1]
-        out.append(rule.hold(path, field, p, path.project(p), 0.25, person, velocity))
-    return out
+    """``_stuck_steps`` with the person's velocity given."""
+    return _stuck_steps(rule, robot_at, person, steps, go_to_place=go_to_place, velocity=velocity)
 
 
 @pytest.mark.parametrize("robot_y", [-0.05, 0.1, 0.3])

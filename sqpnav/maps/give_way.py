@@ -591,15 +591,17 @@ class GiveWay:
 
         ``positions``: (M, 2) [m] of the present people.
         """
+        return bool(np.any(self._beyond(section, positions)))
+
+    def _beyond(self, section: NarrowSection, positions: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which of ``positions`` (M, 2) [m] are on the far side within ``far_reach`` (M,)."""
         if len(positions) == 0:
-            return False
+            return np.zeros(0, dtype=bool)
         uv = section.coordinates(positions)
-        return bool(
-            np.any(
-                (uv[:, 0] > section.hi)
-                & (uv[:, 0] <= section.hi + self.far_reach)
-                & (np.abs(uv[:, 1]) <= self.far_reach)
-            )
+        return np.asarray(
+            (uv[:, 0] > section.hi)
+            & (uv[:, 0] <= section.hi + self.far_reach)
+            & (np.abs(uv[:, 1]) <= self.far_reach)
         )
 
     def at_rest(self, duration: float | None = None) -> bool:
@@ -632,17 +634,10 @@ class GiveWay:
         along the axis ≤ ``follow_speed``: waiting for the way through, or coming.
         ``positions``, ``velocities``: (M, 2) [m], [m/s] of the present people.
         """
-        if len(positions) == 0:
+        beyond = self._beyond(section, positions)
+        if not np.any(beyond):
             return False
-        uv = section.coordinates(positions)
-        return bool(
-            np.any(
-                (uv[:, 0] > section.hi)
-                & (uv[:, 0] <= section.hi + self.far_reach)
-                & (np.abs(uv[:, 1]) <= self.far_reach)
-                & (velocities @ section.axis <= self.follow_speed)
-            )
-        )
+        return bool(np.any(beyond & (velocities @ section.axis <= self.follow_speed)))
 
     def _backing_out(
         self,
@@ -663,10 +658,14 @@ class GiveWay:
             return True
         if self._yields.get(i, 0) >= self.max_yields or not self.at_rest(self.back_out_time):
             return False
-        self._yields[i] = self._yields.get(i, 0) + 1
-        self._yield_until[i] = self._time + self.yield_time
+        self._start_yield(i)
         self.back_outs += 1
         return True
+
+    def _start_yield(self, i: int) -> None:
+        """Count a yield at section ``i`` and hold it for ``yield_time``."""
+        self._yields[i] = self._yields.get(i, 0) + 1
+        self._yield_until[i] = self._time + self.yield_time
 
     def _stuck(
         self,
@@ -685,8 +684,7 @@ class GiveWay:
         in_mouth = before and abs(across) <= section.half_width
         if not in_mouth or self._yields.get(i, 0) >= self.max_yields or not self.at_rest():
             return False
-        self._yields[i] = self._yields.get(i, 0) + 1
-        self._yield_until[i] = self._time + self.yield_time
+        self._start_yield(i)
         return True
 
     def _go(self) -> NDArray[np.float64] | None:
