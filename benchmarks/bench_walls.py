@@ -8,6 +8,9 @@ Scenarios: ``hallway``, ``doorway``, ``blind_corner``, ``office`` (docs/walls.md
   space, time to collision, spatiotemporal clearance);
 - ``sqp_no_give_way``: ``sqp`` without the route follower's give-way rule at doors
   (``sqpnav.maps.GiveWay``; ``sqp_policy(give_way=False)``);
+- ``sqp_keep``: ``sqp`` with slack plans executed as they are (``no_safe_plan="keep"``,
+  no least-risk rule);
+- ``sqp_delta05``: ``sqp`` at a per-constraint risk δ = 0.05 instead of 0.01;
 - ``deterministic``: the SQP with δ → 0.5 (the static term too);
 - ``sampling``: the sampling MPC baseline with the map as a cost, on a carrot of the route;
 - ``orca``: CrowdNav's ORCA robot with the walls as ORCA obstacles, on a carrot of the route;
@@ -50,11 +53,17 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp": ("sqp", {}),
     "sqp_comfort": ("sqp", COMFORT),
     "sqp_no_give_way": ("sqp", {"give_way": False}),
+    "sqp_keep": ("sqp", {"no_safe_plan": "keep"}),
+    "sqp_delta05": ("sqp", {"delta": 0.05}),
     "deterministic": ("deterministic", {}),
     "sampling": ("sampling", {}),
     "orca": ("orca", {}),
     "straight": ("straight", {}),
 }
+
+#: the arms a sweep runs unless ``--arms`` says otherwise (the two variants of the
+#: risk handling, ``sqp_keep`` and ``sqp_delta05``, are asked for by name)
+DEFAULT_ARMS = tuple(a for a in ARMS if a not in ("sqp_keep", "sqp_delta05"))
 
 
 def _key(row: dict[str, Any]) -> tuple[str, str, int]:
@@ -83,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--episodes", type=int, default=300)
     p.add_argument("--offset", type=int, default=0, help="first episode index (development: 5000)")
-    p.add_argument("--arms", default=",".join(ARMS))
+    p.add_argument("--arms", default=",".join(DEFAULT_ARMS))
     p.add_argument("--scene", default=",".join(SCENES))
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--json", default=None)
