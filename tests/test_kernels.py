@@ -263,7 +263,7 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
     planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
     after_warm_up = versions()
-    assert len(after_warm_up) == 18
+    assert len(after_warm_up) == 17
     assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
     for planner in planners:
         people = bench.crossing_crowd(6, seed=1)
@@ -578,13 +578,9 @@ def test_limits_check_gives_the_numpy_verdict():
     assert 50 < sum(verdicts) < 550  # both verdicts occur
 
 
-def test_the_fused_verification_equals_its_parts(numpy_path):
-    """``verified_product``: the worst violation and ``P z`` of the separate kernels, bit for bit.
-
-    And ``finite_vectors`` is ``finite_vector`` of each of its three arguments, on both paths.
-    """
+def test_the_fused_verification_equals_its_parts():
+    """``verified_product``: the worst violation and ``P z`` of the separate kernels, bitwise."""
     from sqpnav.kernels import checks
-    from sqpnav.solvers.verification import finite_vector, finite_vectors
 
     planner, data = _step_data(1)
     qp = planner._builder.build(data)
@@ -603,19 +599,3 @@ def test_the_fused_verification_equals_its_parts(numpy_path):
         z = res.z.copy()
         z[int(rng.integers(qp.n))] = bad
         assert checks.verified_product(*A, sides[0], *C, *sides[1:], *P, z, np.empty(qp.n)) == -1.0
-    sizes = (qp.A.shape[0], qp.C.shape[0], qp.n)
-    good = [rng.normal(size=n) for n in sizes]
-    cases = [good]
-    for i in range(3):
-        for bad in (np.nan, np.inf):
-            broken = [v.copy() for v in good]
-            broken[i][int(rng.integers(sizes[i]))] = bad
-            cases.append(broken)
-        cases.append([v if j != i else v[:-1] for j, v in enumerate(good)])  # wrong size
-        cases.append([v if j != i else v.astype(np.float32) for j, v in enumerate(good)])
-        cases.append([v if j != i else list(v) for j, v in enumerate(good)])  # not an array
-    for y in cases:
-        want = all(finite_vector(v, n) for v, n in zip(y, sizes, strict=True))
-        assert finite_vectors(*y, sizes) is want
-        with numpy_path():
-            assert finite_vectors(*y, sizes) is want

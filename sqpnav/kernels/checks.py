@@ -8,8 +8,7 @@ still runs its own, naming the bad entry, whenever one of these fails);
 products ``A z`` and ``C z`` summed column by column as scipy's CSC product
 does (so the same number), and :func:`objective_finite` whether
 ``½ zᵀPz + qᵀz`` is finite. :func:`verified_product` fuses what the verification
-of a solution needs in one call (finiteness, the worst violation, ``P z``), and
-:func:`all_finite3` the finiteness of three multiplier vectors.
+of a solution needs in one call (finiteness, the worst violation, ``P z``).
 """
 
 from __future__ import annotations
@@ -22,7 +21,6 @@ from sqpnav.kernels import jit
 
 __all__ = [
     "all_finite",
-    "all_finite3",
     "assembled_values_ok",
     "csc_product",
     "objective_finite",
@@ -152,12 +150,6 @@ def objective_finite(
     for i in range(z.shape[0]):
         total += 0.5 * z[i] * pz[i] + q[i] * z[i]
     return math.isfinite(total)
-
-
-@jit
-def all_finite3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> bool:
-    """:func:`all_finite` of the three 1-D arrays."""
-    return all_finite(a) and all_finite(b) and all_finite(c)
 
 
 @jit

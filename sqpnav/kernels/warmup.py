@@ -11,7 +11,6 @@ from sqpnav import kernels
 from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
 from sqpnav.kernels.checks import (
     all_finite,
-    all_finite3,
     assembled_values_ok,
     csc_product,
     objective_finite,
@@ -98,7 +97,6 @@ def _run_each() -> None:
     worst_violation(data, indices, indptr, v, data, indices, indptr, v, v, v, v, v)
     verified_product(data, indices, indptr, v, data, indices, indptr, v, v, v, v, data, indices,
                      indptr, v, np.empty(3))  # fmt: skip
-    all_finite3(v, v, v)
     objective_finite(data, indices, indptr, v, v)
     csc_product(data, indices, indptr, v, np.empty(3))
     assembled_values_ok(v, v, v, v, v, v)

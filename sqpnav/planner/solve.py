@@ -24,7 +24,7 @@ from sqpnav.solvers.base import WarmStart
 from sqpnav.solvers.inexact import inexact_solution
 from sqpnav.solvers.status import QPResult, SolveStatus
 from sqpnav.solvers.tolerances import PRESETS
-from sqpnav.solvers.verification import VERIFICATION_FACTOR, finite_vector, finite_vectors
+from sqpnav.solvers.verification import VERIFICATION_FACTOR, finite_vector
 from sqpnav.sqp import ConstraintData, SQPOutcome, run_sqp
 
 __all__ = ["GuardedBackend", "better", "solve_from", "verification_tolerance"]
@@ -189,11 +189,11 @@ def _dual_sizes(qp: QuadraticProgram) -> dict[str, int]:
 
 
 def _well_formed_duals(res: QPResult, qp: QuadraticProgram) -> bool:
-    y = (res.y_eq, res.y_ineq, res.y_box)
-    sizes = (qp.A.shape[0], qp.C.shape[0], qp.q.shape[0])
-    if y[0] is not None and y[1] is not None and y[2] is not None:
-        return finite_vectors(*y, sizes)  # the three at once (the usual case)
-    return all(_vector_or_none(v, n) for v, n in zip(y, sizes, strict=True))
+    return (
+        _vector_or_none(res.y_eq, qp.A.shape[0])
+        and _vector_or_none(res.y_ineq, qp.C.shape[0])
+        and _vector_or_none(res.y_box, qp.q.shape[0])
+    )
 
 
 def _clean_duals(res: QPResult, qp: QuadraticProgram) -> dict[str, Any]:

@@ -43,7 +43,7 @@ import numpy as np
 
 from sqpnav import kernels
 from sqpnav.kernels import csc_arrays, plain
-from sqpnav.kernels.checks import all_finite, all_finite3, verified_product
+from sqpnav.kernels.checks import all_finite, verified_product
 
 if TYPE_CHECKING:
     from sqpnav.qp.problem import QuadraticProgram
@@ -55,7 +55,6 @@ __all__ = [
     "check_solution",
     "checked_objective",
     "finite_vector",
-    "finite_vectors",
     "group_residuals",
     "solution_residuals",
 ]
@@ -133,19 +132,6 @@ def finite_vector(v: object, n: int) -> bool:
     if kernels.ENABLED:  # the same test, compiled
         return bool(all_finite(plain(v)))
     return bool(np.isfinite(v).all())
-
-
-def finite_vectors(a: object, b: object, c: object, sizes: tuple[int, int, int]) -> bool:
-    """Whether ``a``, ``b``, ``c`` are finite float64 vectors of shapes ``(sizes[i],)``.
-
-    :func:`finite_vector` of each, their finiteness tested in one compiled call.
-    """
-    if not (_is_vector(a, sizes[0]) and _is_vector(b, sizes[1]) and _is_vector(c, sizes[2])):
-        return False
-    assert isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and isinstance(c, np.ndarray)
-    if kernels.ENABLED:
-        return bool(all_finite3(plain(a), plain(b), plain(c)))
-    return bool(np.isfinite(a).all() and np.isfinite(b).all() and np.isfinite(c).all())
 
 
 def solution_residuals(
