@@ -47,6 +47,7 @@ from sqpnav._validation import (
 )
 from sqpnav.errors import ConfigError, InputError
 from sqpnav.maps import OccupancyGrid, SignedDistanceField
+from sqpnav.models.unicycle import wrap_angle
 from sqpnav.prediction import GaussianPrediction
 
 __all__ = [
@@ -96,11 +97,6 @@ def tabulated_z_value(delta: float) -> float:
         return SAMPLING_Z_TABLE[lo]
     t = (math.log10(d) - math.log10(lo)) / (math.log10(hi) - math.log10(lo))
     return (1.0 - t) * SAMPLING_Z_TABLE[lo] + t * SAMPLING_Z_TABLE[hi]
-
-
-def wrap_angle(a: ArrayLike) -> FloatArray:
-    """The baseline's angle wrap ``(a + π) mod 2π − π`` (floor modulo), in [−π, π) [rad]."""
-    return np.asarray(np.mod(np.asarray(a, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi)
 
 
 def control_grid(

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sqpnav import kernels
 from sqpnav._validation import FloatArray
@@ -19,9 +20,9 @@ from sqpnav.models.base import ModelLimits
 __all__ = ["Unicycle", "wrap_angle"]
 
 
-def wrap_angle(a: FloatArray | float) -> FloatArray:
-    """Wrap angles [rad] to ``[-π, π)``."""
-    return np.asarray((np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
+def wrap_angle(a: ArrayLike) -> FloatArray:
+    """Wrap angles [rad] to ``[-π, π)``: ``(a + π) mod 2π − π`` (floor modulo), shape of ``a``."""
+    return np.asarray(np.mod(np.asarray(a, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi)
 
 
 class Unicycle(VelocityUnicycle):
