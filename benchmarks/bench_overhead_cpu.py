@@ -17,8 +17,10 @@ whose QPs are easier)::
     python benchmarks/bench_overhead_cpu.py --steps 150 --map   # with the static map
     python benchmarks/bench_overhead_cpu.py --steps 200 --ab 3  # numpy path vs kernels
 
-``--ab R`` runs R rounds of the numpy path (``sqpnav.kernels.ENABLED`` off) and the
-compiled kernels (on), alternating in one process, one line per run.
+``--ab R`` runs R rounds of the numpy path (``sqpnav.kernels.ENABLED`` off), the
+compiled kernels without the fused pass of the default configuration (``kernels``:
+``QPBuilder.default_fill`` off, the term-by-term build) and with it (``fused``),
+alternating in one process, one line per run.
 
 ``--cold R`` measures what PIQP's solve does to the Python after it: R solves of one
 QP of the loop, each followed by the same Python work (the session's checks of the QP,
@@ -33,6 +35,7 @@ For an A/B of two trees, run it with ``PYTHONPATH=<tree>`` for each, alternating
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -71,13 +74,20 @@ class _TimedModule:
         return _TimedPiqp if name == "SparseSolver" else getattr(piqp, name)
 
 
-def run(steps: int, iterations: int, static_map: bool) -> dict[str, float]:
-    """Medians over ``steps`` closed-loop steps (see the module docstring) [ms]."""
+def run(steps: int, iterations: int, static_map: bool, fused: bool = True) -> dict[str, float]:
+    """Medians over ``steps`` closed-loop steps (see the module docstring) [ms].
+
+    ``fused=False`` plans without the compiled passes of the default configuration
+    (``QPBuilder.default_fill``: the term-by-term build instead).
+    """
     cfg = PlannerConfig().replace(
         horizon=25, dt=0.1, max_iterations=iterations, max_obstacles=10, time_budget_ms=None
     )
     piqp_session.piqp = _TimedModule()  # type: ignore[assignment]
     planner = Planner(cfg, static_map=bench.bench_map() if static_map else None)
+    if not fused:
+        assert planner._builder is not None
+        planner._builder.default_fill = None
     solve = planner.backend.solve
     spent: list[float] = []
 
@@ -203,12 +213,15 @@ def main(argv: list[str] | None = None) -> None:
         return
     enabled = kernels.ENABLED
     try:
+        arms = [("numpy", False, False), ("kernels", True, False), ("fused", True, True)]
         for _ in range(a.ab):
-            for on in (False, enabled):
+            for name, on, fused in arms:
+                if on and not enabled:
+                    continue
                 kernels.ENABLED = on
-                out = run(a.steps, a.iterations, a.map)
-                name = "kernels" if on else "numpy"
-                print(name, " ".join(f"{k} {v:.3f}" for k, v in out.items()))
+                out = run(a.steps, a.iterations, a.map, fused)
+                print(name, f"load {os.getloadavg()[0]:.2f}",
+                      " ".join(f"{k} {v:.3f}" for k, v in out.items()))  # fmt: skip
     finally:
         kernels.ENABLED = enabled
 

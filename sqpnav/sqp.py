@@ -29,6 +29,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sqpnav import kernels
 from sqpnav.compiled_merit import fused_merit
 from sqpnav.config import CostWeights, SQPSettings
 from sqpnav.models.base import DynamicsModel
@@ -262,6 +263,9 @@ def run_sqp(
     )
     U = nominal_controls.copy()
     use_ls = settings.line_search is not False
+    # the default terms and the unicycle: the QP of an iteration from one compiled pass
+    # (sqpnav.qp.default_fill; the term-by-term build below is its reference)
+    fill = builder.default_fill if kernels.ENABLED and type(cons) is ConstraintData else None
     margins: np.ndarray | None = None
     # the merit at the initial nominal is needed only once a QP step is to be judged:
     # it is evaluated then, in one batch with the first trial step (one call instead
@@ -286,23 +290,30 @@ def run_sqp(
                 break
             t_it = budget.now()
         t0 = time.perf_counter()
-        normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
-        t1 = time.perf_counter()
-        qp = builder.build(
-            StepData(
-                x0,
-                X,
-                U,
-                normals,
-                offsets + settings.constraint_backoff,
-                reference,
-                goal,
-                previous_control,
+        if fill is not None:  # linearization and value fill in one compiled call
+            qp = fill.build(
+                x0, X, U, cons, settings.constraint_backoff, reference, goal, previous_control,
                 th_ref,
-                cons,
+            )  # fmt: skip
+            t1 = t2 = time.perf_counter()
+        else:
+            normals, offsets = cons.halfspaces(X[1:, :2], x0[:2])
+            t1 = time.perf_counter()
+            qp = builder.build(
+                StepData(
+                    x0,
+                    X,
+                    U,
+                    normals,
+                    offsets + settings.constraint_backoff,
+                    reference,
+                    goal,
+                    previous_control,
+                    th_ref,
+                    cons,
+                )
             )
-        )
-        t2 = time.perf_counter()
+            t2 = time.perf_counter()
         res = backend.solve(qp, warm)
         t3 = time.perf_counter()
         t_lin += t1 - t0

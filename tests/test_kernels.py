@@ -247,12 +247,12 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     skips, so the count after the warm-up depends on the cache.)
     """
     from sqpnav.bench import plan as bench
-    from sqpnav.kernels import chance, checks, limits, merit, scatter, unicycle
+    from sqpnav.kernels import chance, checks, fill, limits, merit, scatter, unicycle
 
     def versions() -> dict[str, int]:
         return {
             f"{m.__name__}.{name}": len(f.signatures)
-            for m in (chance, checks, limits, merit, scatter, unicycle)
+            for m in (chance, checks, fill, limits, merit, scatter, unicycle)
             for name, f in vars(m).items()
             if hasattr(f, "signatures")
             and not name.startswith("_")
@@ -263,7 +263,7 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
     planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
     after_warm_up = versions()
-    assert len(after_warm_up) == 17
+    assert len(after_warm_up) == 18
     assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
     for planner in planners:
         people = bench.crossing_crowd(6, seed=1)

@@ -19,6 +19,7 @@ from sqpnav.kernels.checks import (
     verified_product,
     worst_violation,
 )
+from sqpnav.kernels.fill import default_fill
 from sqpnav.kernels.limits import within_box_rate
 from sqpnav.kernels.merit import merit_into
 from sqpnav.kernels.scatter import scatter
@@ -82,6 +83,12 @@ def _run_each() -> None:
     pos = np.zeros((2, 2))
     halfspaces_into(pos, mu, cov, cov, cov, radii, z, p0, np.empty((2, 1, 2)),
                     np.empty((2, 1)))  # fmt: skip
+    default_fill(x0, np.zeros((3, 3)), np.zeros((2, 2)), 0.1, mu, cov, cov, cov, radii, z, 0.0,
+                 pos, p0, p0, 0.0, np.ones(5), np.zeros(20), a_pos, b_pos, np.zeros(8),
+                 np.arange(4, dtype=i8).reshape(2, 2, 1), np.zeros(6), np.zeros(6), np.zeros(9),
+                 np.arange(6, dtype=i8).reshape(2, 3), np.array([0, 1, 2, 6], dtype=i8),
+                 np.empty(20), np.empty(6), np.empty(8), np.empty(6), np.empty(6),
+                 np.empty(9), np.zeros((3, 3)))  # fmt: skip
     margins_into(np.zeros((1, 2, 2)), mu, cov, cov, cov, radii, z, p0, np.empty((1, 2, 1)))
     unreachable_into(np.ones((1, 2, 2)), np.ones((1, 2, 2, 2)), radii, z, p0, np.ones(2),
                      np.empty(1, dtype=np.bool_))  # fmt: skip

@@ -137,6 +137,9 @@ class QPBuilder:
         Every term, in assembly order.
     objective : Objective
         The same terms, for the merit function and the result's breakdown.
+    default_fill : DefaultFill or None
+        The compiled linearization and value fill of the default configuration
+        (:class:`~sqpnav.qp.default_fill.DefaultFill`), ``None`` for any other.
     """
 
     def __init__(
@@ -258,6 +261,10 @@ class QPBuilder:
             and model.a_pattern() == _UNICYCLE_A
             and model.b_pattern() == _UNICYCLE_B
         )
+        # the default configuration's QP values from one compiled call (None otherwise)
+        from sqpnav.qp.default_fill import DefaultFill
+
+        self.default_fill: DefaultFill | None = DefaultFill.of(self)
 
     def __setstate__(self, state: dict) -> None:
         """Unpickling and :func:`copy.deepcopy` keep the shared ``P`` and bounds read-only.
