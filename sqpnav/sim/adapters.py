@@ -186,6 +186,12 @@ class PlannerPolicy:
 
     def act(self, observation: Observation) -> Decision:
         """Plan and return the first control."""
+        route_ref = None
+        if self.route_reference is not None and observation.route is not None:
+            route_ref = self.route_reference.reference(observation)
+        observe_reference = getattr(self.predictor, "observe_reference", None)
+        if callable(observe_reference):  # a predictor conditioned on the robot's intent
+            observe_reference(None if route_ref is None else route_ref[0])
         if self.predictor is not None:
             pred = self.predictor(observation, self.horizon, self.dt)
         else:
@@ -194,8 +200,8 @@ class PlannerPolicy:
             pred = append_obstacles(pred, self.tentative(observation, self.horizon, self.dt))
         self._use_map(observation)
         state = self._planner_state(observation)
-        if self.route_reference is not None and observation.route is not None:
-            ref, goal = self.route_reference.reference(observation)
+        if route_ref is not None:
+            ref, goal = route_ref
             res = self.planner.plan(state, goal, pred, reference=ref)
         else:
             goal = observation.goal if self.carrot is None else self.carrot.goal(observation)
@@ -206,6 +212,9 @@ class PlannerPolicy:
                 res = self.planner.plan(state, goal, pred)
             else:
                 res = self.planner.plan(state, goal, pred, reference=ref)
+        observe_plan = getattr(self.predictor, "observe_plan", None)
+        if callable(observe_plan):  # an interaction-aware predictor deflects from this plan
+            observe_plan(getattr(res, "states", None))
         status = getattr(res, "status", None)
         status_value = None if status is None else str(getattr(status, "value", status))
         u = np.asarray(res.control, dtype=np.float64).reshape(2)
@@ -537,6 +546,7 @@ def sqp_policy(
     budget_clock: str = "cpu",
     sight_time: float | None = None,
     wide_clearance: float | str | None = "default",
+    reactive: Any = False,
     **overrides: Any,
 ) -> PlannerPolicy:
     """The chance-constrained SQP planner (``sqpnav.Planner``) as a policy.
@@ -597,6 +607,15 @@ def sqp_policy(
     ``"wall"``: real time (:func:`sqpnav.planner.deadline.wall_clock`, what a robot
     uses).
 
+    ``reactive``: people who react to the robot are predicted to deflect from its
+    previous plan by a per-person gain estimated online
+    (:class:`sqpnav.sim.reactive.ReactiveCrowdModel` around the ``motion_model``'s
+    prediction, :mod:`sqpnav.prediction.reactive`); ``False`` (default): not,
+    ``True`` or ``"plan"``: with the default
+    :class:`~sqpnav.prediction.reactive.ReactivityEstimator`, a ``ReactivityEstimator``:
+    that one; ``"reference"``: people avoid the reference the robot is about to track
+    instead of its previous plan (``ReactiveCrowdModel(conditioned_on=)``).
+
     ``tentative_people``: with tracker sensing, the people the tracker has not
     confirmed yet constrain the first second of the plan
     (:class:`sqpnav.sim.tentative.TentativePeople`); ``True`` (default): with
@@ -630,6 +649,8 @@ def sqp_policy(
             "motion_model must be 'default', 'sensing', None, a CrowdMotionModel or a callable, "
             f"got {motion_model!r}"
         )
+    if reactive is not False and reactive is not None:
+        predictor = _reactive_predictor(predictor, reactive)
     # the time budget on the planning thread's CPU time by default: a shared machine's
     # load must not change the benchmark's outcomes (see sqpnav.planner.deadline.cpu_clock);
     # "work" makes them independent of the machine altogether
@@ -676,6 +697,31 @@ def sqp_policy(
         tentative=tentative,
         detour=detour,
     )
+
+
+def _reactive_predictor(predictor: Predictor | None, reactive: Any) -> Predictor:
+    """``predictor`` (``None``: the observation's) wrapped in a ReactiveCrowdModel."""
+    from sqpnav.prediction.reactive import ReactivityEstimator
+    from sqpnav.sim.reactive import ReactiveCrowdModel
+
+    conditioned_on = "plan"
+    if reactive in ("plan", "reference"):
+        conditioned_on, reactive = reactive, True
+    if reactive is True:
+        estimator = ReactivityEstimator()
+    elif isinstance(reactive, ReactivityEstimator):
+        estimator = reactive
+    else:
+        raise ConfigError(
+            "reactive must be True, False, 'plan', 'reference' or a ReactivityEstimator, "
+            f"got {reactive!r}"
+        )
+
+    def observed(observation: Observation, horizon: int, dt: float) -> GaussianPrediction:
+        return observation.predict(horizon, dt)
+
+    base = predictor if predictor is not None else observed
+    return ReactiveCrowdModel(base, estimator, conditioned_on=conditioned_on)
 
 
 #: the names of :func:`sqp_policy`'s ``budget_clock``
