@@ -136,6 +136,53 @@ def test_people_count_as_standing_after_standing_time_at_rest():
     assert not det.standing(observation(robot, goal, ROW, step=12)).any()
 
 
+@pytest.mark.parametrize("speed", [0.05, 0.15, 0.2, 0.3, 0.6])
+def test_a_person_who_stays_in_place_is_standing_whatever_the_tracked_speed(speed):
+    """Creeping at ``speed`` [m/s] along x, tracked at that speed (above 0.1 m/s but for
+    0.05): standing once seen for ``stay_time`` iff every position of the window is within
+    ``stay_radius`` of the one now, i.e. ``speed·stay_time ≤ stay_radius`` (closed form)."""
+    radius, window = 0.5, 2.0
+    det = StandingDetour(1.0, N, DT, standing_time=1.0, stay_radius=radius, stay_time=window)
+    robot, goal = [0.0, -2.5, np.pi / 2], [0.0, 2.5]
+    vel = np.array([[speed, 0.0]])
+    got = []
+    for k in range(20):
+        person = np.array([[-1.0 + speed * k * DT, 0.0]])
+        got.append(bool(det.standing(observation(robot, goal, person, vel, step=k))[0]))
+    covered = round(window / DT)  # the first step whose window reaches back to step 0
+    by_speed = speed < det.standing_speed  # the speed rule, from standing_time on
+    first = round(det.standing_time / DT) if by_speed else covered
+    assert not any(got[:first])  # seen for less than stay_time: not by this test
+    stays = speed * window <= radius + 1e-12
+    assert all(got[first:]) == (stays or by_speed)
+    assert any(got[first:]) == (stays or by_speed)
+    # without the position test, only the speed rule
+    off = StandingDetour(1.0, N, DT, standing_time=1.0, stay_radius=None)
+    flags = [
+        bool(off.standing(observation(robot, goal, [[-1.0 + speed * k * DT, 0.0]], vel, step=k))[0])
+        for k in range(20)
+    ]
+    assert any(flags) == by_speed
+
+
+def test_a_person_pacing_back_and_forth_in_place_is_standing_and_forgotten_when_unseen():
+    det = StandingDetour(1.0, N, DT, stay_radius=0.4, stay_time=2.0)
+    robot, goal = [0.3, -2.5, np.pi / 2], [0.3, 2.5]
+    rng = np.random.default_rng(5)
+    row_vel = np.tile([0.3, 0.0], (len(ROW), 1))  # tracked at 0.3 m/s, above standing_speed
+    for k in range(12):
+        jitter = 0.15 * np.sin(k * 1.3 + np.arange(len(ROW)))[:, None] * [1.0, 0.0]
+        people = ROW + jitter + rng.normal(0.0, 0.01, ROW.shape)
+        flags = det.standing(observation(robot, goal, people, row_vel * np.sign(jitter), step=k))
+    assert flags.all()
+    assert det.reference(observation(robot, goal, ROW, row_vel, step=12))[0] is not None
+    # the people leave sight and come back: seen for less than stay_time again
+    det.standing(observation(robot, goal, np.zeros((0, 2)), np.zeros((0, 2)), step=13))
+    assert not det.standing(observation(robot, goal, ROW, row_vel, step=14)).any()
+    det.reset()
+    assert not det.standing(observation(robot, goal, ROW, row_vel, step=15)).any()
+
+
 def test_bad_settings_name_the_field():
     with pytest.raises(ConfigError, match="speed"):
         StandingDetour(0.0, N, DT)
@@ -143,19 +190,34 @@ def test_bad_settings_name_the_field():
         StandingDetour(1.0, 0, DT)
     with pytest.raises(ConfigError, match="margin"):
         StandingDetour(1.0, N, DT, margin=-0.1)
+    with pytest.raises(ConfigError, match="stay_radius"):
+        StandingDetour(1.0, N, DT, stay_radius=0.0)
+    with pytest.raises(ConfigError, match="stay_time"):
+        StandingDetour(1.0, N, DT, stay_time=-1.0)
     with pytest.raises(ConfigError, match="standing_detour"):
         sqp_policy(DT, 0.3, 1.0, 1.0, standing_detour="yes")
 
 
-def closed_loop(detour: bool, steps: int = 60):
-    """The SQP crowd policy in front of the standing row; its positions (K, 3)."""
+def pacing_row(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The row shuffling ±0.12 m along itself at step ``k``: positions, velocities (7, 2).
+
+    Tracked speeds up to 0.43 m/s, above ``standing_speed`` most of the time; each
+    person's positions stay within 0.24 m of each other."""
+    phase = 0.9 * k + np.arange(len(ROW))
+    shift = 0.12 * np.sin(phase)
+    speed = 0.12 * 0.9 / DT * np.cos(phase)
+    return ROW + shift[:, None] * [1.0, 0.0], speed[:, None] * [1.0, 0.0]
+
+
+def closed_loop(detour, steps: int = 60, people=lambda k: (ROW, None)):
+    """The SQP crowd policy in front of the row ``people(k)``; its positions (K, 3)."""
     policy = sqp_policy(DT, 0.3, 1.0, 1.0, standing_detour=detour, time_budget_ms=None)
     policy.reset()
     model = make_model("crowdnav_unicycle")
     x, goal = np.array([0.3, -2.5, np.pi / 2]), np.array([0.3, 2.5])
     xs = [x]
     for k in range(steps):
-        d = policy.act(observation(x, goal, ROW, step=k))
+        d = policy.act(observation(x, goal, *people(k), step=k))
         x = model.rollout(x, np.array([[d.command.v, d.command.w]]), DT)[1]
         xs.append(x)
         if np.hypot(*(goal - x[:2])) < 0.3:
@@ -175,6 +237,20 @@ def test_closed_loop_the_robot_goes_round_a_row_of_standing_people():
     assert len(xs_on) - 1 < 60
     assert gap(xs_on) > 0.0
     assert gap(xs_off) > 0.0
+
+
+def test_closed_loop_the_robot_goes_round_a_row_of_people_shuffling_in_place():
+    speed_only = StandingDetour(1.0, N, DT, stay_radius=None)
+    xs_off, goal = closed_loop(speed_only, steps=24, people=pacing_row)
+    xs_on, _ = closed_loop(True, people=pacing_row)
+    rows = np.array([pacing_row(k)[0] for k in range(len(xs_on))])
+    gap = (np.linalg.norm(xs_on[:, None, :2] - rows[:, :, :], axis=-1) - 0.6).min()
+    # by the tracked speed alone nobody stands: 6 s in front of the row
+    assert xs_off[:, 1].max() < -0.5
+    # by their positions they do: round the row's end to the goal, touching nobody
+    assert np.hypot(*(goal - xs_on[-1, :2])) < 0.3
+    assert len(xs_on) - 1 < 60
+    assert gap > 0.0
 
 
 def test_the_policy_options_take_true_false_none_or_an_instance():

@@ -594,8 +594,9 @@ def sqp_policy(
     the route (``RouteFollower(sight_time=)``, [s]; default ``None``: no limit).
     ``standing_detour``: without a map route, the planner tracks a route round
     the people who stand still between the robot and its goal
-    (:class:`sqpnav.sim.standing.StandingDetour`: slower than 0.1 m/s for 1 s;
-    ``docs/crowd_benchmark.md``, session 8); ``True`` (default): one at ``v_max``
+    (:class:`sqpnav.sim.standing.StandingDetour`: slower than 0.1 m/s for 1 s, or
+    within 0.4 m of where they are over the last 2 s; ``docs/crowd_benchmark.md``,
+    sessions 8 and 12); ``True`` (default): one at ``v_max``
     over the planner's horizon, a ``StandingDetour``: that one, ``False`` or
     ``None``: straight to the goal.
 

@@ -8,8 +8,11 @@ costs least is to wait beside them — for ever, since they do not move. A navig
 stack's global planner would see them as obstacles in its costmap and route round them.
 
 :class:`StandingDetour` does that for a policy without a map route: each step, the
-people whose speed has been below ``standing_speed`` for ``standing_time`` are static
-discs; when the segment from
+people whose speed has been below ``standing_speed`` for ``standing_time``, and the
+people who have stayed within ``stay_radius`` of where they are over the last
+``stay_time`` whatever their speed (a person shuffling or creeping at 0.1–0.2 m/s in
+a crowd, whose tracked speed flickers above the speed threshold, blocks the way as
+much as one who stands), are static discs; when the segment from
 the robot to its goal comes closer to one of them than ``robot_radius + radius +
 margin``, the shortest route round them (:func:`sqpnav.maps.plan_route` on a signed
 distance field of the discs) gives the planner a per-stage reference along the route at
@@ -97,6 +100,14 @@ class StandingDetour:
         ... for at least this long [s] (≥ 0) are static: a person who has just
         stopped, or whose track has just started at rest (every person at the start
         of an episode, a new track's zero velocity), is not yet.
+    stay_radius : float or None
+        A person whose sensed positions over the last ``stay_time`` all lie within
+        this distance [m] (> 0) of their position now is static too, whatever their
+        speed (mean speed at most ``stay_radius / stay_time``); ``None``: the speed
+        test alone.
+    stay_time : float
+        The window [s] (> 0) of that test; a person seen for less than it is not
+        static by it.
     margin : float
         Clearance [m] beyond the robot's and the person's radius that the route
         keeps and that the straight line must keep to count as clear (≥ 0).
@@ -120,6 +131,8 @@ class StandingDetour:
         dt: float,
         standing_speed: float = 0.1,
         standing_time: float = 1.0,
+        stay_radius: float | None = 0.4,
+        stay_time: float = 2.0,
         margin: float = 0.15,
         lookahead: float = 1.0,
         resolution: float = 0.1,
@@ -130,22 +143,29 @@ class StandingDetour:
         self.dt = positive("dt", dt)
         self.standing_speed = nonnegative("standing_speed", standing_speed)
         self.standing_time = nonnegative("standing_time", standing_time)
+        self.stay_radius = None if stay_radius is None else positive("stay_radius", stay_radius)
+        self.stay_time = positive("stay_time", stay_time)
         self.margin = nonnegative("margin", margin)
         self.lookahead = nonnegative("lookahead", lookahead)
         self.resolution = positive("resolution", resolution)
         self.padding = positive("padding", padding)
         self.route: FloatArray | None = None
         self._slow_since: dict[int, float] = {}  # person id -> time [s] since it is slow
+        # person id -> (times [s], positions [m]) seen over the last stay_time, oldest first
+        self._seen: dict[int, tuple[list[float], list[FloatArray]]] = {}
 
     def reset(self) -> None:
         """Forget the last route and who has been standing (a new episode)."""
         self.route = None
         self._slow_since = {}
+        self._seen = {}
 
     def standing(self, observation: Observation) -> np.ndarray:
         """Which sensed people (M,) bool have been slow for ``standing_time`` [s] or longer.
 
-        Slow: slower than ``standing_speed`` [m/s].
+        Slow: slower than ``standing_speed`` [m/s]. Also standing: a person seen for
+        ``stay_time`` [s] or longer whose positions over that window all lie within
+        ``stay_radius`` [m] of the position now (:meth:`stayed`).
 
         People are told apart by ``Observation.human_ids`` (by their index without
         ids); call once per step, in order (it keeps when each one became slow).
@@ -159,7 +179,34 @@ class StandingDetour:
         since = {k: self._slow_since.get(k, now) for k, s in zip(key_list, slow, strict=True) if s}
         self._slow_since = since
         held = np.array([now - since.get(k, now) for k in key_list], dtype=np.float64)
-        return np.asarray(slow & (held >= self.standing_time))
+        pos = np.asarray(observation.human_positions, dtype=np.float64).reshape(-1, 2)
+        stayed = self.stayed(key_list, pos, now)
+        return np.asarray((slow & (held >= self.standing_time)) | stayed)
+
+    def stayed(self, keys: list[int], positions: FloatArray, now: float) -> np.ndarray:
+        """Which people (M,) bool have stayed within ``stay_radius`` [m] for ``stay_time`` [s].
+
+        ``keys`` (M,) person ids, ``positions`` (M, 2) [m] now, ``now`` [s]. Records
+        the positions (call once per step, in order) and forgets people not seen
+        now; all ``False`` with ``stay_radius=None``.
+        """
+        out = np.zeros(len(keys), dtype=bool)
+        if self.stay_radius is None:
+            return out
+        start = now - self.stay_time + 1e-9
+        seen: dict[int, tuple[list[float], list[FloatArray]]] = {}
+        for i, key in enumerate(keys):
+            times, points = self._seen.get(key, ([], []))
+            times.append(now)
+            points.append(positions[i].copy())
+            while len(times) >= 2 and times[1] <= start:  # keep one sample at or before the window
+                del times[0], points[0]
+            seen[key] = (times, points)
+            if times[0] <= start:
+                dist = np.hypot(*(np.asarray(points) - positions[i]).T)
+                out[i] = bool(dist.max() <= self.stay_radius)
+        self._seen = seen
+        return out
 
     def reference(self, observation: Observation) -> tuple[FloatArray | None, FloatArray]:
         """``(reference (N, 2) [m] or None, goal (2,) [m])`` for this step.
