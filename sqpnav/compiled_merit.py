@@ -28,31 +28,15 @@ from sqpnav.kernels import plain
 from sqpnav.kernels.merit import merit_into
 from sqpnav.models.base import DynamicsModel
 from sqpnav.models.unicycle import Unicycle
+from sqpnav.qp.default_fill import DEFAULT_TERM_TYPES
 from sqpnav.risk.constraints import ConstraintData
-from sqpnav.terms import (
-    ControlEffort,
-    ControlRate,
-    GaussianChanceConstraint,
-    HeadingTracking,
-    Objective,
-    RateLimit,
-    ReferenceTracking,
-    Term,
-    TermContext,
-    TerminalCost,
-)
+from sqpnav.terms import Objective, RateLimit, Term, TermContext
 
 __all__ = ["FusedMerit", "fused_merit"]
 
-#: the default objective's term types, in the order of :func:`~sqpnav.terms.default_terms`
-_DEFAULT = (
-    ReferenceTracking,
-    TerminalCost,
-    ControlEffort,
-    ControlRate,
-    HeadingTracking,
-    GaussianChanceConstraint,
-)
+#: the default objective's term types with a cost, in the order of
+#: :func:`~sqpnav.terms.default_terms` (the rate limit, last, has none)
+_DEFAULT = DEFAULT_TERM_TYPES[:-1]
 
 
 class FusedMerit:

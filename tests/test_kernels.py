@@ -263,7 +263,7 @@ def test_every_kernel_keeps_the_one_version_the_warm_up_compiled():
     base = PlannerConfig(horizon=15, max_obstacles=6, time_budget_ms=None)
     planners = [Planner(base.replace(solver=s, max_iterations=it)) for s, it in cases]
     after_warm_up = versions()
-    assert len(after_warm_up) == 18
+    assert len(after_warm_up) == 19
     assert all(n >= 1 for n in after_warm_up.values()), after_warm_up
     for planner in planners:
         people = bench.crossing_crowd(6, seed=1)

@@ -22,7 +22,13 @@ import numpy as np
 
 from sqpnav.kernels import jit
 
-__all__ = ["DEGENERATE_DISTANCE", "halfspaces_into", "margins_into", "unreachable_into"]
+__all__ = [
+    "DEGENERATE_DISTANCE",
+    "halfspace",
+    "halfspaces_into",
+    "margins_into",
+    "unreachable_into",
+]
 
 #: below this nominal distance [m] the direction p̄ − μ is treated as undefined
 #: (:mod:`sqpnav.risk.chance` re-exports it; a compiled kernel reads it when compiled)
@@ -52,14 +58,39 @@ def halfspaces_into(
         px = positions[k, 0]
         py = positions[k, 1]
         for j in range(M):
-            mx = mu[k, j, 0]
-            my = mu[k, j, 1]
-            nx, ny, _ = _direction(px - mx, py - my, mx, my, p0)
-            s2 = nx * nx * ca[k, j] + 2.0 * nx * ny * cb[k, j] + ny * ny * cc[k, j]
-            s = math.sqrt(s2) if s2 > 0.0 else 0.0
+            nx, ny, offset = halfspace(
+                px, py, mu[k, j, 0], mu[k, j, 1], ca[k, j], cb[k, j], cc[k, j], radii[j],
+                z[k, j], p0,
+            )  # fmt: skip
             normals[k, j, 0] = nx
             normals[k, j, 1] = ny
-            offsets[k, j] = nx * mx + ny * my + radii[j] + z[k, j] * s
+            offsets[k, j] = offset
+
+
+@jit
+def halfspace(
+    px: float,
+    py: float,
+    mx: float,
+    my: float,
+    sxx: float,
+    sxy: float,
+    syy: float,
+    radius: float,
+    z: float,
+    p0: np.ndarray,
+) -> tuple[float, float, float]:
+    """Normal ``(n_x, n_y)`` and offset of one chance row at the position ``(px, py)`` [m].
+
+    For the mean ``(mx, my)`` [m], the covariance entries ``Σ_00, Σ_01, Σ_11`` [m²],
+    the safety radius [m], ``z = Φ⁻¹(1 − δ)`` and the fallback point ``p0`` of the
+    direction rule (its first two entries; a state (3,) will do): ``nᵀμ + R +
+    z·sqrt(nᵀΣn)``. The one row of :func:`halfspaces_into`.
+    """
+    nx, ny, _ = _direction(px - mx, py - my, mx, my, p0)
+    s2 = nx * nx * sxx + 2.0 * nx * ny * sxy + ny * ny * syy
+    s = math.sqrt(s2) if s2 > 0.0 else 0.0
+    return nx, ny, nx * mx + ny * my + radius + z * s
 
 
 @jit

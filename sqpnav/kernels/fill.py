@@ -18,12 +18,10 @@ constant, are left to the caller's numpy).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sqpnav.kernels import jit
-from sqpnav.kernels.chance import _direction
+from sqpnav.kernels.chance import halfspace
 from sqpnav.kernels.unicycle import dynamics_values
 
 __all__ = ["default_fill"]
@@ -117,19 +115,16 @@ def default_fill(
     lower[:] = lower_template
     upper[:] = upper_template
     chance0, capacity, rate0, u0 = rows[0], rows[1], rows[2], rows[3]
-    p0 = x0[:2]
     for k in range(N):
         px = states[k + 1, 0]
         py = states[k + 1, 1]
         for j in range(M):
-            mx = mu[k, j, 0]
-            my = mu[k, j, 1]
-            nx, ny, _ = _direction(px - mx, py - my, mx, my, p0)
-            s2 = nx * nx * ca[k, j] + 2.0 * nx * ny * cb[k, j] + ny * ny * cc[k, j]
-            s = math.sqrt(s2) if s2 > 0.0 else 0.0
+            nx, ny, offset = halfspace(
+                px, py, mu[k, j, 0], mu[k, j, 1], ca[k, j], cb[k, j], cc[k, j], radii[j],
+                z[k, j], x0,
+            )  # fmt: skip
             c_data[normal_pos[0, k, j]] = nx
             c_data[normal_pos[1, k, j]] = ny
-            offset = nx * mx + ny * my + radii[j] + z[k, j] * s
             lower[chance0 + k * capacity + j] = offset + backoff
     if rate0 >= 0:  # the first rate rows bound u_0 − u_{−1}
         for i in range(2):

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sqpnav import kernels
-from sqpnav.kernels.chance import halfspaces_into, margins_into, unreachable_into
+from sqpnav.kernels.chance import halfspace, halfspaces_into, margins_into, unreachable_into
 from sqpnav.kernels.checks import (
     all_finite,
     assembled_values_ok,
@@ -81,6 +81,7 @@ def _run_each() -> None:
     mu, cov = np.ones((2, 1, 2)), np.ones((2, 1))
     radii, z, p0 = np.ones(1), np.ones((2, 1)), np.zeros(2)
     pos = np.zeros((2, 2))
+    halfspace(0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0, 0.5, 1.0, p0)
     halfspaces_into(pos, mu, cov, cov, cov, radii, z, p0, np.empty((2, 1, 2)),
                     np.empty((2, 1)))  # fmt: skip
     default_fill(x0, np.zeros((3, 3)), np.zeros((2, 2)), 0.1, mu, cov, cov, cov, radii, z, 0.0,
