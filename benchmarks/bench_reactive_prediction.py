@@ -54,7 +54,7 @@ class _Recorder:
 
 
 def exceedances(scenes: list[str], first: int, episodes: int, z: float) -> np.ndarray:
-    """Rows ``(k, gain, distance [m], base exceeded, deflected exceeded)``."""
+    """Rows ``(k, gain, distance [m], base exceeded, deflected exceeded, deflection [m])``."""
     out = []
     for name in scenes:
         sc = get_scenario(name)
@@ -81,8 +81,9 @@ def exceedances(scenes: list[str], first: int, episodes: int, z: float) -> np.nd
                         n = n / np.maximum(np.hypot(n[:, 0], n[:, 1]), 1e-9)[:, None]
                         s = np.sqrt(np.einsum("mi,mij,mj->m", n, cov, n))
                         flags.append(np.sum(n * (truth - mu), axis=1) > z * s)
-                    out.append(np.column_stack([np.full(m, k), gains, dist, *flags]))
-    return np.concatenate(out) if out else np.zeros((0, 5))
+                    shift = np.hypot(*(pred.means[:m, k] - base.means[:m, k]).T)
+                    out.append(np.column_stack([np.full(m, k), gains, dist, *flags, shift]))
+    return np.concatenate(out) if out else np.zeros((0, 6))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--episodes in 1..500, --first >= 0, --delta in (0, 0.5)")
     rows = exceedances(a.scene.split(","), a.first, a.episodes, float(norm.ppf(1 - a.delta)))
     print(f"target {a.delta}; scenes {a.scene}; episodes {a.first}..{a.first + a.episodes - 1}")
-    print("| k | people | n | base | deflected |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| k | people | n | base | deflected | deflection > 1 cm | mean deflection [m] |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for k in STEPS:
         for label, mask in (
             ("all", np.ones(len(rows), bool)),
@@ -111,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             if n == 0:
                 continue
             b, d = rows[sel, 3].mean(), rows[sel, 4].mean()
-            print(f"| {k} | {label} | {n} | {b:.4f} | {d:.4f} |")
+            moved, mean_shift = (rows[sel, 5] > 0.01).mean(), rows[sel, 5].mean()
+            print(f"| {k} | {label} | {n} | {b:.4f} | {d:.4f} | {moved:.3f} | {mean_shift:.3f} |")
     return 0
 
 

@@ -11,10 +11,11 @@ Scenarios: ``hallway``, ``doorway``, ``blind_corner``, ``office`` (docs/walls.md
 - ``sqp_keep``: ``sqp`` with slack plans executed as they are (``no_safe_plan="keep"``,
   no least-risk rule);
 - ``sqp_delta05``: ``sqp`` at a per-constraint risk δ = 0.05 instead of 0.01;
-- ``sqp_reactive``: ``sqp`` with the interaction-aware prediction (people deflect from the
-  robot's previous plan by gains estimated online; ``sqp_policy(reactive=True)``);
-- ``sqp_reactive_ref``: the same, people deflecting from the reference the robot is about
-  to track (``sqp_policy(reactive="reference")``);
+- ``sqp_not_reactive``: ``sqp`` without the interaction-aware prediction (since session 12
+  the wall scenes' SQP arm predicts people deflecting from the robot's previous plan by
+  gains estimated online, ``WALL_REACTIVE``; ``sqp_policy(reactive=False)``);
+- ``sqp_reactive_ref``: ``sqp`` with people deflecting from the reference the robot is
+  about to track instead (``sqp_policy(reactive="reference")``);
 - ``deterministic``: the SQP with δ → 0.5 (the static term too);
 - ``sampling``: the sampling MPC baseline with the map as a cost, on a carrot of the route;
 - ``orca``: CrowdNav's ORCA robot with the walls as ORCA obstacles, on a carrot of the route;
@@ -59,7 +60,7 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp_no_give_way": ("sqp", {"give_way": False}),
     "sqp_keep": ("sqp", {"no_safe_plan": "keep"}),
     "sqp_delta05": ("sqp", {"delta": 0.05}),
-    "sqp_reactive": ("sqp", {"reactive": True}),
+    "sqp_not_reactive": ("sqp", {"reactive": False}),
     "sqp_reactive_ref": ("sqp", {"reactive": "reference"}),
     "deterministic": ("deterministic", {}),
     "sampling": ("sampling", {}),
@@ -68,7 +69,7 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 #: the arms asked for by name only (variants of the risk handling and of the prediction)
-NAMED_ONLY = ("sqp_keep", "sqp_delta05", "sqp_reactive", "sqp_reactive_ref")
+NAMED_ONLY = ("sqp_keep", "sqp_delta05", "sqp_not_reactive", "sqp_reactive_ref")
 #: the arms a sweep runs unless ``--arms`` says otherwise
 DEFAULT_ARMS = tuple(a for a in ARMS if a not in NAMED_ONLY)
 

@@ -7,6 +7,8 @@ the deflected prediction's mean and covariance, and reset() == a fresh predictor
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -327,3 +329,21 @@ def test_conditioned_on_the_reference_people_avoid_where_the_robot_means_to_go()
         assert (moved > 0.05) == expect_shift, (mode, moved)
     with pytest.raises(ConfigError, match="conditioned_on"):
         ReactiveCrowdModel(_base, conditioned_on="intent")
+
+
+def test_the_wall_scenes_sqp_arm_predicts_reactive_people_and_the_open_scenes_do_not():
+    from sqpnav.sim import get_scenario, make_policy
+    from sqpnav.sim.adapters import WALL_REACTIVE
+
+    wall: Any = make_policy("sqp", get_scenario("hallway"))
+    assert isinstance(wall.predictor, ReactiveCrowdModel)
+    assert wall.predictor.conditioned_on == WALL_REACTIVE
+    off: Any = make_policy("sqp", get_scenario("hallway"), {"reactive": False})
+    assert not isinstance(off.predictor, ReactiveCrowdModel)
+    for name in ("circle_crossing", "square_crossing"):
+        policy: Any = make_policy("sqp", get_scenario(name))
+        assert not isinstance(policy.predictor, ReactiveCrowdModel)
+    det: Any = make_policy("deterministic", get_scenario("hallway"))
+    assert not isinstance(det.predictor, ReactiveCrowdModel)
+    with pytest.raises(ConfigError, match="reactive"):
+        make_policy("sqp", get_scenario("hallway"), {"reactive": "always"})

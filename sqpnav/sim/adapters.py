@@ -41,6 +41,7 @@ __all__ = [
     "WALL_CROSS_RATIO",
     "WALL_GROWTH_TIME",
     "WALL_PASSING_ROOM",
+    "WALL_REACTIVE",
     "CrowdMotionModel",
     "PlannerPolicy",
     "PlannerUnavailable",
@@ -57,6 +58,12 @@ WALL_CROSS_RATIO = 0.5
 #: :attr:`CrowdMotionModel.growth_time` [s] of the SQP policy on the wall scenes: the
 #: people's covariances stop growing after this lead time (see the class notes)
 WALL_GROWTH_TIME = 1.0
+
+#: ``sqp_policy(reactive=)`` of the SQP policy on the wall scenes: people predicted to
+#: deflect from the robot's previous plan by their online reactivity gains
+#: (:class:`sqpnav.sim.reactive.ReactiveCrowdModel`; docs/walls.md, session 12: development
+#: episodes 5000..5079, 266 vs 259 successes of 320, collisions 9 vs 10)
+WALL_REACTIVE = "plan"
 
 #: Room [m] beyond the robot's radius that the SQP policy's route keeps from the walls where
 #: the map allows (``sqp_policy(wide_clearance=)``): a person's radius and 0.1 m, so that a

@@ -96,6 +96,10 @@ def _sqp(sc: Scenario, opts: dict[str, Any]) -> RobotPolicy:
     from sqpnav.sim.adapters import sqp_policy
 
     opts = _wall_motion_model(sc, {"robot_model": sc.robot_model, **opts})
+    if sc.layout in WALL_LAYOUTS:  # people who see the robot give way: predict it (WALL_REACTIVE)
+        from sqpnav.sim.adapters import WALL_REACTIVE
+
+        opts = {"reactive": WALL_REACTIVE, **opts}
     return sqp_policy(sc.dt, sc.robot_radius, sc.v_max, sc.w_max, **_motion_model(sc, opts))
 
 
