@@ -90,4 +90,5 @@ def test_wall_scenes_hold_the_growth_open_scenes_do_not() -> None:
     for name in ("hallway", "doorway", "blind_corner", "office"):
         for planner in ("sqp", "deterministic"):
             pol = make_policy(planner, get_scenario(name))
-            assert pol.predictor.growth_time == WALL_GROWTH_TIME
+            model = getattr(pol.predictor, "base", pol.predictor)  # sqp: ReactiveCrowdModel
+            assert model.growth_time == WALL_GROWTH_TIME

@@ -166,10 +166,12 @@ def test_sqp_policy_wall_scenes_narrow_across():
     assert make_policy("sqp", get_scenario("circle_crossing")).predictor.cross_ratio == 1.0
     for name in ("hallway", "office"):
         pol = make_policy("sqp", get_scenario(name))
-        assert pol.predictor.cross_ratio == WALL_CROSS_RATIO
+        assert pol.predictor.base.cross_ratio == WALL_CROSS_RATIO  # inside ReactiveCrowdModel
         assert make_policy("deterministic", get_scenario(name)).predictor.cross_ratio < 1.0
+    opts = {"motion_model": "sensing", "reactive": False}
+    assert make_policy("sqp", get_scenario("hallway"), opts).predictor is None
     sensing = make_policy("sqp", get_scenario("hallway"), {"motion_model": "sensing"})
-    assert sensing.predictor is None
+    assert not isinstance(sensing.predictor.base, CrowdMotionModel)  # the observation's
 
 
 def test_sqp_policy_motion_model_options():
