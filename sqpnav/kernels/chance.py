@@ -158,8 +158,10 @@ def margins_into(
 
 @jit
 def unreachable_into(
-    means: np.ndarray,
-    covariances: np.ndarray,
+    mu: np.ndarray,
+    ca: np.ndarray,
+    cb: np.ndarray,
+    cc: np.ndarray,
     radii: np.ndarray,
     z: np.ndarray,
     p0: np.ndarray,
@@ -168,18 +170,21 @@ def unreachable_into(
 ) -> None:
     """Obstacles (M,) whose every stage keeps ``‖p_0 − μ‖ − 3·reach − R ≥ z·sqrt(λ_max(Σ))``.
 
-    ``means`` (M, N, 2), ``covariances`` (M, N, 2, 2), ``z`` (N, M), ``reach`` (N,).
+    The stage-major arrays of :meth:`~sqpnav.risk.constraints.ConstraintData.stage_major`
+    (the ones the QP fill and the merit read next): means ``mu`` (N, M, 2), the
+    covariance entries ``ca, cb, cc`` = ``Σ_00, Σ_01, Σ_11`` (N, M); ``z`` (N, M),
+    ``reach`` (N,).
     """
-    M, N = means.shape[0], means.shape[1]
+    N, M = mu.shape[0], mu.shape[1]
     for j in range(M):
         ok = True
         for k in range(N):
-            dx = means[j, k, 0] - p0[0]
-            dy = means[j, k, 1] - p0[1]
+            dx = mu[k, j, 0] - p0[0]
+            dy = mu[k, j, 1] - p0[1]
             d0 = math.sqrt(dx * dx + dy * dy)
-            a = covariances[j, k, 0, 0]
-            b = covariances[j, k, 0, 1]
-            c = covariances[j, k, 1, 1]
+            a = ca[k, j]
+            b = cb[k, j]
+            c = cc[k, j]
             disc = 0.25 * (a - c) ** 2 + b * b
             lam = 0.5 * (a + c) + math.sqrt(disc if disc > 0.0 else 0.0)
             slack = d0 - 3.0 * reach[k] - radii[j]

@@ -91,7 +91,7 @@ def _run_each() -> None:
                  np.empty(20), np.empty(6), np.empty(8), np.empty(6), np.empty(6),
                  np.empty(9), np.zeros((3, 3)))  # fmt: skip
     margins_into(np.zeros((1, 2, 2)), mu, cov, cov, cov, radii, z, p0, np.empty((1, 2, 1)))
-    unreachable_into(np.ones((1, 2, 2)), np.ones((1, 2, 2, 2)), radii, z, p0, np.ones(2),
+    unreachable_into(mu, cov, cov, cov, radii, z, p0, np.ones(2),
                      np.empty(1, dtype=np.bool_))  # fmt: skip
     w2 = np.ones(2)
     merit_into(x0, U, 0.1, np.zeros((2, 2)), p0, p0, 0.0, 1.0, 1.0, w2, w2, 1.0, mu, cov, cov,

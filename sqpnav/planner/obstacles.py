@@ -48,12 +48,22 @@ class RiskTable:
     """The configured risk allocation and its ``z`` values, per obstacle count.
 
     Computed once per ``M`` and kept read-only (``allocate_risk`` and ``Φ⁻¹``
-    are too slow to redo every control step).
+    are too slow to redo every control step); with them the reach per stage of
+    the pruning test (:meth:`~sqpnav.sqp.ConstraintData.unreachable`).
+
+    Attributes
+    ----------
+    reach : ndarray, shape (N,)
+        ``v_max · dt · k`` [m] for ``k = 1..N``: the farthest the robot gets from
+        its position by stage ``k`` (read-only).
     """
 
     def __init__(self, config: PlannerConfig) -> None:
         self._config = config
         self._table: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        vmax = max(abs(config.v_bounds[0]), abs(config.v_bounds[1]))
+        self.reach = vmax * config.dt * np.arange(1, config.horizon + 1)
+        self.reach.setflags(write=False)
 
     def levels(self, M: int) -> tuple[np.ndarray, np.ndarray]:
         """``(δ, z)``, both (N, M) and read-only, for ``M`` obstacles."""
@@ -92,9 +102,8 @@ def select_obstacles(
     )
     constrained, kept = full, None
     if config.prune_unreachable and full.num_obstacles:
-        vmax = max(abs(config.v_bounds[0]), abs(config.v_bounds[1]))
-        far = full.unreachable(request.state[:2], vmax * config.dt * np.arange(1, N + 1))
-        if np.any(far):
+        far = full.unreachable(request.state[:2], risk.reach)
+        if far.any():
             kept = ~far
             constrained = full.subset(kept)
     return ObstacleSelection(full, constrained, kept, deltas)

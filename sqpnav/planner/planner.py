@@ -426,8 +426,12 @@ class Planner:
         builder = self._builder
         assert builder is not None
         t_pred = time.perf_counter()
-        # the heading term's target: the same for every start (and the result's context)
-        th_ref = heading_reference(x0, g, self.model.heading_index, ref)
+        # the heading term's target: the same for every start (and the result's context);
+        # the planner's own reference (the goal at every stage) aims at the goal whichever
+        # of its stages is the first far one, so it is left out of the search
+        th_ref = heading_reference(
+            x0, g, self.model.heading_index, None if reference is None else ref
+        )
 
         start = first_start(
             self._previous_controls, req.control_from_memory, x0, g, u_prev, self._limits, N, cfg.dt

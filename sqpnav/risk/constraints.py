@@ -104,10 +104,14 @@ class ConstraintData:
         nonlinear margins are ≥ 0: dropping it changes no QP solution.
         """
         if kernels.ENABLED:  # the same test, compiled (sqpnav.kernels.chance)
+            # on the stage-major arrays, kept for the QP fill and the merit that follow
+            mu, (ca, cb, cc) = self.stage_major()
             out = np.empty(self.num_obstacles, dtype=np.bool_)
             unreachable_into(
-                plain(self.means),
-                plain(self.covariances),
+                plain(mu),
+                plain(ca),
+                plain(cb),
+                plain(cc),
                 plain(self.safety_radii),
                 plain(self.z),
                 plain(x0_pos),

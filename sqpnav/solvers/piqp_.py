@@ -147,12 +147,12 @@ class PiqpSession(CopyableSession):
                 )
                 self._solver.update(
                     P=P,
-                    c=writeable(qp.q),
+                    c=_writeable_vector(qp.q),
                     A=writeable(qp.A),
-                    b=writeable(qp.b),
+                    b=_writeable_vector(qp.b),
                     G=writeable(qp.C),
-                    h_l=writeable(qp.c_lower),
-                    h_u=writeable(qp.c_upper),
+                    h_l=_writeable_vector(qp.c_lower),
+                    h_u=_writeable_vector(qp.c_upper),
                     x_l=lb,
                     x_u=ub,
                 )
@@ -165,9 +165,10 @@ class PiqpSession(CopyableSession):
         except Exception as exc:  # a solver crash is a status, not an exception
             self.reset()
             return QPResult.crashed(self.name, exc, setup_ms=(time.perf_counter() - t0) * 1e3)
-        raw = _status_name(status_raw)
-        status = piqp_status(raw)
+        raw, status = _status(status_raw)
         res = self._solver.result
+        # PIQP's result arrays are read-only views of its workspace: x and y are copied,
+        # the differences of the inequality multipliers are new arrays already
         z = np.array(res.x, dtype=np.float64)
         finite = finite_vector(z, z.size)
         if not finite:
@@ -182,30 +183,46 @@ class PiqpSession(CopyableSession):
             solve_ms=(t2 - t1) * 1e3,
             # PIQP's Lagrangian: f + yᵀ(Az − b) + z_uᵀ(Gz − h_u) − z_lᵀ(Gz − h_l) + …
             y_eq=np.array(res.y, dtype=np.float64) if usable else None,
-            y_ineq=np.array(res.z_u, dtype=np.float64) - np.array(res.z_l, dtype=np.float64)
-            if usable
-            else None,
-            y_box=np.array(res.z_bu, dtype=np.float64) - np.array(res.z_bl, dtype=np.float64)
-            if usable
-            else None,
+            y_ineq=_difference(res.z_u, res.z_l) if usable else None,
+            y_box=_difference(res.z_bu, res.z_bl) if usable else None,
             raw_status=raw,
         )
 
 
-_NAMES: dict[Any, str] = {}
+_STATUSES: dict[Any, tuple[str, SolveStatus]] = {}
 
 
-def _status_name(status: Any) -> str:
-    """PIQP's status name without its enum prefix (``"PIQP_SOLVED"``), cached per status."""
+def _status(status: Any) -> tuple[str, SolveStatus]:
+    """PIQP's status name and its :class:`SolveStatus` (:func:`piqp_status`), cached per status."""
     try:
-        return _NAMES[status]
+        return _STATUSES[status]
     except (KeyError, TypeError):
         name = str(status).split(".")[-1]
+        out = (name, piqp_status(name))
     try:
-        _NAMES[status] = name
+        _STATUSES[status] = out
     except TypeError:  # an unhashable status: not cached
         pass
-    return name
+    return out
+
+
+def _writeable_vector(value: Any) -> Any:
+    """:func:`~sqpnav.qp.problem.writeable` of a numpy vector, without its sparse test."""
+    if type(value) is np.ndarray:
+        return value if value.flags.writeable else value.copy()
+    return writeable(value)
+
+
+def _difference(upper: Any, lower: Any) -> np.ndarray:
+    """``upper − lower`` of two multiplier vectors, float64 (a new array)."""
+    if (
+        type(upper) is np.ndarray
+        and type(lower) is np.ndarray
+        and upper.dtype == np.float64
+        and lower.dtype == np.float64
+    ):
+        return np.subtract(upper, lower)
+    return np.array(upper, dtype=np.float64) - np.array(lower, dtype=np.float64)
 
 
 def _data(qp: QuadraticProgram) -> tuple[Any, ...]:
