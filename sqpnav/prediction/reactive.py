@@ -37,14 +37,13 @@ previous nominal), so the displacement is a constant of the QP: no gradient ente
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sqpnav._validation import FloatArray
-from sqpnav.errors import ConfigError, InputError
+from sqpnav._validation import FloatArray, positive
+from sqpnav.errors import InputError
 from sqpnav.prediction.gaussian import GaussianPrediction
 
 __all__ = [
@@ -53,13 +52,6 @@ __all__ = [
     "deflect",
     "deflection",
 ]
-
-
-def _positive(name: str, value: float) -> float:
-    """``value`` as a float; a ConfigError naming ``name`` unless finite and > 0."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -75,7 +67,7 @@ class AvoidanceModel:
     time_horizon: float = 5.0
 
     def __post_init__(self) -> None:
-        _positive("reactive.time_horizon", self.time_horizon)
+        positive("reactive.time_horizon", self.time_horizon)
 
     def feature(
         self,
@@ -242,7 +234,8 @@ class ReactivityEstimator:
 
     Attributes
     ----------
-    model : RepulsionModel
+    model : AvoidanceModel
+        The avoidance feature ``u`` the gains multiply.
     prior_weight : float
         ``λ`` [(m/s)²]: a person's prior precision relative to their evidence ``Σ uᵀu``
         (the squared avoidance velocity [m/s] that weighs as much as the prior). The
@@ -270,11 +263,11 @@ class ReactivityEstimator:
     _tracks: dict[int, _Track] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        _positive("reactive.prior_weight", self.prior_weight)
-        _positive("reactive.population_weight", self.population_weight)
-        _positive("reactive.noise_std", self.noise_std)
-        _positive("reactive.noise_weight", self.noise_weight)
-        _positive("reactive.max_gain", self.max_gain)
+        positive("reactive.prior_weight", self.prior_weight)
+        positive("reactive.population_weight", self.population_weight)
+        positive("reactive.noise_std", self.noise_std)
+        positive("reactive.noise_weight", self.noise_weight)
+        positive("reactive.max_gain", self.max_gain)
 
     def reset(self) -> None:
         """Forget every person (a new episode)."""
