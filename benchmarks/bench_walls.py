@@ -11,9 +11,11 @@ Scenarios: ``hallway``, ``doorway``, ``blind_corner``, ``office`` (docs/walls.md
 - ``sqp_keep``: ``sqp`` with slack plans executed as they are (``no_safe_plan="keep"``,
   no least-risk rule);
 - ``sqp_delta05``: ``sqp`` at a per-constraint risk δ = 0.05 instead of 0.01;
-- ``sqp_not_reactive``: ``sqp`` without the interaction-aware prediction (since session 12
-  the wall scenes' SQP arm predicts people deflecting from the robot's previous plan by
-  gains estimated online, ``WALL_REACTIVE``; ``sqp_policy(reactive=False)``);
+- ``sqp_reactive``: ``sqp`` with the interaction-aware prediction: people deflecting from
+  the robot's previous plan by gains estimated online (``sqp_policy(reactive="plan")``; the
+  wall scenes' default for part of session 12, ``WALL_REACTIVE``, off again: docs/walls.md);
+- ``sqp_not_reactive``: ``sqp`` with ``sqp_policy(reactive=False)`` explicitly (the same
+  as ``sqp`` while ``WALL_REACTIVE`` is off);
 - ``sqp_reactive_ref``: ``sqp`` with people deflecting from the reference the robot is
   about to track instead (``sqp_policy(reactive="reference")``);
 - ``deterministic``: the SQP with δ → 0.5 (the static term too);
@@ -60,6 +62,7 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
     "sqp_no_give_way": ("sqp", {"give_way": False}),
     "sqp_keep": ("sqp", {"no_safe_plan": "keep"}),
     "sqp_delta05": ("sqp", {"delta": 0.05}),
+    "sqp_reactive": ("sqp", {"reactive": "plan"}),
     "sqp_not_reactive": ("sqp", {"reactive": False}),
     "sqp_reactive_ref": ("sqp", {"reactive": "reference"}),
     "deterministic": ("deterministic", {}),
@@ -69,7 +72,13 @@ ARMS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 #: the arms asked for by name only (variants of the risk handling and of the prediction)
-NAMED_ONLY = ("sqp_keep", "sqp_delta05", "sqp_not_reactive", "sqp_reactive_ref")
+NAMED_ONLY = (
+    "sqp_keep",
+    "sqp_delta05",
+    "sqp_reactive",
+    "sqp_not_reactive",
+    "sqp_reactive_ref",
+)
 #: the arms a sweep runs unless ``--arms`` says otherwise
 DEFAULT_ARMS = tuple(a for a in ARMS if a not in NAMED_ONLY)
 

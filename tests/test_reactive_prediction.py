@@ -331,15 +331,16 @@ def test_conditioned_on_the_reference_people_avoid_where_the_robot_means_to_go()
         ReactiveCrowdModel(_base, conditioned_on="intent")
 
 
-def test_the_wall_scenes_sqp_arm_predicts_reactive_people_and_the_open_scenes_do_not():
+def test_the_reactive_prediction_is_an_option_and_off_by_default_everywhere():
     from sqpnav.sim import get_scenario, make_policy
     from sqpnav.sim.adapters import WALL_REACTIVE
 
+    assert WALL_REACTIVE is False  # lost on the benchmark episodes: docs/walls.md, session 12
     wall: Any = make_policy("sqp", get_scenario("hallway"))
-    assert isinstance(wall.predictor, ReactiveCrowdModel)
-    assert wall.predictor.conditioned_on == WALL_REACTIVE
-    off: Any = make_policy("sqp", get_scenario("hallway"), {"reactive": False})
-    assert not isinstance(off.predictor, ReactiveCrowdModel)
+    assert not isinstance(wall.predictor, ReactiveCrowdModel)
+    on: Any = make_policy("sqp", get_scenario("hallway"), {"reactive": "plan"})
+    assert isinstance(on.predictor, ReactiveCrowdModel)
+    assert on.predictor.conditioned_on == "plan"
     for name in ("circle_crossing", "square_crossing"):
         policy: Any = make_policy("sqp", get_scenario(name))
         assert not isinstance(policy.predictor, ReactiveCrowdModel)

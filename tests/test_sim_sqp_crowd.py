@@ -166,12 +166,17 @@ def test_sqp_policy_wall_scenes_narrow_across():
     assert make_policy("sqp", get_scenario("circle_crossing")).predictor.cross_ratio == 1.0
     for name in ("hallway", "office"):
         pol = make_policy("sqp", get_scenario(name))
-        assert pol.predictor.base.cross_ratio == WALL_CROSS_RATIO  # inside ReactiveCrowdModel
+        assert pol.predictor.cross_ratio == WALL_CROSS_RATIO
+        reactive = make_policy("sqp", get_scenario(name), {"reactive": "plan"})
+        assert reactive.predictor.base.cross_ratio == WALL_CROSS_RATIO  # ReactiveCrowdModel
         assert make_policy("deterministic", get_scenario(name)).predictor.cross_ratio < 1.0
     opts = {"motion_model": "sensing", "reactive": False}
     assert make_policy("sqp", get_scenario("hallway"), opts).predictor is None
     sensing = make_policy("sqp", get_scenario("hallway"), {"motion_model": "sensing"})
-    assert not isinstance(sensing.predictor.base, CrowdMotionModel)  # the observation's
+    assert sensing.predictor is None
+    opts = {"motion_model": "sensing", "reactive": "plan"}
+    sensing_reactive = make_policy("sqp", get_scenario("hallway"), opts)
+    assert not isinstance(sensing_reactive.predictor.base, CrowdMotionModel)  # the observation's
 
 
 def test_sqp_policy_motion_model_options():

@@ -59,11 +59,14 @@ WALL_CROSS_RATIO = 0.5
 #: people's covariances stop growing after this lead time (see the class notes)
 WALL_GROWTH_TIME = 1.0
 
-#: ``sqp_policy(reactive=)`` of the SQP policy on the wall scenes: people predicted to
-#: deflect from the robot's previous plan by their online reactivity gains
-#: (:class:`sqpnav.sim.reactive.ReactiveCrowdModel`; docs/walls.md, session 12: development
-#: episodes 5000..5079, 266 vs 259 successes of 320, collisions 9 vs 10)
-WALL_REACTIVE = "plan"
+#: ``sqp_policy(reactive=)`` of the SQP policy on the wall scenes: ``False``, people are
+#: predicted without their reaction to the robot. The interaction-aware prediction
+#: (``"plan"``: people deflecting from the robot's previous plan by gains estimated online,
+#: :class:`sqpnav.sim.reactive.ReactiveCrowdModel`) gained on development episodes
+#: 5000..5079 (266 vs 259 successes of 320) but lost on the benchmark episodes 0..99 per
+#: scene (321 vs 329 successes of 400, collisions 25 vs 19; 587 vs 588 of 720 pooled):
+#: docs/walls.md, session 12. Kept as an option (``bench_walls.py --arms sqp_reactive``)
+WALL_REACTIVE: bool | str = False
 
 #: Room [m] beyond the robot's radius that the SQP policy's route keeps from the walls where
 #: the map allows (``sqp_policy(wide_clearance=)``): a person's radius and 0.1 m, so that a
