@@ -222,9 +222,10 @@ def track_covariance_prediction(
 ) -> GaussianPrediction:
     """The baseline's track prediction as a :class:`GaussianPrediction`.
 
-    Stage ``k`` equals ``k`` applications of the baseline's one-step
-    ``ObstacleTrack.predict`` (``x ← F x``, ``P ← F P Fᵀ + Q`` with
-    ``Q = diag(q_pos², q_pos², q_vel², q_vel²)``), restricted to positions.
+    Stage ``k`` equals ``k`` applications of the constant-velocity Kalman
+    prediction step (``x ← F x``, ``P ← F P Fᵀ + Q`` with
+    ``Q = diag(q_pos², q_pos², q_vel², q_vel²)``; docs/theory.md, "Prediction"), restricted to
+    positions.
 
     Parameters
     ----------
